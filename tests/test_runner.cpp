@@ -101,3 +101,38 @@ TEST(Runner, ProtocolInvariantsOnATinyColumn) {
   // Opening y moved nothing: the first collapse frame equals the settled state's positions.
   EXPECT_FALSE(fin.box.periodic[1]);
 }
+
+// Issue 8, item 4: the whole protocol (prepare minimiser, settle, collapse) gives bitwise the same
+// trajectory on 1 and 2 OpenMP threads, also when a run interrupted on 2 threads is resumed on 1.
+// N = 300 > the engine's serial cut-off (256 rods), so the parallel loops really run in parallel.
+TEST(Runner, WholeProtocolIsThreadAndRestartInvariant) {
+  RunConfig cfg = tiny();
+  cfg.system.rods = 300;
+  cfg.system.lx.reset();  // the box follows from N and phi0
+  cfg.settle.t_max = 40;
+  cfg.collapse.t_max = 30;
+  RunOptions one;
+  one.out_dir = fresh_dir("threads1");
+  one.threads = 1;
+  run_job(cfg, one);
+  RunOptions two = one;
+  two.out_dir = fresh_dir("threads2");
+  two.threads = 2;
+  run_job(cfg, two);
+  RunOptions mixed = two;
+  mixed.out_dir = fresh_dir("threads_mixed");
+  request_stop_after_steps(2500);  // inside settle, on 2 threads
+  EXPECT_THROW(run_job(cfg, mixed), Interrupted);
+  request_stop_after_steps(-1);
+  mixed.threads = 1;
+  resume_job(mixed.out_dir, mixed);
+  for (const char* f :
+       {"/prepare.dump", "/settle.dump", "/final.dump", "/collapse_nout.csv", "/settle.contacts.dump"}) {
+    const std::string ref = slurp(one.out_dir + f);
+    ASSERT_FALSE(ref.empty()) << f;
+    EXPECT_EQ(ref, slurp(two.out_dir + f)) << f << ": 1 vs 2 threads";
+    EXPECT_EQ(ref, slurp(mixed.out_dir + f)) << f << ": 2 threads interrupted, resumed on 1";
+  }
+  EXPECT_EQ(thermo_physics(one.out_dir), thermo_physics(two.out_dir));
+  EXPECT_EQ(thermo_physics(one.out_dir), thermo_physics(mixed.out_dir));
+}
