@@ -87,7 +87,8 @@ PAPER_FORCE_EXPONENT = 1.0
 
 # The report's own choices (stated in the report).
 TOP_BAND = (0.7, 0.9)     # h/h_max band called "near the top" for the side contacts of Fig. 7
-BOTTOM_BAND = (0.0, 0.3)  # h/h_max band called "deep" (towards the floor)
+BOTTOM_BAND = (0.1, 0.3)  # h/h_max band called "deep" (towards the floor, above the floor layer)
+FLOOR_BAND = (0.0, 0.1)   # the floor layer, where floor contacts take the place of side contacts
 FIT_BAND = (0.1, 0.9)     # h/h_max range of the force and pressure fits of Fig. 9
 SMALL_SLIDING = 0.2      # f_sl below this counts as the paper's "very small fraction" (Fig. 12)
 DPI = 100
@@ -780,19 +781,25 @@ def section_table1(ctx, sweep, central):
                  f"and {pct(near[1], 1)} at its " + ("same" if same(near[0], o["p0"]) else "nearest") +
                  f" φ0 = {near[0]:g}" + (" — ours is smaller." if isnum(o["c"]) and o["c"] < near[1] else
                                           " — ours is not smaller.") )
-    rising = [l for l in sorted(ours) if isnum(ours[l]["c"])]
-    if len(rising) >= 2:
-        cs = [ours[l]["c"] for l in rising]
+    rods = [l for l in sorted(ours) if l >= 1 and isnum(ours[l]["c"])]
+    trend = (f"* The paper: compaction rises with ℓ ({pct(PAPER_TABLE1[0][3])} at ℓ = 10 → "
+             f"{pct(PAPER_TABLE1[-1][3], 0)} at ℓ = 40). ")
+    if len(rods) >= 2:
+        cs = [ours[l]["c"] for l in rods]
+        cbs = [ours[l]["cb"] for l in rods]
         mono = all(b > a for a, b in zip(cs, cs[1:]))
-        longer = [l for l in rising if l >= 1]
-        cl = [ours[l]["c"] for l in longer]
-        mono_long = len(cl) >= 2 and all(b > a for a, b in zip(cl, cl[1:]))
-        L.append(f"* The paper: compaction rises with ℓ ({pct(PAPER_TABLE1[0][3])} at ℓ = 10 → "
-                 f"{pct(PAPER_TABLE1[-1][3], 0)} at ℓ = 40). Here, over ℓ = "
-                 f"{', '.join(lstr(l) for l in rising)}: {', '.join(pct(c) for c in cs)} — "
-                 + ("rising with ℓ throughout." if mono else
-                    ("rising with ℓ among the rods (ℓ ≥ 1); the near-spheres (ℓ = 0.1, not in the paper's table) "
-                     "compact more than that trend." if mono_long else "not rising with ℓ.")))
+        mono_b = all(isnum(a) and isnum(b) and b > a for a, b in zip(cbs, cbs[1:]))
+        L.append(trend + f"Here (sweep, ℓ = {', '.join(lstr(l) for l in rods)}): {', '.join(pct(c) for c in cs)} "
+                 f"(bulk {', '.join(pct(c) for c in cbs)}) — " + ("rising with ℓ" if mono else "not rising with ℓ")
+                 + (", in the bulk too." if mono_b else ", not in the bulk." if mono else
+                    (", though rising in the bulk." if mono_b else ", nor in the bulk.")))
+    else:
+        L.append(trend + "Here: needs two rod lengths of the sweep; available: "
+                 + (", ".join(f"ℓ = {lstr(l)}" for l in rods) or "none") + ".")
+    sph = [l for l in sorted(ours) if l < 1 and isnum(ours[l]["c"])]
+    for l in sph:
+        L.append(f"* Near-spheres ℓ = {lstr(l)} (not in the paper's table): compaction {pct(ours[l]['c'])} from "
+                 f"φ0 = {fmt_g(ours[l]['p0'])}.")
     if 20 not in ours:
         L.append("* ℓ = 20 was not run here (the paper's middle rows).")
     if sweep:
@@ -1092,6 +1099,7 @@ def section_fig7(ctx, prof, sweep):
         axs[0].plot(x[ok], c["side_per_rod"][ok], "o-", ms=3, color=col[l], label=f"ℓ = {lstr(l)}")
         axs[1].plot(x[ok], c["end_per_rod"][ok], "o-", ms=3, color=col[l], label=f"ℓ = {lstr(l)}")
         res[l] = dict(top=band_mean(x, c["side_per_rod"], w, TOP_BAND), deep=band_mean(x, c["side_per_rod"], w, BOTTOM_BAND),
+                      floor=band_mean(x, c["side_per_rod"], w, FLOOR_BAND),
                       end=s.get("end_per_rod"), side=s.get("side_per_rod"), z=s.get("z_per_rod"),
                       both=s.get("frac_both_ends"), iso=s.get("z_isostatic_8_2f"))
     axs[0].axhspan(*PAPER_SIDE_TOP, color="0.5", alpha=0.25, label="paper near the top: 7–7.5")
@@ -1109,14 +1117,16 @@ def section_fig7(ctx, prof, sweep):
     name = save(fig, ctx, "fig7_contacts.png")
     L += [f"![Fig. 7]({ctx.img_link(name)})", ""]
     L += [f"| ℓ | side per rod, near the top ({TOP_BAND[0]:g} ≤ h/h_max < {TOP_BAND[1]:g}) | side per rod, deep "
-          f"(h/h_max < {BOTTOM_BAND[1]:g}) | side per rod, all | end per rod, all | z = side + end | fraction with end "
-          "contacts at both ends f | 8 + 2f |", "|---|---|---|---|---|---|---|---|"]
+          f"({BOTTOM_BAND[0]:g} ≤ h/h_max < {BOTTOM_BAND[1]:g}) | side per rod, floor layer (h/h_max < {FLOOR_BAND[1]:g}) "
+          "| side per rod, all | end per rod, all | z = side + end | fraction with end "
+          "contacts at both ends f | 8 + 2f |", "|---|---|---|---|---|---|---|---|---|"]
     for l, r in sorted(res.items()):
-        L.append(f"| {lstr(l)} | {fmt(r['top'], 2)} | {fmt(r['deep'], 2)} | {fmt(r['side'], 2)} | {fmt(r['end'], 3)} | "
+        L.append(f"| {lstr(l)} | {fmt(r['top'], 2)} | {fmt(r['deep'], 2)} | {fmt(r['floor'], 2)} | {fmt(r['side'], 2)} | {fmt(r['end'], 3)} | "
                  f"{fmt(r['z'], 2)} | {fmt(r['both'], 3)} | {fmt(r['iso'], 2)} |")
     L += ["", "Per-rod profiles bin a rod by the height of its centre; bins are pooled over the runs "
-          "(docs/analysis.md). The top bin (h/h_max ≥ 0.9) holds the rods of the free surface and is left out of "
-          "the 'near the top' value.", "", "The paper says, and what we find:", ""]
+          "(docs/analysis.md). The top bins (h/h_max ≥ 0.9) hold the rods of the free surface and are left out of "
+          "the 'near the top' value; the floor layer, where floor contacts take the place of side contacts, is left "
+          "out of the 'deep' value and shown apart.", "", "The paper says, and what we find:", ""]
     rods = res
     if rods:
         inside = [(PAPER_SIDE_TOP[0] - 0.5 <= r["top"] <= PAPER_SIDE_TOP[1] + 0.5) if isnum(r["top"]) else None
