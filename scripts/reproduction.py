@@ -565,6 +565,14 @@ def band_mean(x, y, w, band):
     return float(np.sum(y[m] * w[m]) / np.sum(w[m]))
 
 
+def r_squared(x, y):
+    m = np.isfinite(x) & np.isfinite(y)
+    if m.sum() < 3:
+        return math.nan
+    c = np.corrcoef(x[m], y[m])[0, 1]
+    return float(c * c)
+
+
 def fit_slope(x, y, through_origin=False):
     m = np.isfinite(x) & np.isfinite(y)
     if m.sum() < 2:
@@ -888,7 +896,7 @@ def section_fig4(ctx, sweep, agg):
         dec = all(fm[b] <= fm[a] + 1e-12 for a, b in zip(srt, srt[1:]))
         L.append(f"* ℓ = {lstr(l)}: f falls from {fmt(fm[srt[0]], 2)} (μ = {lstr(srt[0])}) to {fmt(fm[srt[-1]], 2)} "
                  f"(μ = {lstr(srt[-1])})" + (", monotonically" if dec else ", not monotonically") +
-                 "; the paper: more friction, more stable columns.")
+                 "; the paper: more friction, more stable columns" + (" — agrees." if dec else "."))
     l40 = [x for x in ls if same(x, 40)]
     if l40:
         fm = fl(l40[0])
@@ -1063,8 +1071,12 @@ def section_fig6(ctx, prof, sweep):
     if len(ls) >= 2:
         v = [ops[l][0] for l in ls]
         inc = all(b > a for a, b in zip(v, v[1:]))
+        errs = [ops[l][1] for l in ls]
+        resolved = all(isnum(e1) and isnum(e2) and abs(b - a) > math.hypot(e1, e2)
+                       for a, b, e1, e2 in zip(v, v[1:], errs, errs[1:]))
         L.append(f"* Shorter rods: smaller order parameter. Here {', '.join(f'{fmt(x, 3)} (ℓ = {lstr(l)})' for l, x in zip(ls, v))} — "
-                 + ("rising with ℓ, agrees." if inc else "not rising with ℓ throughout."))
+                 + ("rising with ℓ, agrees" if inc else "not rising with ℓ throughout")
+                 + ("." if resolved else " (but the steps are within the combined standard errors)."))
     hz = []
     for l, p in sorted(av.items()):
         o = read_csv(os.path.join(p["dir"], "settled", "orientation.csv"))
@@ -1182,13 +1194,14 @@ def section_fig9(ctx, prof, sweep):
         axs[2].plot(pp["hydrostatic"], pp["sigma_zz"], "o", ms=3, color=col[l], label=f"ℓ = {lstr(l)}")
         band = (x >= FIT_BAND[0]) & (x < FIT_BAND[1]) & ok
         sl_fn, ic_fn = fit_slope(depth[band], fn[band])
+        r2_fn = r_squared(depth[band], fn[band])
         sl_ft, _ = fit_slope(depth[band], ftm[band])
         xp = pp["h_over_hmax"]
         bp = (xp >= FIT_BAND[0]) & (xp < FIT_BAND[1])
         sl_p, _ = fit_slope(pp["hydrostatic"][bp], pp["sigma_zz"][bp], through_origin=True)
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = band_mean(x, ftm / fn, w, FIT_BAND)
-        res[l] = dict(sl_fn=sl_fn, ic_fn=ic_fn, sl_ft=sl_ft, sl_p=sl_p, ratio=ratio, fn_mid=band_mean(x, fn, w, (0.4, 0.6)),
+        res[l] = dict(sl_fn=sl_fn, ic_fn=ic_fn, r2=r2_fn, sl_ft=sl_ft, sl_p=sl_p, ratio=ratio, fn_mid=band_mean(x, fn, w, (0.4, 0.6)),
                       mob=band_mean(x, fp["mobilised"], w, FIT_BAND), slid=band_mean(x, fp["sliding_fraction"], w, FIT_BAND),
                       hmax=scalars(os.path.join(p["dir"], "settled")).get("h_max"))
     axs[0].set_xlabel("h / h_max")
@@ -1211,7 +1224,7 @@ def section_fig9(ctx, prof, sweep):
     name = save(fig, ctx, "fig9_forces.png")
     L += [f"![Fig. 9]({ctx.img_link(name)})", ""]
     L += [f"| ℓ | h_max [d] | ⟨f_n⟩ at mid-height (0.4–0.6) | slope of ⟨f_n⟩ vs 1 − h/h_max | slope of ⟨f_t⟩/μ | "
-          f"⟨f_t/μ⟩ / ⟨f_n⟩ | mobilised ⟨f_t/(μ f_n)⟩ | sliding fraction | σ_zz / p_v (fit) |",
+          f"⟨f_t⟩/μ over ⟨f_n⟩ | mobilised ⟨f_t/(μ f_n)⟩ | sliding fraction | σ_zz / p_v (fit) |",
           "|---|---|---|---|---|---|---|---|---|"]
     for l, r in sorted(res.items()):
         L.append(f"| {lstr(l)} | {fmt(r['hmax'], 1)} | {fmt_g(r['fn_mid'], 3)} | {fmt_g(r['sl_fn'], 3)} | "
@@ -1220,14 +1233,22 @@ def section_fig9(ctx, prof, sweep):
     L += ["", f"Fits and means over the bins with {FIT_BAND[0]:g} ≤ h/h_max < {FIT_BAND[1]:g} (rod–rod contacts, "
           "binned by the height of the contact point; σ_zz of horizontal slabs, fitted through the origin "
           "against ρ_m g (h_max − h)).", "", "The paper says, and what we find:", ""]
-    lin = all(isnum(r["sl_fn"]) and r["sl_fn"] > 0 for r in res.values())
-    L.append("* Forces grow linearly with depth: " + ", ".join(
-        f"slope {fmt_g(r['sl_fn'], 3)}, intercept {fmt_g(r['ic_fn'], 2)} (ℓ = {lstr(l)})" for l, r in sorted(res.items()))
-        + (" — ⟨f_n⟩ rises with depth for every ℓ." if lin else " — not for every ℓ."))
-    smaller = all(isnum(r["ratio"]) and r["ratio"] < 1 for r in res.values())
-    L.append("* ⟨f_t⟩/μ is of the order of ⟨f_n⟩ but somewhat smaller, so contacts are not sliding: ratio "
-             + ", ".join(f"{fmt(r['ratio'], 2)} (ℓ = {lstr(l)})" for l, r in sorted(res.items()))
-             + (" — agrees." if smaller else " — not below 1 everywhere."))
+    rres = {l: r for l, r in res.items() if l >= 1}  # the paper's statements are about rods
+    if rres:
+        L.append("* Forces grow linearly with depth: " + ", ".join(
+            f"slope {fmt_g(r['sl_fn'], 3)}, intercept {fmt_g(r['ic_fn'], 2)}, R² = {fmt(r['r2'], 2)} (ℓ = {lstr(l)})"
+            for l, r in sorted(rres.items()))
+            + verdict([(r["sl_fn"] > 0) if isnum(r["sl_fn"]) else None for r in rres.values()],
+                      "⟨f_n⟩ rises with depth for every ℓ.", "not for every ℓ."))
+        L.append("* ⟨f_t⟩/μ is of the order of ⟨f_n⟩ but somewhat smaller, so contacts are not sliding. Here "
+                 "⟨f_t⟩/μ over ⟨f_n⟩: " + ", ".join(f"{fmt(r['ratio'], 2)} with a sliding fraction of "
+                                                       f"{fmt(r['slid'], 3)} (ℓ = {lstr(l)})" for l, r in sorted(rres.items()))
+                 + verdict([(r["ratio"] < 1 and r["slid"] < SMALL_SLIDING) if isnum(r["ratio"]) and isnum(r["slid"])
+                            else None for r in rres.values()], "agrees.", "not for every ℓ."))
+    for l, r in sorted(res.items()):
+        if l < 1:
+            L.append(f"* Near-spheres (ℓ = {lstr(l)}, not in the paper's figure): ⟨f_t⟩/μ over ⟨f_n⟩ = "
+                     f"{fmt(r['ratio'], 2)}, sliding fraction {fmt(r['slid'], 3)}.")
     rods = sorted(l for l in res if l >= 1 and isnum(res[l]["sl_fn"]) and res[l]["sl_fn"] > 0)
     if len(rods) >= 2:
         a, b = rods[0], rods[-1]
