@@ -20,6 +20,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -146,9 +147,18 @@ int cmd_run(const Args& a) {
   const std::int64_t b0 = sim.neighbors().stats().builds;
   perf::reset_stage_times();
   perf::enable_stage_timers(true);
+  // CPU time of the whole process next to the wall time: on a machine shared with other jobs the
+  // wall rate swings with the load, the 1-thread CPU rate much less (it excludes descheduled time).
+  auto cpu_now = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  };
+  const double cpu0 = cpu_now();
   const auto t0 = std::chrono::steady_clock::now();
   sim.run(steps);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double cpu = cpu_now() - cpu0;
   perf::enable_stage_timers(false);
   const double rss1 = rss_bytes();
   const Thermo th = sim.thermo();
@@ -170,14 +180,15 @@ int cmd_run(const Args& a) {
     mix(sim.state().angmom[i]);
   }
   std::printf(
-      "RESULT label=%s l=%g N=%zu threads=%d steps=%lld wall_s=%.4f rod_steps_per_s=%.4g contacts_per_s=%.4g "
+      "RESULT label=%s l=%g N=%zu threads=%d steps=%lld wall_s=%.4f cpu_s=%.4f rod_steps_per_s=%.4g "
+      "rod_steps_per_cpu_s=%.4g contacts_per_s=%.4g "
       "contacts_per_rod=%.3f pairs_per_rod=%.2f candidates_per_rod=%.2f builds=%lld bytes_per_rod=%.0f "
       "max_overlap=%.3g checksum=%016llx",
       a.count("label") ? a.at("label").c_str() : "-", st.shape.length, st.size(), omp_get_max_threads(),
-      static_cast<long long>(steps), wall, n * static_cast<double>(steps) / wall,
-      contacts * static_cast<double>(steps) / wall, 2.0 * contacts / n, ns.pairs_per_rod,
-      ns.candidates_per_rod, static_cast<long long>(ns.builds - b0), (rss1 - rss0) / n, th.max_overlap,
-      static_cast<unsigned long long>(hash));
+      static_cast<long long>(steps), wall, cpu, n * static_cast<double>(steps) / wall,
+      n * static_cast<double>(steps) / cpu, contacts * static_cast<double>(steps) / wall, 2.0 * contacts / n,
+      ns.pairs_per_rod, ns.candidates_per_rod, static_cast<long long>(ns.builds - b0), (rss1 - rss0) / n,
+      th.max_overlap, static_cast<unsigned long long>(hash));
   const perf::StageTimes& t = perf::stage_times();
   for (int s = 0; s < perf::kNumStages; ++s)
     std::printf(" t_%s=%.1f%%", perf::stage_name(s), 100.0 * t.seconds[s] / wall);
