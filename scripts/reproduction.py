@@ -49,6 +49,12 @@ PAPER_TABLE1 = [
     (40, 0.09, 0.118, 0.31),
     (40, 0.08, 0.112, 0.40),
 ]
+# "Particle-surface interactions": mu_W = 10, c_t = c_n = 2 at the floor; k_n = 1, k_t = 2 k_n / 7 and
+# gamma = 0.01 for rods and floor alike.
+PAPER_KT = 2.0 / 7.0
+PAPER_GAMMA = 0.01
+PAPER_MU_W = 10.0
+PAPER_FLOOR_C = 2.0
 # "Procedure": N = 6144 ... 18432, L_x = L_y > 3 l, L_z = a L_x with a = 1, 2, 3.
 PAPER_N = (6144, 18432)
 PAPER_LX_OVER_L = 3.0
@@ -1516,6 +1522,16 @@ def section_differences(ctx, sweep, central, prof):
             f"; ℓ = {', '.join(str(m) for m in miss)} is absent (the paper's Fig. 4 has more lengths between 0.1 and 40)"
             if miss else "") + (f"; no run of ℓ = {', '.join(lstr(l) for l in unfinished)} had finished"
                                 if unfinished else "") + ".")
+        c0 = rs[0].summary.get("config", {})
+        cc, fl = c0.get("contact", {}), c0.get("floor", {})
+        L.append(f"* **Not given in the paper, our choice** (docs/model.md): g = {fmt_g(rs[0].g)} k_n d/m, dt = "
+                 f"{fmt_g(rs[0].dt)} τ, rod–rod damping c_n = {fmt_g(cc.get('cn'))}, c_t = {fmt_g(cc.get('ct'))}. "
+                 f"Given in the paper (ours / paper): k_t = {fmt_g(cc.get('kt'))} / {fmt_g(PAPER_KT)} k_n, γ = "
+                 f"{fmt_g(cc.get('gamma'))} / {fmt_g(PAPER_GAMMA)}, floor μ_W = {fmt_g(fl.get('mu'))} / {fmt_g(PAPER_MU_W)}, "
+                 f"floor c_n = {fmt_g(fl.get('cn'))} / {fmt_g(PAPER_FLOOR_C)}, floor c_t = {fmt_g(fl.get('ct'))} / "
+                 f"{fmt_g(PAPER_FLOOR_C)}" + (" — the same." if all(same(a, b) for a, b in (
+                     (cc.get('kt'), PAPER_KT), (cc.get('gamma'), PAPER_GAMMA), (fl.get('mu'), PAPER_MU_W),
+                     (fl.get('cn'), PAPER_FLOOR_C), (fl.get('ct'), PAPER_FLOOR_C))) else " — not all the same."))
         mus = sorted({r.mu for r in rs})
         seeds = sorted({r.seed for r in rs if r.seed is not None})
         L.append(f"* **μ grid and statistics**: μ = {', '.join(lstr(m) for m in mus)} with {len(seeds)} seed(s) at one φ0 per ℓ; "
