@@ -33,6 +33,21 @@ def read_csv(path):
     return cols
 
 
+def read_csv_rows(path):
+    """Rows of a CSV file as a list of dicts name -> text (for tables that mix numbers and flags,
+    such as the sweep aggregates f_vs_mu.csv and mu_c.csv); convert cells with num()."""
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def num(s):
+    """A CSV cell as a float; nan for an empty, missing (None) or non-numeric cell."""
+    try:
+        return float(s)
+    except (TypeError, ValueError):
+        return math.nan
+
+
 def read_json(path):
     with open(path) as f:
         return json.load(f)
@@ -113,6 +128,16 @@ def parser(description, default_out):
     ap.add_argument("--labels", nargs="*", help="legend labels, one per dir")
     ap.add_argument("--dpi", type=int, default=150)
     return ap
+
+
+def sweep_args(description, default_png):
+    """Command line of the sweep figures, AGG_DIR [--out PNG]: returns (agg_dir, out), out being
+    AGG_DIR/default_png unless --out names another file."""
+    ap = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("agg_dir")
+    ap.add_argument("--out", default=None)
+    a = ap.parse_args()
+    return a.agg_dir, a.out or os.path.join(a.agg_dir, default_png)
 
 
 def labels_for(args, keys=("l", "mu", "phi0")):

@@ -7,39 +7,19 @@ drawing happens here. Run with Debian's /usr/bin/python3 (it has matplotlib).
 
 usage: sweep_fig4.py AGG_DIR [--out fig4.png]
 """
-import argparse
-import csv
 import math
 import os
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-
-def rows(path):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
-
-
-def num(s):
-    try:
-        return float(s)
-    except (TypeError, ValueError):
-        return math.nan
+from plotlib import num, plt, read_csv_rows, save, sweep_args
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("agg_dir")
-    ap.add_argument("--out", default=None)
-    a = ap.parse_args()
-    data = rows(os.path.join(a.agg_dir, "f_vs_mu.csv"))
+    agg_dir, out = sweep_args(__doc__, "sweep_fig4.png")
+    data = read_csv_rows(os.path.join(agg_dir, "f_vs_mu.csv"))
     thr = 0.3
-    mp = os.path.join(a.agg_dir, "mu_c.csv")
+    mp = os.path.join(agg_dir, "mu_c.csv")
     if os.path.isfile(mp):
-        for r in rows(mp):
+        for r in read_csv_rows(mp):
             if not math.isnan(num(r.get("threshold"))):
                 thr = num(r["threshold"])
     by_l = {}
@@ -62,10 +42,7 @@ def main():
     ax.set_ylim(bottom=0)
     ax.set_title("Fraction of rods leaving the box (paper Fig. 4)")
     ax.legend(frameon=False)
-    fig.tight_layout()
-    out = a.out or os.path.join(a.agg_dir, "sweep_fig4.png")
-    fig.savefig(out, dpi=150)
-    print(out)
+    save(fig, out, 150)
 
 
 if __name__ == "__main__":

@@ -8,31 +8,15 @@ Only reading and drawing happens here. Run with Debian's /usr/bin/python3.
 
 usage: sweep_fig5.py AGG_DIR [--out fig5.png]
 """
-import argparse
-import csv
 import math
 import os
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-
-def num(s):
-    try:
-        return float(s)
-    except (TypeError, ValueError):
-        return math.nan
+from plotlib import num, plt, read_csv_rows, save, sweep_args
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("agg_dir")
-    ap.add_argument("--out", default=None)
-    a = ap.parse_args()
-    with open(os.path.join(a.agg_dir, "mu_c.csv"), newline="") as f:
-        data = sorted(csv.DictReader(f), key=lambda r: num(r["l"]))
+    agg_dir, out = sweep_args(__doc__, "sweep_fig5.png")
+    data = sorted(read_csv_rows(os.path.join(agg_dir, "mu_c.csv")), key=lambda r: num(r["l"]))
     fig, ax = plt.subplots(figsize=(5.5, 4))
     l_ok, mu_ok, lo, hi = [], [], [], []
     for r in data:
@@ -60,10 +44,7 @@ def main():
     ax.text(0.03, 0.05, "collapse", transform=ax.transAxes, ha="left", va="bottom")
     if l_ok:
         ax.legend(frameon=False, loc="center right")
-    fig.tight_layout()
-    out = a.out or os.path.join(a.agg_dir, "sweep_fig5.png")
-    fig.savefig(out, dpi=150)
-    print(out)
+    save(fig, out, 150)
 
 
 if __name__ == "__main__":
