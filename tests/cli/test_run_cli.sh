@@ -20,8 +20,8 @@ for sub in run check; do
 done
 check "unknown command exits 2" bash -c "'$rp' frobnicate 2>/dev/null; test \$? -eq 2"
 
-for f in "$src"/examples/*.toml "$src"/examples/reduced/*.toml "$src"/tests/data/tiny.toml; do
-  check "check $(basename "$f")" bash -c "'$rp' check '$f' >/dev/null 2>&1"
+for f in "$src"/examples/*.toml "$src"/examples/{reduced,central,paper_a1}/*.toml "$src"/tests/data/tiny.toml; do
+  check "check ${f#"$src"/}" bash -c "'$rp' check '$f' >/dev/null 2>&1"
 done
 
 cat >"$tmp/bad.toml" <<'TOML'
