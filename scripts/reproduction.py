@@ -97,6 +97,7 @@ BOTTOM_BAND = (0.1, 0.3)  # h/h_max band called "deep" (towards the floor, above
 FLOOR_BAND = (0.0, 0.1)   # the floor layer, where floor contacts take the place of side contacts
 FIT_BAND = (0.1, 0.9)     # h/h_max range of the force and pressure fits of Fig. 9
 SMALL_SLIDING = 0.2      # f_sl below this counts as the paper's "very small fraction" (Fig. 12)
+LATE_FRACTION = 0.2       # "late" part of a collapse, for the check that f has stopped rising
 DPI = 100
 
 # ------------------------------------------------------------------------------------------------
@@ -921,8 +922,25 @@ def section_fig4(ctx, sweep, agg):
     if missing:
         ml = sorted({r.l for r in missing})
         L.append(f"* Not available yet: {len(missing)} run(s) unfinished (ℓ = {', '.join(lstr(x) for x in ml)}).")
-    L.append(f"* The right panel shows whether f had stopped changing when the collapse ended (t_max or rest): "
-             f"our collapse runs last at most {fmt_g(max((r.t_collapse for r in sweep['runs'] if isnum(r.t_collapse)), default=math.nan), 5)} τ.")
+    late = []
+    for l in ls:
+        d = []
+        for r in sweep["runs"]:
+            p = os.path.join(r.dir, "collapse_nout.csv")
+            if r.done and same(r.l, l) and os.path.isfile(p):
+                c = read_csv(p)
+                t, f = c["stage_time"], c["f"]
+                if len(t) >= 2:
+                    t0 = t[-1] - LATE_FRACTION * t[-1]
+                    d.append((f[-1] - float(np.interp(t0, t, f)), t[-1]))
+        if d:
+            late.append((l, max(x for x, _ in d), float(np.mean([x for x, _ in d])), min(tt for _, tt in d),
+                         max(tt for _, tt in d)))
+    if late:
+        L.append(f"* Had f stopped changing when the collapse ended (t_max, or at rest)? Rise of f over the last "
+                 f"{LATE_FRACTION * 100:.0f}% of each collapse: " + ", ".join(
+                     f"mean {fmt(m, 3)}, largest {fmt(x, 3)} (ℓ = {lstr(l)}, collapses of {fmt_g(t0, 4)}–{fmt_g(t1, 4)} τ)"
+                     for l, x, m, t0, t1 in late) + ". The right panel shows f(t) of the longest rods.")
     L.append("")
     return L
 
