@@ -1390,6 +1390,11 @@ def section_fig11(ctx, central, cen_an):
                 med.append(float(np.median(sh[m])))
         ax.plot(med, mids, "o-", ms=3, color=cm[P["r"].mu], label=f"μ = {lstr(P['r'].mu)}")
     ax.set_xscale("log")
+    ticks = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 20]
+    lo, hi = ax.get_xlim()
+    ax.set_xticks([t for t in ticks if lo <= t <= hi])
+    ax.set_xticklabels([f"{t:g}" for t in ticks if lo <= t <= hi])
+    ax.minorticks_off()
     ax.set_xlabel(f"median shear strain at t ≈ {PAPER_T_INTERMEDIATE:g}")
     ax.set_ylabel("h of the rod in the settled column [d]")
     legend(ax, fontsize=8)
