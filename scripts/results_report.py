@@ -7,6 +7,7 @@ Usage: results_report.py OUT.md REDUCED_RUNS [PAPER_RUNS]
   PAPER_RUNS    runs of examples/paper_a1/  (N = 6144, a = 1: the paper's size for Fig. 4)
 The hand-written reading below the marker "## Reading" of an existing OUT.md is kept."""
 import csv
+import glob
 import json
 import os
 import sys
@@ -34,13 +35,16 @@ def load(runs, name):
     with open(p) as fh:
         s = json.load(fh)
     st = {x["name"]: x for x in s.get("stages", [])}
-    wall = None
-    tf = os.path.join(runs, name + ".time")  # /usr/bin/time -f %e of the whole run
-    if os.path.exists(tf):
+    # /usr/bin/time -f %e of the whole run, or of its parts when it was stopped and resumed
+    # (NAME.time.part1, NAME.time.part2, ...).
+    parts = sorted(glob.glob(os.path.join(runs, name + ".time.part*"))) or [os.path.join(runs, name + ".time")]
+    wall = 0.0
+    for tf in parts:
         try:
-            wall = float(open(tf).read().split()[-1])
-        except (ValueError, IndexError):
+            wall += float(open(tf).read().split()[-1])
+        except (OSError, ValueError, IndexError):
             wall = None
+            break
     if wall is None:
         wall = sum(x.get("wall_s", 0) for x in s.get("stages", []))
     return dict(cfg=s["config"], st=st, wall=wall, status=s.get("status"))
