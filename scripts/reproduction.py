@@ -996,29 +996,55 @@ def section_fig5(ctx, sweep, agg):
         elif r["flag"] == "always_stands":
             est.append((l, num(r["mu_min"]), "<"))
     if len(est) >= 2:
-        desc = []
-        ok = True
+        # each mu_c as an interval: '=' a value, '>' above the grid (always collapses), '<' below it
+        def iv(m, sgn):
+            return (m, m) if sgn == "=" else ((m, math.inf) if sgn == ">" else (0.0, m))
+
+        def txt(l, m, sgn):
+            return f"μ_c({lstr(l)}) {sgn} {fmt_g(m)}"
+
+        desc, flags = [], []
         for (l1, m1, s1), (l2, m2, s2) in zip(est, est[1:]):
-            # mu_c(l1) > mu_c(l2)?
-            if s1 in "=>" and s2 in "=<" and m1 > m2:
-                desc.append(f"μ_c({lstr(l1)}) {'>' if s1 == '>' else '='} {fmt_g(m1)} > μ_c({lstr(l2)}) "
-                            f"{'<' if s2 == '<' else '='} {fmt_g(m2)}" if s1 == ">" or s2 == "<" else
-                            f"μ_c({lstr(l1)}) = {fmt_g(m1)} > μ_c({lstr(l2)}) = {fmt_g(m2)}")
-            elif s1 == ">" and s2 == ">":
-                desc.append(f"ℓ = {lstr(l1)} and ℓ = {lstr(l2)} both collapse at every μ of the grid")
-                ok = None if ok else ok
+            (lo1, hi1), (lo2, hi2) = iv(m1, s1), iv(m2, s2)
+            if lo1 > hi2:
+                desc.append(f"{txt(l1, m1, s1)} above {txt(l2, m2, s2)}")
+                flags.append(True)
+            elif hi1 < lo2:
+                desc.append(f"{txt(l1, m1, s1)} below {txt(l2, m2, s2)}")
+                flags.append(False)
             else:
-                desc.append(f"μ_c({lstr(l1)}) vs μ_c({lstr(l2)}): not decreasing")
-                ok = False
-        verdict = "agrees" if ok else ("cannot be decided on this grid" if ok is None else "does not agree")
-        L.append(f"* μ_c decreases with ℓ: {'; '.join(desc)} — {verdict}.")
+                desc.append(f"{txt(l1, m1, s1)} and {txt(l2, m2, s2)} cannot be ordered on this grid")
+                flags.append(None)
+        if False in flags:
+            v = "does not agree"
+        elif None in flags:
+            v = "agrees where the grid decides, undecided elsewhere" if True in flags else "cannot be decided on this grid"
+        else:
+            v = "agrees"
+        L.append(f"* μ_c decreases with ℓ: {'; '.join(desc)} — {v}.")
     l40 = [r for r in rows if same(num(r["l"]), 40)]
-    if l40 and isnum(num(l40[0]["mu_c"])):
-        m = num(l40[0]["mu_c"])
-        inside = PAPER_L40_COLLAPSES_MU < m < PAPER_L40_STANDS_MU
-        L.append(f"* ℓ = 40: the paper's μ_c lies between {PAPER_L40_COLLAPSES_MU:g} (collapses) and "
-                 f"{PAPER_L40_STANDS_MU:g} (stands), and Fig. 11 shows μ = {', '.join(f'{x:g}' for x in PAPER_FIG11_MU)} "
-                 f"as close to it. Here μ_c = {fmt(m, 3)} — " + ("inside that bracket." if inside else "outside that bracket."))
+    if l40:
+        r = l40[0]
+        m = num(r["mu_c"])
+        head = (f"* ℓ = 40: the paper's μ_c lies between {PAPER_L40_COLLAPSES_MU:g} (collapses) and "
+                f"{PAPER_L40_STANDS_MU:g} (stands), and Fig. 11 shows μ = {', '.join(f'{x:g}' for x in PAPER_FIG11_MU)} "
+                "as close to it. Here ")
+        if isnum(m):
+            inside = PAPER_L40_COLLAPSES_MU < m < PAPER_L40_STANDS_MU
+            L.append(head + f"μ_c = {fmt(m, 3)} (interval {fmt(num(r['mu_c_lo']), 3)}–{fmt(num(r['mu_c_hi']), 3)}) — "
+                     + ("inside that bracket." if inside else "outside that bracket."))
+        elif r["flag"] == "always_collapses":
+            mx = num(r["mu_max"])
+            L.append(head + f"it collapses at every μ up to {fmt_g(mx)} — " +
+                     ("does not agree (the paper's column stands at 0.1)." if mx >= PAPER_L40_STANDS_MU - 1e-12 else
+                      "no contradiction yet: the grid so far ends below the paper's bracket."))
+        elif r["flag"] == "always_stands":
+            mn = num(r["mu_min"])
+            L.append(head + f"it stands at every μ down to {fmt_g(mn)} — " +
+                     ("does not agree (the paper's column collapses at 0.04)." if mn <= PAPER_L40_COLLAPSES_MU + 1e-12 else
+                      "no contradiction: μ_c < " + fmt_g(mn) + "."))
+        else:
+            L.append(head + f"the crossing is flagged `{r['flag']}`.")
     if not any(same(num(r["l"]), 20) for r in rows):
         L.append(f"* ℓ = 20 (paper: {PAPER_L20_COLLAPSES_MU:g} < μ_c ≤ {PAPER_L20_STANDS_MU:g}) was not run.")
     L.append("")
