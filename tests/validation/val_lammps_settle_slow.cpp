@@ -13,12 +13,12 @@
 #include <chrono>
 #include <cmath>
 #include <iostream>
-#include <numeric>
 
 #include "analysis/packing.hpp"
 #include "engine/simulation.hpp"
 #include "lammps_driver.hpp"
 #include "protocol/generate.hpp"
+#include "settle_stats.hpp"
 
 using namespace rodpile;
 using namespace rodpile::validation;
@@ -125,19 +125,6 @@ bool settle_lammps(const std::string& exe, const Start& s0, std::uint64_t seed,
   return true;
 }
 
-struct Stats {
-  double mean = 0, sem = 0;
-};
-Stats stats(const std::vector<double>& x) {
-  Stats s;
-  const double n = static_cast<double>(x.size());
-  s.mean = std::accumulate(x.begin(), x.end(), 0.0) / n;
-  double v = 0;
-  for (double a : x) v += (a - s.mean) * (a - s.mean);
-  s.sem = std::sqrt(v / (n - 1) / n);
-  return s;
-}
-
 }  // namespace
 
 // Four seeds per code. The settled phi (paper convention, topmost centre) and the bulk phi
@@ -171,7 +158,7 @@ TEST(LammpsSettle, SpherePackingFractionMatches) {
   }
   for (const auto& [name, a, b] : {std::tuple{"phi", stats(ours_phi), stats(lmp_phi)},
                                    std::tuple{"phi_bulk", stats(ours_bulk), stats(lmp_bulk)}}) {
-    const double err = std::sqrt(a.sem * a.sem + b.sem * b.sem);
+    const double err = combined_sem(a, b);
     std::cout << "[settle] " << name << ": rodpile " << a.mean << " +- " << a.sem << ", lammps " << b.mean
               << " +- " << b.sem << ", difference " << a.mean - b.mean << " (combined sem " << err << ")\n";
     EXPECT_LT(std::fabs(a.mean - b.mean), 3.0 * err + 2e-3) << name;

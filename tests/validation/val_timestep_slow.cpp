@@ -7,13 +7,14 @@
 #include <chrono>
 #include <cmath>
 #include <iostream>
-#include <numeric>
 
 #include "analysis/packing.hpp"
 #include "engine/simulation.hpp"
 #include "protocol/generate.hpp"
+#include "settle_stats.hpp"
 
 using namespace rodpile;
+using namespace rodpile::validation;
 
 namespace {
 
@@ -56,19 +57,6 @@ Settled settle(const State& st, double floor_z, double dt) {
   return Settled{analysis::packing_fraction(sim.state(), floor_z), sim.thermo().max_speed};
 }
 
-struct Stats {
-  double mean = 0, sem = 0;
-};
-Stats stats(const std::vector<double>& x) {
-  Stats s;
-  const double n = static_cast<double>(x.size());
-  s.mean = std::accumulate(x.begin(), x.end(), 0.0) / n;
-  double v = 0;
-  for (double a : x) v += (a - s.mean) * (a - s.mean);
-  s.sem = std::sqrt(v / (n - 1) / n);
-  return s;
-}
-
 }  // namespace
 
 TEST(TimeStep, SettledPackingFractionConvergedAtDefaultDt) {
@@ -93,7 +81,7 @@ TEST(TimeStep, SettledPackingFractionConvergedAtDefaultDt) {
   }
   for (const auto& [name, a, b] :
        {std::tuple{"phi", stats(phi1), stats(phi2)}, std::tuple{"phi_bulk", stats(bulk1), stats(bulk2)}}) {
-    const double err = std::sqrt(a.sem * a.sem + b.sem * b.sem);
+    const double err = combined_sem(a, b);
     std::cout << "[dt] " << name << ": dt " << a.mean << " +- " << a.sem << ", dt/2 " << b.mean << " +- "
               << b.sem << ", change " << b.mean - a.mean << " (combined sem " << err << ")\n";
     EXPECT_LT(std::fabs(a.mean - b.mean), 2.0 * err + 1e-3) << name;
