@@ -1,7 +1,6 @@
 #include "io/contacts_dump.hpp"
 
 #include <array>
-#include <optional>
 #include <stdexcept>
 
 #include "io/text_io.hpp"
@@ -14,8 +13,6 @@ using detail::LineReader;
 using detail::parse_double;
 using detail::parse_int64;
 using detail::split_ws;
-using detail::starts_with;
-using detail::trim;
 
 const std::vector<std::string>& contact_dump_columns() {
   static const std::vector<std::string> cols = {
@@ -28,21 +25,7 @@ const std::vector<std::string>& contact_dump_columns() {
 std::string format_contacts_frame(const ContactFrame& f) {
   std::string o;
   o.reserve(512 + f.contacts.size() * 460);
-  o += "ITEM: TIME\n";
-  append_double(o, f.time);
-  o += "\nITEM: TIMESTEP\n";
-  append_int(o, f.step);
-  o += "\nITEM: NUMBER OF ENTRIES\n";
-  append_int(o, static_cast<std::int64_t>(f.contacts.size()));
-  o += "\nITEM: BOX BOUNDS";
-  for (int k = 0; k < 3; ++k) o += f.box.periodic[k] ? " pp" : " ff";
-  o += '\n';
-  for (int k = 0; k < 3; ++k) {
-    append_double(o, f.box.lo[k]);
-    o += ' ';
-    append_double(o, f.box.hi[k]);
-    o += '\n';
-  }
+  detail::append_frame_header(o, f.time, f.step, "ITEM: NUMBER OF ENTRIES", f.contacts.size(), f.box);
   o += "ITEM: ENTRIES";
   for (const auto& c : contact_dump_columns()) (o += ' ') += c;
   o += '\n';
@@ -77,102 +60,51 @@ std::string format_contacts_frame(const ContactFrame& f) {
 }
 
 void write_contacts_dump(const std::string& path, const ContactFrame& frame) {
-  detail::TextWriter w(path, detail::TextWriter::Mode::Truncate);
-  w.write(format_contacts_frame(frame));
-  w.close();
+  detail::write_text_file(path, format_contacts_frame(frame));
 }
 
-struct ContactDumpWriter::Impl {
-  detail::TextWriter out;
-  Impl(const std::string& path, Mode mode)
-      : out(path,
-            mode == Mode::Append ? detail::TextWriter::Mode::Append : detail::TextWriter::Mode::Truncate) {}
+struct ContactDumpWriter::Impl : detail::FrameFile {
+  using FrameFile::FrameFile;
 };
 
 ContactDumpWriter::ContactDumpWriter(const std::string& path, Mode mode)
-    : impl_(std::make_unique<Impl>(path, mode)) {}
+    : impl_(std::make_unique<Impl>(path, mode == Mode::Append)) {}
 ContactDumpWriter::~ContactDumpWriter() = default;
 
 void ContactDumpWriter::write(const ContactFrame& frame) {
   if (!impl_) throw std::runtime_error("ContactDumpWriter: write after close");
-  impl_->out.write(format_contacts_frame(frame));
-  impl_->out.flush();
+  impl_->write_frame(format_contacts_frame(frame));
   ++frames_;
 }
 
 void ContactDumpWriter::close() {
-  if (impl_) impl_->out.close();
+  if (impl_) impl_->close();
   impl_.reset();
 }
 
 struct ContactDumpReader::Impl {
   LineReader in;
   std::string line;
+  detail::FrameHeader head;
   explicit Impl(const std::string& path) : in(path) {}
 
-  std::string_view value_line(std::string_view item) {
-    if (!in.next(line))
-      in.fail("unexpected end of file: expected the value line after '" + std::string(item) + "'");
-    return trim(line);
-  }
-
   bool read(ContactFrame& out) {
+    // LAMMPS local dumps may lack the box (then the default Box) and name the count item after
+    // what they hold; a second ITEM: TIMESTEP before the section replaces the first.
+    static constexpr detail::FrameHeaderFormat kFormat{.section = "ITEM: ENTRIES",
+                                                       .count_item = "ITEM: NUMBER OF ENTRIES",
+                                                       .any_count_item = true,
+                                                       .count_noun = "entry",
+                                                       .require_box = false,
+                                                       .repeated_timestep_ok = true};
+    if (!detail::read_frame_header(in, kFormat, head)) return false;
     ContactFrame f;
-    std::optional<std::int64_t> step, count;
-    bool have_box = false, seen_any = false;
-    for (;;) {
-      if (!in.next(line)) {
-        if (!seen_any) return false;
-        in.fail("unexpected end of file: frame header without an 'ITEM: ENTRIES' section");
-      }
-      const std::string_view l = trim(line);
-      if (l.empty()) continue;
-      if (!starts_with(l, "ITEM:")) in.fail("expected an 'ITEM:' line, found '" + std::string(l) + "'");
-      seen_any = true;
-      if (l == "ITEM: TIMESTEP") {
-        std::int64_t v = 0;
-        const auto t = split_ws(value_line("ITEM: TIMESTEP"));
-        if (t.size() != 1 || !parse_int64(t[0], v)) in.fail("expected an integer timestep");
-        step = v;
-      } else if (l == "ITEM: TIME") {
-        const auto t = split_ws(value_line("ITEM: TIME"));
-        if (t.size() != 1 || !parse_double(t[0], f.time)) in.fail("expected a real simulation time");
-      } else if (starts_with(l, "ITEM: NUMBER OF")) {
-        std::int64_t v = 0;
-        const auto t = split_ws(value_line("ITEM: NUMBER OF ENTRIES"));
-        if (t.size() != 1 || !parse_int64(t[0], v) || v < 0) in.fail("expected a non-negative entry count");
-        count = v;
-      } else if (starts_with(l, "ITEM: BOX BOUNDS")) {
-        const auto flags = split_ws(l.substr(std::string_view("ITEM: BOX BOUNDS").size()));
-        if (!flags.empty() && flags.size() != 3)
-          in.fail("expected three boundary flags (e.g. 'pp pp ff') after 'ITEM: BOX BOUNDS'");
-        for (int k = 0; k < 3; ++k) f.box.periodic[k] = flags.empty() ? true : flags[k] == "pp";
-        for (int k = 0; k < 3; ++k) {
-          const auto t = split_ws(value_line("ITEM: BOX BOUNDS"));
-          if (t.size() != 2 || !parse_double(t[0], f.box.lo[k]) || !parse_double(t[1], f.box.hi[k]))
-            in.fail("expected 'lo hi' box bounds for axis " + std::string(1, "xyz"[k]));
-        }
-        have_box = true;
-      } else if (starts_with(l, "ITEM: ENTRIES")) {
-        if (!count) in.fail("'ITEM: ENTRIES' before 'ITEM: NUMBER OF ENTRIES'");
-        if (!step) in.fail("'ITEM: ENTRIES' before 'ITEM: TIMESTEP'");
-        (void)have_box;  // optional in LAMMPS local dumps; default Box when absent
-        const auto ct = split_ws(l.substr(std::string_view("ITEM: ENTRIES").size()));
-        const std::vector<std::string> cols(ct.begin(), ct.end());
-        read_rows(cols, static_cast<std::size_t>(*count), f);
-        f.step = *step;
-        out = std::move(f);
-        return true;
-      } else {
-        for (;;) {
-          if (!in.next(line)) break;
-          if (starts_with(trim(line), "ITEM:")) {
-            in.push_back(std::move(line));
-            break;
-          }
-        }
-      }
-    }
+    f.time = head.time;
+    if (head.box) f.box = *head.box;
+    read_rows(head.columns, static_cast<std::size_t>(head.count), f);
+    f.step = head.step;
+    out = std::move(f);
+    return true;
   }
 
   void read_rows(const std::vector<std::string>& cols, std::size_t n, ContactFrame& f) {

@@ -16,7 +16,6 @@ using detail::parse_double;
 using detail::parse_int64;
 using detail::split_ws;
 using detail::starts_with;
-using detail::trim;
 
 namespace {
 
@@ -38,21 +37,7 @@ std::string format_dump_frame(const State& s) {
   const std::size_t n = s.size();
   std::string o;
   o.reserve(1024 + n * 480);
-  o += "ITEM: TIME\n";
-  append_double(o, s.time);
-  o += "\nITEM: TIMESTEP\n";
-  append_int(o, s.step);
-  o += "\nITEM: NUMBER OF ATOMS\n";
-  append_int(o, static_cast<std::int64_t>(n));
-  o += "\nITEM: BOX BOUNDS";
-  for (int k = 0; k < 3; ++k) o += s.box.periodic[k] ? " pp" : " ff";
-  o += '\n';
-  for (int k = 0; k < 3; ++k) {
-    append_double(o, s.box.lo[k]);
-    o += ' ';
-    append_double(o, s.box.hi[k]);
-    o += '\n';
-  }
+  detail::append_frame_header(o, s.time, s.step, "ITEM: NUMBER OF ATOMS", n, s.box);
   o += kShapeItem;
   for (const auto& name : kShapeNames) (o += ' ') += name;
   o += '\n';
@@ -109,41 +94,36 @@ std::string format_dump_frame(const State& s) {
 }
 
 void write_dump(const std::string& path, const State& s) {
-  detail::TextWriter w(path, detail::TextWriter::Mode::Truncate);
-  w.write(format_dump_frame(s));
-  w.close();
+  detail::write_text_file(path, format_dump_frame(s));
 }
 
 // ---------------------------------------------------------------------------------------------
 // Writer
 
-struct DumpWriter::Impl {
-  detail::TextWriter out;
-  Impl(const std::string& path, Mode mode)
-      : out(path,
-            mode == Mode::Append ? detail::TextWriter::Mode::Append : detail::TextWriter::Mode::Truncate) {}
+struct DumpWriter::Impl : detail::FrameFile {
+  using FrameFile::FrameFile;
 };
 
-DumpWriter::DumpWriter(const std::string& path, Mode mode) : impl_(std::make_unique<Impl>(path, mode)) {}
+DumpWriter::DumpWriter(const std::string& path, Mode mode)
+    : impl_(std::make_unique<Impl>(path, mode == Mode::Append)) {}
 DumpWriter::~DumpWriter() = default;
 DumpWriter::DumpWriter(DumpWriter&&) noexcept = default;
 DumpWriter& DumpWriter::operator=(DumpWriter&&) noexcept = default;
 
 void DumpWriter::write(const State& s) {
   if (!impl_) throw std::runtime_error("DumpWriter: write after close");
-  impl_->out.write(format_dump_frame(s));
-  impl_->out.flush();
+  impl_->write_frame(format_dump_frame(s));
   ++frames_;
 }
 
 void DumpWriter::close() {
-  if (impl_) impl_->out.close();
+  if (impl_) impl_->close();
   impl_.reset();
 }
 
 const std::string& DumpWriter::path() const {
   static const std::string closed;
-  return impl_ ? impl_->out.path() : closed;
+  return impl_ ? impl_->path() : closed;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -156,106 +136,38 @@ struct DumpReader::Impl {
   std::string line;
 
   // Header of the frame being read.
-  std::optional<std::int64_t> step;
-  double time = 0.0;
-  std::optional<std::int64_t> natoms;
-  std::optional<Box> box;
+  detail::FrameHeader head;
   std::map<std::string, double> shape_item;
-
-  void reset_header() {
-    step.reset();
-    time = 0.0;
-    natoms.reset();
-    box.reset();
-    shape_item.clear();
-  }
-
-  // Reads the value line of a one-line ITEM.
-  std::string_view value_line(std::string_view item) {
-    if (!in.next(line))
-      in.fail("unexpected end of file: expected the value line after '" + std::string(item) + "'");
-    return trim(line);
-  }
 
   // Reads header items up to and including "ITEM: ATOMS". Returns the ATOMS column names, or
   // nullopt when the file ends before any item of a new frame.
   std::optional<std::vector<std::string>> read_header() {
-    reset_header();
-    bool seen_any = false;
-    for (;;) {
-      if (!in.next(line)) {
-        if (!seen_any) return std::nullopt;
-        in.fail("unexpected end of file: frame header without an 'ITEM: ATOMS' section");
-      }
-      const std::string_view l = trim(line);
-      if (l.empty()) continue;
-      if (!starts_with(l, "ITEM:")) in.fail("expected an 'ITEM:' line, found '" + std::string(l) + "'");
-      seen_any = true;
-      if (l == "ITEM: TIMESTEP") {
-        if (step)
-          in.fail("second 'ITEM: TIMESTEP' before 'ITEM: ATOMS' (previous frame has no atoms section)");
-        std::int64_t v = 0;
-        const auto t = split_ws(value_line("ITEM: TIMESTEP"));
-        if (t.size() != 1 || !parse_int64(t[0], v))
-          in.fail("expected an integer timestep, found '" + std::string(trim(line)) + "'");
-        step = v;
-      } else if (l == "ITEM: TIME") {
-        const auto t = split_ws(value_line("ITEM: TIME"));
-        if (t.size() != 1 || !parse_double(t[0], time))
-          in.fail("expected a real simulation time, found '" + std::string(trim(line)) + "'");
-      } else if (l == "ITEM: NUMBER OF ATOMS") {
-        std::int64_t v = 0;
-        const auto t = split_ws(value_line("ITEM: NUMBER OF ATOMS"));
-        if (t.size() != 1 || !parse_int64(t[0], v) || v < 0)
-          in.fail("expected a non-negative atom count, found '" + std::string(trim(line)) + "'");
-        natoms = v;
-      } else if (starts_with(l, "ITEM: BOX BOUNDS")) {
-        const auto flags = split_ws(l.substr(std::string_view("ITEM: BOX BOUNDS").size()));
-        for (auto f : flags)
-          if (f == "xy" || f == "xz" || f == "yz" || f == "abc")
-            in.fail("triclinic box bounds are not supported (rodpile boxes are orthorhombic)");
-        if (!flags.empty() && flags.size() != 3)
-          in.fail("expected three boundary flags (e.g. 'pp pp ff') after 'ITEM: BOX BOUNDS'");
-        Box b;
-        for (int k = 0; k < 3; ++k) b.periodic[k] = flags.empty() ? true : flags[k] == "pp";
-        for (int k = 0; k < 3; ++k) {
-          const auto t = split_ws(value_line("ITEM: BOX BOUNDS"));
-          if (t.size() != 2 || !parse_double(t[0], b.lo[k]) || !parse_double(t[1], b.hi[k]))
-            in.fail("expected 'lo hi' box bounds for axis " + std::string(1, "xyz"[k]) + ", found '" +
-                    std::string(trim(line)) + "'");
-        }
-        box = b;
-      } else if (starts_with(l, kShapeItem)) {
-        const auto names = split_ws(l.substr(kShapeItem.size()));
-        std::vector<std::string> keys(names.begin(), names.end());
-        const auto vals = split_ws(value_line(kShapeItem));
-        if (vals.size() != keys.size())
-          in.fail("expected " + std::to_string(keys.size()) + " shape values, found " +
-                  std::to_string(vals.size()));
-        for (std::size_t k = 0; k < keys.size(); ++k) {
-          double v = 0;
-          if (!parse_double(vals[k], v))
-            in.fail("shape value '" + keys[k] + "': expected a number, found '" + std::string(vals[k]) + "'");
-          shape_item[keys[k]] = v;
-        }
-      } else if (starts_with(l, "ITEM: ATOMS")) {
-        if (!natoms) in.fail("'ITEM: ATOMS' before 'ITEM: NUMBER OF ATOMS'");
-        if (!box) in.fail("'ITEM: ATOMS' before 'ITEM: BOX BOUNDS'");
-        if (!step) in.fail("'ITEM: ATOMS' before 'ITEM: TIMESTEP'");
-        const auto cols = split_ws(l.substr(std::string_view("ITEM: ATOMS").size()));
-        if (cols.empty()) in.fail("'ITEM: ATOMS' without column names (old-style dumps are not supported)");
-        return std::vector<std::string>(cols.begin(), cols.end());
-      } else {
-        // Unknown section (e.g. ITEM: UNITS): skip its lines up to the next ITEM.
-        for (;;) {
-          if (!in.next(line)) break;
-          if (starts_with(trim(line), "ITEM:")) {
-            in.push_back(std::move(line));
-            break;
-          }
-        }
-      }
+    static constexpr detail::FrameHeaderFormat kFormat{
+        .section = "ITEM: ATOMS", .count_item = "ITEM: NUMBER OF ATOMS", .count_noun = "atom"};
+    shape_item.clear();
+    if (!detail::read_frame_header(in, kFormat, head, [this](std::string_view l) { return read_shape(l); }))
+      return std::nullopt;
+    if (head.columns.empty())
+      in.fail("'ITEM: ATOMS' without column names (old-style dumps are not supported)");
+    return std::move(head.columns);
+  }
+
+  // ITEM: RODPILE SHAPE name... and one line of values.
+  bool read_shape(std::string_view l) {
+    if (!starts_with(l, kShapeItem)) return false;
+    const auto names = split_ws(l.substr(kShapeItem.size()));
+    std::vector<std::string> keys(names.begin(), names.end());
+    const auto vals = split_ws(detail::read_value_line(in, line, kShapeItem));
+    if (vals.size() != keys.size())
+      in.fail("expected " + std::to_string(keys.size()) + " shape values, found " +
+              std::to_string(vals.size()));
+    for (std::size_t k = 0; k < keys.size(); ++k) {
+      double v = 0;
+      if (!parse_double(vals[k], v))
+        in.fail("shape value '" + keys[k] + "': expected a number, found '" + std::string(vals[k]) + "'");
+      shape_item[keys[k]] = v;
     }
+    return true;
   }
 
   void skip_rows(std::int64_t n) {
@@ -310,11 +222,11 @@ void DumpReader::Impl::read_rows(const std::vector<std::string>& cols, State& s)
   const auto c_w = find3("omegax", "omegay", "omegaz");
   const auto c_img = find3("ix", "iy", "iz");
 
-  const std::size_t n = static_cast<std::size_t>(*natoms);
+  const std::size_t n = static_cast<std::size_t>(head.count);
   s = State{};
-  s.box = *box;
-  s.step = *step;
-  s.time = time;
+  s.box = *head.box;
+  s.step = head.step;
+  s.time = head.time;
   s.resize(n);
   std::vector<Vec3> omega;
   if (c_L[0] < 0 && c_w[0] >= 0) omega.resize(n);
@@ -408,7 +320,7 @@ bool DumpReader::next(State& out) {
 bool DumpReader::skip() {
   auto cols = impl_->read_header();
   if (!cols) return false;
-  impl_->skip_rows(*impl_->natoms);
+  impl_->skip_rows(impl_->head.count);
   columns_ = std::move(*cols);
   ++frame_;
   return true;

@@ -2,10 +2,12 @@
 
 #include <zlib.h>
 
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cstring>
 #include <stdexcept>
+#include <utility>
 
 namespace rodpile::io::detail {
 
@@ -119,6 +121,139 @@ void LineReader::push_back(std::string line) {
 
 void LineReader::fail(const std::string& message) const {
   throw std::runtime_error(path_ + ":" + std::to_string(line_no_) + ": " + message);
+}
+
+void write_text_file(const std::string& path, std::string_view text) {
+  TextWriter w(path, TextWriter::Mode::Truncate);
+  w.write(text);
+  w.close();
+}
+
+FrameFile::FrameFile(const std::string& path, bool append)
+    : out_(path, append ? TextWriter::Mode::Append : TextWriter::Mode::Truncate) {}
+
+void FrameFile::write_frame(std::string_view frame) {
+  out_.write(frame);
+  out_.flush();
+}
+
+void append_frame_header(std::string& out, double time, std::int64_t step, std::string_view count_item,
+                         std::size_t count, const Box& box) {
+  out += "ITEM: TIME\n";
+  append_double(out, time);
+  out += "\nITEM: TIMESTEP\n";
+  append_int(out, step);
+  out += '\n';
+  out += count_item;
+  out += '\n';
+  append_int(out, static_cast<std::int64_t>(count));
+  out += "\nITEM: BOX BOUNDS";
+  for (int k = 0; k < 3; ++k) out += box.periodic[k] ? " pp" : " ff";
+  out += '\n';
+  for (int k = 0; k < 3; ++k) {
+    append_double(out, box.lo[k]);
+    out += ' ';
+    append_double(out, box.hi[k]);
+    out += '\n';
+  }
+}
+
+std::string_view read_value_line(LineReader& in, std::string& line, std::string_view item) {
+  if (!in.next(line))
+    in.fail("unexpected end of file: expected the value line after '" + std::string(item) + "'");
+  return trim(line);
+}
+
+namespace {
+
+// The value of a one-line ITEM: one token that `parse` accepts, else "expected <what>, found '<line>'".
+template <class T, class Parse>
+T one_value(LineReader& in, std::string& line, std::string_view item, const std::string& what, Parse parse) {
+  T v{};
+  const std::string_view text = read_value_line(in, line, item);
+  const auto t = split_ws(text);
+  if (t.size() != 1 || !parse(t[0], v)) in.fail("expected " + what + ", found '" + std::string(text) + "'");
+  return v;
+}
+
+Box read_box_bounds(LineReader& in, std::string& line, std::string_view item_line) {
+  constexpr std::string_view kItem = "ITEM: BOX BOUNDS";
+  const auto flags = split_ws(item_line.substr(kItem.size()));
+  for (auto f : flags)
+    if (f == "xy" || f == "xz" || f == "yz" || f == "abc")
+      in.fail("triclinic box bounds are not supported (rodpile boxes are orthorhombic)");
+  if (!flags.empty() && flags.size() != 3)
+    in.fail("expected three boundary flags (e.g. 'pp pp ff') after 'ITEM: BOX BOUNDS'");
+  Box b;
+  // The flags are views into `line`: use them before the value lines overwrite it.
+  for (int k = 0; k < 3; ++k) b.periodic[k] = flags.empty() ? true : flags[k] == "pp";
+  for (int k = 0; k < 3; ++k) {
+    const std::string_view text = read_value_line(in, line, kItem);
+    const auto t = split_ws(text);
+    if (t.size() != 2 || !parse_double(t[0], b.lo[k]) || !parse_double(t[1], b.hi[k]))
+      in.fail("expected 'lo hi' box bounds for axis " + std::string(1, "xyz"[k]) + ", found '" +
+              std::string(text) + "'");
+  }
+  return b;
+}
+
+// Skips the value lines of an unknown item up to the next ITEM line (which is read again next).
+void skip_item(LineReader& in, std::string& line) {
+  while (in.next(line)) {
+    if (starts_with(trim(line), "ITEM:")) {
+      in.push_back(std::move(line));
+      return;
+    }
+  }
+}
+
+}  // namespace
+
+bool read_frame_header(LineReader& in, const FrameHeaderFormat& fmt, FrameHeader& out,
+                       const ExtraItem& extra) {
+  out = FrameHeader{};
+  std::optional<std::int64_t> step, count;
+  std::string line;
+  bool seen_any = false;
+  for (;;) {
+    if (!in.next(line)) {
+      if (!seen_any) return false;
+      in.fail("unexpected end of file: frame header without an '" + std::string(fmt.section) + "' section");
+    }
+    const std::string_view l = trim(line);
+    if (l.empty()) continue;
+    if (!starts_with(l, "ITEM:")) in.fail("expected an 'ITEM:' line, found '" + std::string(l) + "'");
+    seen_any = true;
+    if (l == "ITEM: TIMESTEP") {
+      if (step && !fmt.repeated_timestep_ok) {
+        std::string noun(fmt.section.substr(std::string_view("ITEM: ").size()));  // "ATOMS" -> "atoms"
+        for (char& c : noun) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+        in.fail("second 'ITEM: TIMESTEP' before '" + std::string(fmt.section) + "' (previous frame has no " +
+                noun + " section)");
+      }
+      step = one_value<std::int64_t>(in, line, "ITEM: TIMESTEP", "an integer timestep", parse_int64);
+    } else if (l == "ITEM: TIME") {
+      out.time = one_value<double>(in, line, "ITEM: TIME", "a real simulation time", parse_double);
+    } else if (l == fmt.count_item || (fmt.any_count_item && starts_with(l, "ITEM: NUMBER OF"))) {
+      count = one_value<std::int64_t>(
+          in, line, fmt.count_item, "a non-negative " + std::string(fmt.count_noun) + " count",
+          [](std::string_view t, std::int64_t& v) { return parse_int64(t, v) && v >= 0; });
+    } else if (starts_with(l, "ITEM: BOX BOUNDS")) {
+      out.box = read_box_bounds(in, line, l);
+    } else if (starts_with(l, fmt.section)) {
+      const std::string section(fmt.section);
+      if (!count) in.fail("'" + section + "' before '" + std::string(fmt.count_item) + "'");
+      if (fmt.require_box && !out.box) in.fail("'" + section + "' before 'ITEM: BOX BOUNDS'");
+      if (!step) in.fail("'" + section + "' before 'ITEM: TIMESTEP'");
+      const auto cols = split_ws(l.substr(fmt.section.size()));
+      out.columns.assign(cols.begin(), cols.end());
+      out.step = *step;
+      out.count = *count;
+      return true;
+    } else if (!extra || !extra(l)) {
+      skip_item(in, line);  // unknown section (e.g. ITEM: UNITS)
+    }
+  }
 }
 
 std::vector<std::string_view> split_ws(std::string_view line) {
