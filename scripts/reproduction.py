@@ -98,6 +98,7 @@ FLOOR_BAND = (0.0, 0.1)   # the floor layer, where floor contacts take the place
 FIT_BAND = (0.1, 0.9)     # h/h_max range of the force and pressure fits of Fig. 9
 SMALL_SLIDING = 0.2      # f_sl below this counts as the paper's "very small fraction" (Fig. 12)
 LATE_FRACTION = 0.2       # "late" part of a collapse, for the check that f has stopped rising
+SIDE_TOL = 0.5            # tolerance on the paper's 7-7.5 side contacts near the top
 DPI = 100
 
 # ------------------------------------------------------------------------------------------------
@@ -1037,7 +1038,7 @@ def section_fig5(ctx, sweep, agg):
             mx = num(r["mu_max"])
             L.append(head + f"it collapses at every μ up to {fmt_g(mx)} — " +
                      ("does not agree (the paper's column stands at 0.1)." if mx >= PAPER_L40_STANDS_MU - 1e-12 else
-                      "no contradiction yet: the grid so far ends below the paper's bracket."))
+                      f"no contradiction: the grid ends below μ = {PAPER_L40_STANDS_MU:g}."))
         elif r["flag"] == "always_stands":
             mn = num(r["mu_min"])
             L.append(head + f"it stands at every μ down to {fmt_g(mn)} — " +
@@ -1122,11 +1123,12 @@ def section_fig6(ctx, prof, sweep):
         v = [ops[l][0] for l in ls]
         inc = all(b > a for a, b in zip(v, v[1:]))
         errs = [ops[l][1] for l in ls]
-        resolved = all(isnum(e1) and isnum(e2) and abs(b - a) > math.hypot(e1, e2)
-                       for a, b, e1, e2 in zip(v, v[1:], errs, errs[1:]))
+        unresolved = [f"ℓ = {lstr(l1)} to {lstr(l2)}" for l1, l2, a, b, e1, e2 in zip(ls, ls[1:], v, v[1:], errs, errs[1:])
+                      if not (isnum(e1) and isnum(e2) and abs(b - a) > math.hypot(e1, e2))]
         L.append(f"* Shorter rods: smaller order parameter. Here {', '.join(f'{fmt(x, 3)} (ℓ = {lstr(l)})' for l, x in zip(ls, v))} — "
                  + ("rising with ℓ, agrees" if inc else "not rising with ℓ throughout")
-                 + ("." if resolved else " (but the steps are within the combined standard errors)."))
+                 + ("." if not unresolved else f" (the step from {', '.join(unresolved)} is within the combined standard "
+                                               "errors)."))
     hz = []
     for l, p in sorted(av.items()):
         o = read_csv(os.path.join(p["dir"], "settled", "orientation.csv"))
@@ -1191,15 +1193,19 @@ def section_fig7(ctx, prof, sweep):
           "out of the 'deep' value and shown apart.", "", "The paper says, and what we find:", ""]
     rods = res
     if rods:
-        inside = [(PAPER_SIDE_TOP[0] - 0.5 <= r["top"] <= PAPER_SIDE_TOP[1] + 0.5) if isnum(r["top"]) else None
+        inside = [(PAPER_SIDE_TOP[0] - SIDE_TOL <= r["top"] <= PAPER_SIDE_TOP[1] + SIDE_TOL) if isnum(r["top"]) else None
                   for r in rods.values()]
         L.append(f"* Near the top every ℓ has about {PAPER_SIDE_TOP[0]:g}–{PAPER_SIDE_TOP[1]:g} side contacts per rod. "
                  "Here (rods, ℓ ≥ 1): " + ", ".join(f"{fmt(r['top'], 2)} (ℓ = {lstr(l)})" for l, r in sorted(rods.items())) + " — "
-                 + verdict(inside, "within 0.5 of that range.", "not all within 0.5 of that range.")[3:])
-        deeper = all(isnum(r["deep"]) and isnum(r["top"]) and r["deep"] > r["top"] for r in rods.values())
+                 + verdict(inside, f"within our tolerance of {SIDE_TOL:g} of that range.",
+                           f"not all within our tolerance of {SIDE_TOL:g} of that range.")[3:])
+        up = [lstr(l) for l, r in sorted(rods.items()) if isnum(r["deep"] - r["top"]) and r["deep"] > r["top"]]
+        down = [lstr(l) for l, r in sorted(rods.items()) if isnum(r["deep"] - r["top"]) and r["deep"] <= r["top"]]
         L.append("* Side contacts increase with depth (h → 0), more strongly for longer rods. Here deep − top = "
                  + ", ".join(f"{fmt(r['deep'] - r['top'], 2)} (ℓ = {lstr(l)})" for l, r in sorted(rods.items()))
-                 + (" — increases with depth for every ℓ." if deeper else " — not an increase for every ℓ."))
+                 + (" — increases with depth for every ℓ." if not down else
+                    f" — increases with depth at ℓ = {', '.join(up)}, not at ℓ = {', '.join(down)}." if up else
+                    " — no increase with depth."))
     for lp, v in sorted(PAPER_END_PER_ROD.items()):
         m = [l for l in res if same(l, lp)]
         if m:
@@ -1241,7 +1247,11 @@ def section_fig9(ctx, prof, sweep):
         if l >= 1:
             axs[1].plot(x[ok], fn[ok] / l, "o-", ms=3, color=col[l], label=f"⟨f_n⟩/ℓ ℓ = {lstr(l)}")
             axs[1].plot(x[ok], ftm[ok] / l, "s--", ms=3, color=col[l], label=f"⟨f_t⟩/(μℓ) ℓ = {lstr(l)}")
-        axs[2].plot(pp["hydrostatic"], pp["sigma_zz"], "o", ms=3, color=col[l], label=f"ℓ = {lstr(l)}")
+        xp_ = pp["h_over_hmax"]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p_base = pp["hydrostatic"] / (1.0 - xp_)  # rho_m g h_max, the same in every bin
+        p_base = float(np.nanmedian(p_base[np.isfinite(p_base)])) if np.isfinite(p_base).any() else math.nan
+        axs[2].plot(xp_, pp["sigma_zz"] / p_base, "o", ms=3, color=col[l], label=f"ℓ = {lstr(l)}")
         band = (x >= FIT_BAND[0]) & (x < FIT_BAND[1]) & ok
         sl_fn, ic_fn = fit_slope(depth[band], fn[band])
         r2_fn = r_squared(depth[band], fn[band])
@@ -1262,11 +1272,9 @@ def section_fig9(ctx, prof, sweep):
     axs[1].set_ylabel("force / ℓ")
     axs[1].set_title("divided by ℓ (rods only): with f ∝ ℓ they coincide", fontsize=9)
     legend(axs[1], fontsize=7)
-    mx = max(float(np.nanmax(read_csv(os.path.join(p["dir"], "settled", "pressure_profile.csv"))["hydrostatic"]))
-             for p in av.values())
-    axs[2].plot([0, mx], [0, mx], "k:", lw=1, label="p_v = ρ_m g (h_max − h)")
-    axs[2].set_xlabel("ρ_m g (h_max − h) [k_n/d]")
-    axs[2].set_ylabel("σ_zz [k_n/d]")
+    axs[2].plot([0, 1], [1, 0], "k:", lw=1, label="p_v = ρ_m g (h_max − h)")
+    axs[2].set_xlabel("h / h_max")
+    axs[2].set_ylabel("σ_zz / (ρ_m g h_max)")
     legend(axs[2], fontsize=7)
     axs[2].set_title("vertical stress vs the hydrostatic law", fontsize=9)
     fig.suptitle(f"Fig. 9 (paper): contact forces vs height, settled, μ = {lstr(ctx.profile_mu)}, pooled over seeds",
@@ -1309,7 +1317,9 @@ def section_fig9(ctx, prof, sweep):
         L.append(f"* f_{{n,t}} ∝ ℓ (exponent {PAPER_FORCE_EXPONENT:g}): from ℓ = {lstr(a)} to ℓ = {lstr(b)} the slope of ⟨f_n⟩ "
                  f"grows by {fmt(q, 2)} and ⟨f_n⟩ at mid-height by {fmt(qm, 2)} (∝ ℓ: {fmt(b / a, 2)}), an exponent of "
                  f"{fmt(e, 2)}" + (" — agrees within 0.3." if abs(e - PAPER_FORCE_EXPONENT) <= 0.3 else " — differs by more than 0.3.")
-                 + f" Our columns differ in height by {fmt(hq, 2)}× as well (a = 1, L_x ∝ ℓ), as the paper's do (L_x > 3ℓ).")
+                 + f" Our columns also differ in height by {fmt(hq, 2)}× (a = 1 and L_x grows with ℓ), so part of this is "
+                 f"the larger weight above: per unit column height the slope grows by {fmt(q / hq, 2)}. The paper's "
+                 "boxes (L_x > 3ℓ) grow with ℓ as well.")
     pv = [r["sl_p"] for r in res.values() if isnum(r["sl_p"])]
     if pv:
         close = all(abs(v - 1) <= 0.05 for v in pv)
