@@ -187,6 +187,10 @@ def lstr(x):
 def hms(s):
     if not isnum(s):
         return "–"
+    if s < 0.1:
+        return "< 0.1 s"
+    if s < 10:
+        return f"{s:.1f} s"
     if s < 90:
         return f"{s:.0f} s"
     if s < 5400:
@@ -731,7 +735,7 @@ def section_walltimes(ctx, sweep, central, prof, cen_an):
     an += [(f"`{k}`", v.get("wall_s")) for k, v in sorted(cen_an.items()) if v]
     if an:
         L.append("Analysis (`rodpile analyze`, one thread): " +
-                 "; ".join(f"{n} {hms(w)}" for n, w in an) + ".")
+                 "; ".join(f"{n}: {hms(w)}" for n, w in an) + ".")
         L.append("")
     L += ["Stage times are summary.json's `wall_s`; a stage resumed from a checkpoint may count only the time after "
           "the resume. All runs shared a 2-core development machine with other jobs: the times say little about "
