@@ -385,6 +385,11 @@ TEST(Config, AllExamplesParse) {
     if (reduced) {
       EXPECT_GE(g.rods, 1000);
       EXPECT_LE(g.rods, 3000);  // reduced and central-result configs run in minutes to an hour
+    } else if (folder == "paper_a1") {
+      // The paper's f(mu) columns: cubic (a = 1) with its smallest N = 6144 and L_x > 3 l.
+      EXPECT_EQ(g.rods, 6144);
+      EXPECT_EQ(c.system.aspect, 1.0);
+      EXPECT_GE(g.lx, 3 * c.system.length);
     } else {
       EXPECT_EQ(g.rods, 18432);
       EXPECT_EQ(c.system.aspect, 3.0);
