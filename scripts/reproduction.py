@@ -912,14 +912,17 @@ def section_fig4(ctx, sweep, agg):
     l40 = [x for x in ls if same(x, 40)]
     if l40:
         fm = fl(l40[0])
-        m_st = [m for m in fm if same(m, PAPER_L40_STANDS_MU)]
-        lo = [m for m in fm if m <= PAPER_L40_COLLAPSES_MU * 1.3]
-        s = f"* The paper: ℓ = 40 stands at μ = {PAPER_L40_STANDS_MU:g} and collapses at μ = {PAPER_L40_COLLAPSES_MU:g} (a = 3). Here"
-        if m_st:
-            s += f" f(μ = {PAPER_L40_STANDS_MU:g}) = {fmt(fm[m_st[0]], 2)} ({'stands' if fm[m_st[0]] < PAPER_THRESHOLD else 'collapses'})"
-        for m in sorted(lo):
-            s += f", f(μ = {lstr(m)}) = {fmt(fm[m], 2)} ({'stands' if fm[m] < PAPER_THRESHOLD else 'collapses'})"
-        L.append(s + "; μ = 0.04 itself is not on the sweep's grid (docs/results.md has it as a single run).")
+        st = fm.get(PAPER_L40_STANDS_MU) if any(same(m, PAPER_L40_STANDS_MU) for m in fm) else None
+        parts = [f"f(μ = {lstr(m)}) = {fmt(fm[m], 2)} ({'stands' if fm[m] < PAPER_THRESHOLD else 'collapses'})"
+                 for m in sorted(fm)]
+        s = (f"* The paper: ℓ = 40 stands at μ = {PAPER_L40_STANDS_MU:g} and collapses at μ = "
+             f"{PAPER_L40_COLLAPSES_MU:g} (a = 3). Here " + ", ".join(parts))
+        below = [m for m in fm if m < PAPER_L40_STANDS_MU]
+        if st is not None and below:
+            ok = st < PAPER_THRESHOLD and all(fm[m] >= PAPER_THRESHOLD for m in below if m <= PAPER_L40_COLLAPSES_MU * 1.3)
+            s += " — " + ("agrees: it stands at 0.1 and collapses below." if ok else "does not agree in every point.")
+        L.append(s + f" μ = {PAPER_L40_COLLAPSES_MU:g} itself is not on the sweep's grid (docs/results.md has it as a "
+                 "single run).")
     if not any(same(x, 20) for x in ls):
         L.append(f"* ℓ = 20 (collapses at μ = {PAPER_L20_COLLAPSES_MU:g}, stands at μ = {PAPER_L20_STANDS_MU:g} in the paper) "
                  "was not run.")
@@ -989,7 +992,8 @@ def section_fig5(ctx, sweep, agg):
                  f"{fmt_g(num(r['mu_right']))}] | {r['flag']} | {r['n_mu']} values, {fmt_g(num(r['mu_min']))} – "
                  f"{fmt_g(num(r['mu_max']))} |")
     L += ["", "μ_c is the first falling crossing of f = 0.3, interpolated in ln μ (docs/sweep.md); the interval "
-          "comes from f ± sem.", "", "The paper says, and what we find:", ""]
+          "comes from f ± sem and is statistical only; the bracket shows the grid points around the crossing.", "",
+          "The paper says, and what we find:", ""]
     # ordering: l -> lower bound / value of mu_c
     est = []
     for r in rows:
