@@ -2,7 +2,8 @@
 """Fig. 5 of the paper from a sweep: the stability line mu_c(l) in the (l, mu) plane.
 
 Reads AGG_DIR/mu_c.csv (written by `rodpile sweep --aggregate DIR`): mu_c with its interval
-[mu_c_lo, mu_c_hi]; lengths without a crossing are drawn as open triangles at the edge of the
+[mu_c_lo, mu_c_hi] (error bar) and the grid bracket [mu_left, mu_right] around the crossing (grey
+bar: the interpolation error of a coarse mu grid); lengths without a crossing are drawn as open triangles at the edge of the
 studied mu range (up: always collapses, mu_c > mu_max; down: always stands, mu_c < mu_min).
 Only reading and drawing happens here. Run with Debian's /usr/bin/python3.
 
@@ -19,9 +20,14 @@ def main():
     data = sorted(read_csv_rows(os.path.join(agg_dir, "mu_c.csv")), key=lambda r: num(r["l"]))
     fig, ax = plt.subplots(figsize=(5.5, 4))
     l_ok, mu_ok, lo, hi = [], [], [], []
+    bracket_label = "grid bracket"
     for r in data:
         l, m = num(r["l"]), num(r["mu_c"])
         if not math.isnan(m):
+            ml, mr = num(r.get("mu_left", "nan")), num(r.get("mu_right", "nan"))
+            if not (math.isnan(ml) or math.isnan(mr)):
+                ax.plot([l, l], [ml, mr], c="0.75", lw=6, solid_capstyle="butt", zorder=0, label=bracket_label)
+                bracket_label = None
             l_ok.append(l)
             mu_ok.append(m)
             lo.append(max(0.0, m - num(r["mu_c_lo"])))
