@@ -376,6 +376,18 @@ class Run:
         return c - s if isnum(c) and isnum(s) else math.nan
 
 
+def late_rise(run):
+    """Rise of f over the last LATE_FRACTION of the collapse (collapse_nout.csv), nan if unknown."""
+    p = os.path.join(run.dir, "collapse_nout.csv")
+    if not os.path.isfile(p):
+        return math.nan
+    c = read_csv(p)
+    t, f = c.get("stage_time"), c.get("f")
+    if t is None or f is None or len(t) < 2:
+        return math.nan
+    return float(f[-1] - np.interp(t[-1] * (1.0 - LATE_FRACTION), t, f))
+
+
 def load_sweep(ctx):
     """The sweep's runs (from the manifest, else runs/*), or None when there is no sweep."""
     man_path = os.path.join(ctx.sweep, "sweep.json")
@@ -820,6 +832,9 @@ def section_table1(ctx, sweep, central):
     for l in sph:
         L.append(f"* Near-spheres ℓ = {lstr(l)} (not in the paper's table): compaction {pct(ours[l]['c'])} from "
                  f"φ0 = {fmt_g(ours[l]['p0'])}.")
+    if sweep and all(len({r.phi0 for r in sweep["runs"] if same(r.l, l)}) == 1 for l in ours):
+        L.append("* The paper: for a given ℓ, the smaller φ0, the larger the compaction. Not checked here: the sweep has "
+                 "one φ0 per ℓ.")
     if 20 not in ours:
         L.append("* ℓ = 20 was not run here (the paper's middle rows).")
     if sweep:
@@ -934,20 +949,18 @@ def section_fig4(ctx, sweep, agg):
     for l in ls:
         d = []
         for r in sweep["runs"]:
-            p = os.path.join(r.dir, "collapse_nout.csv")
-            if r.done and same(r.l, l) and os.path.isfile(p):
-                c = read_csv(p)
-                t, f = c["stage_time"], c["f"]
-                if len(t) >= 2:
-                    t0 = t[-1] - LATE_FRACTION * t[-1]
-                    d.append((f[-1] - float(np.interp(t0, t, f)), t[-1]))
+            if r.done and same(r.l, l):
+                x = late_rise(r)
+                if isnum(x):
+                    d.append((x, r.collapse_duration()))
         if d:
             late.append((l, max(x for x, _ in d), float(np.mean([x for x, _ in d])), min(tt for _, tt in d),
                          max(tt for _, tt in d)))
     if late:
         L.append(f"* Had f stopped changing when the collapse ended (t_max, or at rest)? Rise of f over the last "
                  f"{LATE_FRACTION * 100:.0f}% of each collapse: " + ", ".join(
-                     f"mean {fmt(m, 3)}, largest {fmt(x, 3)} (ℓ = {lstr(l)}, collapses of {fmt_g(t0, 4)}–{fmt_g(t1, 4)} τ)"
+                     f"mean {fmt(m, 3)}, largest {fmt(x, 3)} (ℓ = {lstr(l)}, collapses of "
+                     + (f"{fmt_g(t0, 4)} τ)" if same(t0, t1) else f"{fmt_g(t0, 4)}–{fmt_g(t1, 4)} τ)")
                      for l, x, m, t0, t1 in late) + ". The right panel shows f(t) of the longest rods.")
     L.append("")
     return L
@@ -959,12 +972,14 @@ def section_fig5(ctx, sweep, agg):
         return L + ["Not available yet: no sweep run has finished its collapse.", ""]
     rows = sorted(agg["mu_c"], key=lambda r: num(r["l"]))
     fig, ax = plt.subplots(figsize=(5.5, 4))
+    labelled = False
     for r in rows:
         l, m = num(r["l"]), num(r["mu_c"])
         if isnum(m):
             lo, hi = num(r["mu_c_lo"]), num(r["mu_c_hi"])
             ax.errorbar([l], [m], yerr=[[max(0, m - lo) if isnum(lo) else 0], [max(0, hi - m) if isnum(hi) else 0]],
-                        marker="o", c="C0", capsize=3)
+                        marker="o", c="C0", capsize=3, label=None if labelled else "μ_c here (interval from f ± sem)")
+            labelled = True
         elif r["flag"] == "always_collapses":
             ax.plot([l], [num(r["mu_max"])], marker="^", c="C3", ls="none", ms=9)
             ax.annotate("collapses at every μ ≤ " + lstr(num(r["mu_max"])), (l, num(r["mu_max"])),
@@ -1010,16 +1025,16 @@ def section_fig5(ctx, sweep, agg):
             return (m, m) if sgn == "=" else ((m, math.inf) if sgn == ">" else (0.0, m))
 
         def txt(l, m, sgn):
-            return f"μ_c({lstr(l)}) {sgn} {fmt_g(m)}"
+            return f"μ_c({lstr(l)}) {sgn} {fmt_g(m, 2)}"
 
         desc, flags = [], []
         for (l1, m1, s1), (l2, m2, s2) in zip(est, est[1:]):
             (lo1, hi1), (lo2, hi2) = iv(m1, s1), iv(m2, s2)
             if lo1 > hi2:
-                desc.append(f"{txt(l1, m1, s1)} above {txt(l2, m2, s2)}")
+                desc.append(f"{txt(l1, m1, s1)} lies above {txt(l2, m2, s2)}")
                 flags.append(True)
             elif hi1 < lo2:
-                desc.append(f"{txt(l1, m1, s1)} below {txt(l2, m2, s2)}")
+                desc.append(f"{txt(l1, m1, s1)} lies below {txt(l2, m2, s2)}")
                 flags.append(False)
             else:
                 desc.append(f"{txt(l1, m1, s1)} and {txt(l2, m2, s2)} cannot be ordered on this grid")
@@ -1572,16 +1587,21 @@ def section_differences(ctx, sweep, central, prof):
             items.append(f"ℓ = {lstr(l)}: φ0 = {', '.join(fmt_g(x) for x in sorted(s))}"
                          + (f" (paper {', '.join(f'{x:g}' for x in pp)})" if pp else " (not in the paper's Table 1)"))
         L.append("* **φ0**: " + "; ".join(items) + ". Below the paper's near-jamming values where our prepare "
-                 "minimiser would not converge in reasonable time (examples/sweeps/reduced.toml).")
+                 "minimiser converges in seconds (the choice of examples/sweeps/reduced.toml); Table 1's compaction depends on φ0.")
         ts = sorted({r.t_settle for r in rs if isnum(r.t_settle)})
         tc = sorted({r.t_collapse for r in rs if isnum(r.t_collapse)})
         rest = sum(bool(r.stage("settle", "at_rest", False)) for r in rs if r.settle_done)
+        crest = sum(bool(r.stage("collapse", "at_rest", False)) for r in rs if r.done)
+        ncol = sum(r.done for r in rs)
+        lmax = max((x for x in (late_rise(r) for r in rs if r.done) if isnum(x)), default=math.nan)
         nset = sum(r.settle_done for r in rs)
         L.append(f"* **t_max**: settling {', '.join(fmt_g(t, 5) for t in ts)} τ, collapse {', '.join(fmt_g(t, 5) for t in tc)} τ "
                  f"(or until at rest) in the sweep; the paper follows collapses to t = {PAPER_T_LATE:g}. "
                  f"{rest} of {nset} settled sweep columns met the strict rest criterion before t_max "
-                 "(summary.json `at_rest`); the others end with their weight on the floor (Table 1's last column) "
-                 "but still creeping, and f may still be rising at the end of the collapse (Fig. 4, right).")
+                 "(summary.json `at_rest`); the others end with their weight on the floor (Table 1's last column, at μ = 0.1) "
+                 f"but still creeping. {crest} of {ncol} collapses came to rest before t_max; over the last "
+                 f"{LATE_FRACTION * 100:.0f}% of the collapse f still rose by up to {fmt(lmax, 3)} (Fig. 4), so some "
+                 "final f are lower bounds.")
         Ls = sorted({r.l for r in sweep["runs"] if isnum(r.l)})
         miss = [l for l in PAPER_LENGTHS_SETTLED if not any(same(l, x) for x in Ls)]
         unfinished = [l for l in Ls if not any(r.done for r in sweep["runs"] if same(r.l, l))]
