@@ -14,9 +14,11 @@ if ! "$py" -c 'import matplotlib, numpy' 2>/dev/null; then
   echo "reproduction: $py lacks matplotlib or numpy (apt-get install python3-matplotlib python3-numpy)" >&2
   exit 1
 fi
-rp="${RODPILE:-$here/build/rodpile}"
-if [ ! -x "$rp" ]; then
-  bash "$here/scripts/setup.sh" "$here/build"
+if [ -n "${RODPILE:-}" ]; then
+  rp="$RODPILE"
+  [ -x "$rp" ] || { echo "reproduction: RODPILE=$rp is not an executable" >&2; exit 1; }
+else
   rp="$here/build/rodpile"
+  [ -x "$rp" ] || bash "$here/scripts/setup.sh" "$here/build"
 fi
 exec "$py" "$here/scripts/reproduction.py" --rodpile "$rp" "$@"
