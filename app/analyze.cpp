@@ -52,10 +52,12 @@ const char* kAnalyzeHelp =
     "f_n and f_t/mu, sigma_zz, strain, sliding fraction, run-out) and draws the figures.\n"
     "\n"
     "RUN_DIR      a directory written by `rodpile run`. The settled state (settle.dump) and its\n"
-    "             contacts are the reference; every frame of traj/ after it is analysed (times are\n"
-    "             counted from the wall removal); the last one is the frame 'final'.\n"
+    "             contacts (settle.contacts.dump) are the reference; every frame of traj/ after it is\n"
+    "             analysed (times are counted from the wall removal); the last one is the frame\n"
+    "             'final'.\n"
     "STATE.dump   one state file: all per-frame observables. Contacts come from the matching\n"
-    "             contact dump if there is one, else the engine recomputes them (tangential\n"
+    "             contact dump (traj/contacts.<step>.dump, X.contacts.dump) if there is one, else the engine "
+    "recomputes them (tangential\n"
     "             springs zero). The force field comes from --config, else a config.toml next to\n"
     "             the file, else the defaults.\n"
     "--average    pools the settled state of several runs (e.g. different phi0 or seeds), as the\n"
@@ -307,6 +309,18 @@ ContactsFor contacts_for(const State& st, const fs::path& cdump, const RunConfig
   return r;
 }
 
+/// The contact dump written with a stage dump (X.dump -> X.contacts.dump) when it exists and
+/// holds the same step and boundary conditions as `st`; empty otherwise.
+fs::path stage_contacts_for(const fs::path& state_file, const State& st) {
+  std::string name = state_file.filename().string();
+  if (name.size() < 5 || name.compare(name.size() - 5, 5, ".dump") != 0 || name.rfind("frame.", 0) == 0)
+    return {};
+  const fs::path c = state_file.parent_path() / (name.substr(0, name.size() - 5) + ".contacts.dump");
+  if (!fs::exists(c)) return {};
+  const io::ContactFrame cf = io::read_contacts_dump(c.string());
+  return cf.step == st.step && cf.box.periodic == st.box.periodic ? c : fs::path{};
+}
+
 // ---------------------------------------------------------------------------------------------
 // Run directories
 
@@ -436,10 +450,12 @@ RunInfo load_run(const fs::path& dir, const Options& o) {
   p.strain.cutoff = o.strain_cutoff;
   p.label = fs::weakly_canonical(dir).filename().string();
 
-  // Its contacts: the contact dump of the same step.
-  fs::path cdump;
-  for (const auto& f : traj)
-    if (f.step == r.settled.step) cdump = f.contacts;
+  // Its contacts: the stage's own contact dump (settle.dump -> settle.contacts.dump, written
+  // with the springs before the y walls opened), else the trajectory's dump of the same step.
+  fs::path cdump = stage_contacts_for(src, r.settled);
+  if (cdump.empty())
+    for (const auto& f : traj)
+      if (f.step == r.settled.step) cdump = f.contacts;
   r.settled_contacts = contacts_for(r.settled, cdump, r.cfg, p.z0);
 
   for (const auto& f : traj) (f.step > r.settled.step ? r.later : r.before).push_back(f);
@@ -832,7 +848,10 @@ int analyze_state(const fs::path& file, const Options& o) {
   // The matching contact dump (traj/frame.X.dump -> traj/contacts.X.dump), else the engine.
   fs::path cdump;
   const std::string fname = file.filename().string();
-  if (fname.rfind("frame.", 0) == 0) cdump = file.parent_path() / ("contacts." + fname.substr(6));
+  if (fname.rfind("frame.", 0) == 0)
+    cdump = file.parent_path() / ("contacts." + fname.substr(6));
+  else
+    cdump = stage_contacts_for(file, st);
   const ContactsFor c = contacts_for(st, cdump, cfg, p.z0);
   am["contacts"] = c.source;
   prog.note("state " + file.string() + ": " + std::to_string(st.size()) + " rods, step " +

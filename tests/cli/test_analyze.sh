@@ -84,6 +84,8 @@ meta = json.load(open(f"{run}/analysis/meta.json"))
 settle = [s for s in summary["stages"] if s["name"] == "settle"][0]
 assert meta["z0"] == settle["floor_z"] and meta["phi0"] == settle["phi0"], meta
 assert "contacts" in meta["analyze"]["settled"], meta["analyze"]
+# The settled contacts, with their tangential springs, come from the stage's own contact dump.
+assert meta["analyze"]["settled"]["contacts"] == "contact dump settle.contacts.dump", meta["analyze"]["settled"]
 settled = json.load(open(f"{run}/analysis/settled/summary.json"))["scalars"]
 assert abs(settled["phi"] - settle["phi_settled"]) < 1e-9, (settled["phi"], settle["phi_settled"])
 EOF
@@ -95,6 +97,11 @@ out1="$tmp/one"
 nonempty "$out1/meta.json" "$out1/final/summary.json" "$out1/final/contacts_profile.csv" \
   "$out1/render/final_side.png"
 grep -q "recomputed by the engine" "$out1/meta.json" || fail "single state: meta.json does not say the contacts were recomputed"
+out2="$tmp/one_settled"
+"$exe" analyze "$run/settle.dump" --out "$out2" --progress off --no-plots --no-render >"$tmp/two.out" 2>&1 ||
+  { cat "$tmp/two.out"; fail "analyze settle.dump"; }
+grep -q '"contact dump settle.contacts.dump"' "$out2/meta.json" ||
+  fail "single state settle.dump: its contacts should come from settle.contacts.dump"
 if [ "$have_plots" = 1 ]; then nonempty "$out1/plots/fig6_orientation.png" "$out1/plots/fig9_forces.png"; fi
 
 # --- --average of two runs (here the same run twice: the average equals the run) ------------
