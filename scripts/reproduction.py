@@ -34,6 +34,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+# The CSV readers of the figure scripts (scripts/plots/plotlib.py).
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "plots"))
+from plotlib import num, read_csv_rows  # noqa: E402
+
 # ------------------------------------------------------------------------------------------------
 # The paper's numbers: C. Heussinger, "Collapse of columns of granular rods" (arXiv:2301.05596;
 # shared/seed/collapse-of-columns-of-granular-rods.tex). Section names are those of the paper.
@@ -126,18 +130,6 @@ def read_csv(path):
                 vals.append(math.nan)
         out[n] = np.array(vals, dtype=float)
     return out
-
-
-def read_csv_rows(path):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
-
-
-def num(s):
-    try:
-        return float(s)
-    except (TypeError, ValueError):
-        return math.nan
 
 
 def isnum(x):
