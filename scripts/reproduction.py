@@ -679,8 +679,11 @@ def section_commands(ctx, sweep):
         L.append(f"rodpile sweep {ctx.rel(sf) if sf else 'SWEEP.toml'}        # the sweep "
                  f"(jobs {sweep['manifest'].get('execution', {}).get('jobs', '?')}, "
                  f"threads {sweep['manifest'].get('execution', {}).get('threads_per_job', '?')} each)")
-    L.append("bash scripts/central_result.sh                         # the single runs (runs/central)")
-    L.append("bash scripts/reproduction.sh                           # this report (runs the commands below)")
+    central = ctx.rel(ctx.central)
+    paper = os.path.basename(os.path.normpath(ctx.central)) == "paper_a1"
+    L.append(f"bash scripts/central_result.sh{' --paper' if paper else ''}                 # the single runs ({central})")
+    extra = "" if central == "runs/central" else f" --central {central}"
+    L.append(f"bash scripts/reproduction.sh{extra}    # this report (runs the commands below)")
     L.append("```")
     L += ["", "The report script ran (or reused from an earlier invocation, when their inputs were unchanged):", "",
           "```sh"]
