@@ -281,6 +281,22 @@ State random_periodic(int n, double length, double lbox, unsigned seed) {
   }
   return st;
 }
+
+/// Minimised random packing, then squeezed by `factor` (positions and box): many small overlaps,
+/// i.e. lasting contacts with springs, as in a pile.
+State squeezed_packing(unsigned seed, double factor) {
+  State st = random_periodic(400, 3.0, 14.0, seed);
+  EngineOptions o;
+  o.threads = 1;
+  Simulation a(st, ForceField{}, o);
+  MinimizeParams mp;
+  mp.max_steps = 300;
+  a.minimize(mp);
+  State s = a.state();
+  for (auto& x : s.pos) x = factor * x;
+  s.box.hi = factor * s.box.hi;
+  return s;
+}
 }  // namespace
 
 // The force loop sums each rod's contacts in a fixed order, so 1 and 2 threads agree bitwise.
@@ -301,6 +317,76 @@ TEST(Dynamics, ThreadCountDoesNotChangeResults) {
   for (std::size_t i = 0; i < st.size(); ++i) {
     ASSERT_EQ(s1.state().pos[i], s2.state().pos[i]) << i;
     ASSERT_EQ(s1.state().angmom[i], s2.state().angmom[i]) << i;
+  }
+}
+
+// The engine holds its rod data in the neighbour list's spatial order, recomputed at every rebuild,
+// and sums each rod's contacts in the order of the partners' state indices. A tiny skin (a rebuild
+// and a new internal order almost every step) and a large one must then give bitwise the same
+// trajectory, springs and thermo: listed pairs that do not touch contribute nothing, and springs
+// follow their rod pair through every reordering.
+TEST(Dynamics, RebuildsAndInternalOrderDoNotChangeResults) {
+  State relaxed = squeezed_packing(11, 0.97);
+  const State& st = relaxed;
+  EngineOptions o;
+  o.threads = 1;
+  for (auto& v : relaxed.vel) v = Vec3{0.02, -0.01, 0.015} + 0.5 * v;
+  ForceField ff;
+  ff.pair.mu = 0.5;
+  EngineOptions fine = o, coarse = o;
+  fine.skin = 0.02;
+  coarse.skin = 1.0;
+  Simulation s1(relaxed, ff, fine), s2(relaxed, ff, coarse);
+  s1.run(400);
+  s2.run(400);
+  ASSERT_GT(s1.neighbors().stats().builds, 5 * s2.neighbors().stats().builds)
+      << "the skins must differ in effect";
+  for (std::size_t i = 0; i < st.size(); ++i) {
+    ASSERT_EQ(s1.state().pos[i], s2.state().pos[i]) << i;
+    ASSERT_EQ(s1.state().angmom[i], s2.state().angmom[i]) << i;
+  }
+  const Thermo t1 = s1.thermo(), t2 = s2.thermo();
+  EXPECT_GT(t1.contacts, 100);
+  EXPECT_EQ(t1.contacts, t2.contacts);
+  EXPECT_EQ(t1.elastic, t2.elastic);
+  const ContactList c1 = s1.contacts(), c2 = s2.contacts();
+  ASSERT_EQ(c1.size(), c2.size());
+  for (std::size_t k = 0; k < c1.size(); ++k) {
+    EXPECT_EQ(c1[k].id_i, c2[k].id_i);
+    EXPECT_EQ(c1[k].id_j, c2[k].id_j);
+    EXPECT_EQ(c1[k].xi, c2[k].xi);
+  }
+}
+
+// A blow-up restores the backup taken every backup_interval steps, including the pair springs and
+// the internal order they were stored in, even when the list was rebuilt and reordered since.
+TEST(Dynamics, BlowUpRestoresTheBackupWithItsSprings) {
+  const State st = squeezed_packing(5, 0.97);
+  EngineOptions o;
+  o.threads = 1;
+  ForceField ff;
+  ff.pair.mu = 0.5;
+  o.backup_interval = 50;
+  o.max_overlap = 0.3;
+  State relaxed = st;
+  for (auto& v : relaxed.vel) v = Vec3{0.02, -0.01, 0.015};
+  Simulation sim(relaxed, ff, o);
+  sim.run(100);
+  const ContactList before = sim.contacts();
+  const State st100 = sim.state();
+  ASSERT_GT(before.size(), 100u);
+  sim.run(1);                                 // takes the backup of step 100
+  sim.mutable_state().vel[0] = {30.0, 0, 0};  // drives rod 0 deep into its neighbours
+  sim.invalidate();                           // rebuild: a new internal order
+  EXPECT_THROW(sim.run(200), BlowUpError);
+  EXPECT_EQ(sim.state().step, 100);
+  for (std::size_t i = 0; i < st.size(); ++i) ASSERT_EQ(sim.state().pos[i], st100.pos[i]) << i;
+  const ContactList after = sim.contacts();
+  ASSERT_EQ(after.size(), before.size());
+  for (std::size_t k = 0; k < after.size(); ++k) {
+    EXPECT_EQ(after[k].id_i, before[k].id_i);
+    EXPECT_EQ(after[k].id_j, before[k].id_j);
+    EXPECT_EQ(after[k].xi, before[k].xi);
   }
 }
 

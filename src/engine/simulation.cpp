@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <unordered_map>
 
@@ -103,9 +104,17 @@ struct MinImage {
   }
 };
 
-/// Geometry + law for one rod pair. xi is advanced by dt (0: evaluate only).
-inline PairEval eval_pair(const RodKin& a, const RodKin& b, double h, double d, const MinImage& mi,
-                          const ContactParams& p, Vec3& xi, double dt) {
+#if defined(__GNUC__)
+#define RODPILE_ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define RODPILE_ALWAYS_INLINE inline
+#endif
+
+/// Geometry + law for one rod pair. xi is advanced by dt (0: evaluate only). Forced inline: as a
+/// call, its result travels through memory and the pair loop ran 1.3x slower (GCC 12 stopped
+/// inlining it once the loop body grew).
+RODPILE_ALWAYS_INLINE PairEval eval_pair(const RodKin& a, const RodKin& b, double h, double d,
+                                         const MinImage& mi, const ContactParams& p, Vec3& xi, double dt) {
   PairEval e;
   const Vec3 dcom = mi(a.x - b.x);
   // Cheap reject: backbones whose centres are further apart than l + d cannot touch.
@@ -296,35 +305,70 @@ void Simulation::wrap_positions() {
 }
 
 void Simulation::ensure_neighbors() {
-  if (!nbr_.update(st_) && !slots_.empty()) return;
-  if (nbr_.pairs().size() == slots_.size() && slots_.empty()) {
-    // fall through: builds CSR offsets for an empty list too
-  }
-  // Carry the springs of open contacts into the new list (both lists are sorted by (i, j)).
-  const auto& pairs = nbr_.pairs();
-  std::vector<PairSlot> next(pairs.size());
-  std::size_t o = 0;
-  for (std::size_t k = 0; k < pairs.size(); ++k) {
-    PairSlot& s = next[k];
-    s.i = pairs[k].first;
-    s.j = pairs[k].second;
-    while (o < slots_.size() && (slots_[o].i < s.i || (slots_[o].i == s.i && slots_[o].j < s.j))) ++o;
-    if (o < slots_.size() && slots_[o].i == s.i && slots_[o].j == s.j) s = slots_[o];
-  }
-  slots_.swap(next);
-  // Gather lists: for each rod the slots it appears in, in slot order (fixed summation order).
+  if (!nbr_.update(st_) && !pij_.empty()) return;
+  const auto& pairs = nbr_.pairs();  // state indices, i < j, sorted by (i, j)
+  const std::size_t np = pairs.size();
   const std::size_t n = st_.size();
-  csr_off_.assign(n + 1, 0);
-  for (const PairSlot& s : slots_) {
-    ++csr_off_[s.i + 1];
-    ++csr_off_[s.j + 1];
+  // The open contacts of the old list, in pair order by state index, to carry their springs over.
+  struct Open {
+    std::int32_t a, b, q;
+  };
+  std::vector<Open> open;
+  visit_pairs_in_order([&](std::int32_t q) {
+    if (pact_[q]) open.push_back({perm_[pij_[q].i], perm_[pij_[q].j], q});
+  });
+  // New internal order, and the pairs sorted by (smaller, larger) internal index: bucketed by the
+  // smaller, each bucket sorted by the larger.
+  perm_ = nbr_.order();
+  rank_.assign(n, 0);
+  for (std::size_t k = 0; k < n; ++k) rank_[perm_[k]] = static_cast<std::int32_t>(k);
+  std::vector<std::int32_t> start(n + 1, 0);
+  for (const auto& pr : pairs) ++start[std::min(rank_[pr.first], rank_[pr.second]) + 1];
+  for (std::size_t k = 0; k < n; ++k) start[k + 1] += start[k];
+  std::vector<std::int32_t> at(np);  // pair (index into pairs) at each slot position
+  {
+    std::vector<std::int32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t p = 0; p < np; ++p)
+      at[fill[std::min(rank_[pairs[p].first], rank_[pairs[p].second])]++] = static_cast<std::int32_t>(p);
   }
-  for (std::size_t i = 0; i < n; ++i) csr_off_[i + 1] += csr_off_[i];
+  const auto hi_rank = [&](std::int32_t p) {
+    return std::max(rank_[pairs[p].first], rank_[pairs[p].second]);
+  };
+  for (std::size_t k = 0; k < n; ++k)
+    std::sort(at.begin() + start[k], at.begin() + start[k + 1],
+              [&](std::int32_t x, std::int32_t y) { return hi_rank(x) < hi_rank(y); });
+  std::vector<std::int32_t> slot_of(np);
+  for (std::size_t q = 0; q < np; ++q) slot_of[at[q]] = static_cast<std::int32_t>(q);
+
+  std::vector<PairIdx> pij(np);
+  std::vector<std::uint8_t> pact(np, 0);
+  std::vector<PairData> pdat(np);
+  for (std::size_t q = 0; q < np; ++q) pij[q] = {rank_[pairs[at[q]].first], rank_[pairs[at[q]].second]};
+  std::size_t o = 0;
+  for (std::size_t p = 0; p < np; ++p) {
+    const std::int32_t a = pairs[p].first, b = pairs[p].second;
+    while (o < open.size() && (open[o].a < a || (open[o].a == a && open[o].b < b))) ++o;
+    if (o < open.size() && open[o].a == a && open[o].b == b) {
+      pdat[slot_of[p]] = pdat_[open[o].q];
+      pact[slot_of[p]] = 1;
+    }
+  }
+  pij_.swap(pij);
+  pact_.swap(pact);
+  pdat_.swap(pdat);
+  // Gather lists per internal rod. Filled in pair order, so each rod's entries come ordered by the
+  // partner's state index: the same summation order for any internal order and thread count.
+  csr_off_.assign(n + 1, 0);
+  for (const auto& pr : pairs) {
+    ++csr_off_[rank_[pr.first] + 1];
+    ++csr_off_[rank_[pr.second] + 1];
+  }
+  for (std::size_t k = 0; k < n; ++k) csr_off_[k + 1] += csr_off_[k];
   csr_.resize(csr_off_[n]);
   std::vector<std::int32_t> fill(csr_off_.begin(), csr_off_.end() - 1);
-  for (std::size_t k = 0; k < slots_.size(); ++k) {
-    csr_[fill[slots_[k].i]++] = static_cast<std::int32_t>(2 * k);
-    csr_[fill[slots_[k].j]++] = static_cast<std::int32_t>(2 * k + 1);
+  for (std::size_t p = 0; p < np; ++p) {
+    csr_[fill[rank_[pairs[p].first]]++] = 2 * slot_of[p];
+    csr_[fill[rank_[pairs[p].second]]++] = 2 * slot_of[p] + 1;
   }
 }
 
@@ -340,46 +384,56 @@ void Simulation::compute_forces(double dt_spring) {
   const ContactParams pp = ff_.pair;
   const double h = st_.shape.half_length(), d = st_.shape.diameter;
   const MinImage mi(st_.box);
-  const std::int64_t ns = static_cast<std::int64_t>(slots_.size());
-  PairSlot* const slots = slots_.data();
+  const std::int64_t ns = static_cast<std::int64_t>(pij_.size());
+  const PairIdx* const pij = pij_.data();
+  std::uint8_t* const pact = pact_.data();
+  PairData* const pdat = pdat_.data();
+  const std::int32_t* const perm = perm_.data();
   const bool floor_on = ff_.floor_enabled;
   const int nsites = floor_sites(st_.shape);
   const ContactParams fp = ff_.floor;
   const Vec3 weight = st_.shape.mass * ff_.gravity;
+  double worst = 0;
 
   // One parallel region for the three loops (rod records, pairs, per-rod gather).
 #pragma omp parallel if (n > kParallelMin)
   {
 #pragma omp for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) kin[i] = rod_kin(st_, i);
+    for (std::size_t k = 0; k < n; ++k) kin[k] = rod_kin(st_, perm[k]);
 
-#pragma omp for schedule(dynamic, 512)
-    for (std::int64_t k = 0; k < ns; ++k) {
-      PairSlot& s = slots[k];
-      const PairEval e = eval_pair(kin[s.i], kin[s.j], h, d, mi, pp, s.xi, dt_spring);
+#pragma omp for schedule(dynamic, 512) reduction(max : worst)
+    for (std::int64_t q = 0; q < ns; ++q) {
+      const PairIdx p = pij[q];
+      PairData& s = pdat[q];
+      // The spring (zero while closed) is read and advanced only when the rods touch, so a listed
+      // pair that does not touch costs its indices, its flag and the two rod records.
+      const PairEval e = eval_pair(kin[p.i], kin[p.j], h, d, mi, pp, s.xi, dt_spring);
       if (!e.touching) {
-        s.active = false;
-        s.sliding = false;
-        s.overlap = 0;
-        s.xi = Vec3{};
+        if (pact[q]) {
+          s = PairData{};
+          pact[q] = 0;
+        }
         continue;
       }
-      s.active = true;
+      pact[q] = 1;
       s.sliding = e.cf.sliding;
       s.overlap = e.overlap;
       s.f = e.f;
       s.ti = e.ti;
       s.tj = e.tj;
+      worst = std::max(worst, e.overlap);
     }
 #pragma omp master
     timer.lap(perf::kPairs);
 
 #pragma omp for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::size_t i = static_cast<std::size_t>(perm[k]);
       Vec3 f = weight, t{};
-      for (std::int32_t e = csr_off_[i]; e < csr_off_[i + 1]; ++e) {
-        const PairSlot& s = slots[csr_[e] >> 1];
-        if (!s.active) continue;
+      for (std::int32_t e = csr_off_[k]; e < csr_off_[k + 1]; ++e) {
+        const std::int32_t q = csr_[e] >> 1;
+        if (!pact[q]) continue;
+        const PairData& s = pdat[q];
         if ((csr_[e] & 1) == 0) {
           f += s.f;
           t += s.ti;
@@ -389,7 +443,7 @@ void Simulation::compute_forces(double dt_spring) {
         }
       }
       if (floor_on) {
-        const RodKin& r = kin[i];
+        const RodKin& r = kin[k];
         for (int c = 0; c < nsites; ++c) {
           FloorSlot& fs = floor_[2 * i + c];
           const FloorEval e = eval_floor(fp, st_.shape.radius(), ff_.floor_z, r.x, cap_centre(st_, i, c, r.u),
@@ -409,31 +463,25 @@ void Simulation::compute_forces(double dt_spring) {
       torque_[i] = t;
     }
   }
+  max_overlap_ = worst;
   timer.lap(perf::kGather);
   forces_valid_ = true;
 }
 
 void Simulation::recompute_forces() {
-  // Evaluate with copies of the springs so nothing is advanced.
-  auto saved_slots = slots_;
+  // Evaluate with copies of the springs so nothing is advanced (the list is rebuilt first, so the
+  // copies line up with the pairs evaluated).
+  ensure_neighbors();
+  const auto saved = pdat_;
   auto saved_floor = floor_;
   compute_forces(0.0);
-  for (std::size_t k = 0; k < slots_.size() && k < saved_slots.size(); ++k)
-    if (slots_[k].i == saved_slots[k].i && slots_[k].j == saved_slots[k].j && slots_[k].active)
-      slots_[k].xi = saved_slots[k].xi;
+  for (std::size_t q = 0; q < pdat_.size(); ++q)
+    if (pact_[q]) pdat_[q].xi = saved[q].xi;
   for (std::size_t k = 0; k < floor_.size(); ++k)
     if (floor_[k].active) floor_[k].xi = saved_floor[k].xi;
 }
 
-void Simulation::check_health() {
-  const std::size_t n = st_.size();
-  std::int64_t bad = -1;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!isfinite(st_.pos[i]) || !isfinite(st_.vel[i]) || !isfinite(st_.angmom[i]) || !isfinite(force_[i])) {
-      bad = static_cast<std::int64_t>(i);
-      break;
-    }
-  }
+void Simulation::check_health(std::int64_t bad) {
   if (bad >= 0) {
     std::ostringstream m;
     m << "run blew up at step " << st_.step << " (t = " << st_.time << "): rod id " << st_.id[bad]
@@ -442,30 +490,32 @@ void Simulation::check_health() {
          "first).";
     restore_backup(m.str());
   }
-  if (!opt_.check_overlap) return;
-  double worst = 0;
-  std::int64_t wk = -1;
-  for (std::size_t k = 0; k < slots_.size(); ++k)
-    if (slots_[k].active && slots_[k].overlap > worst) {
-      worst = slots_[k].overlap;
-      wk = static_cast<std::int64_t>(k);
-    }
-  if (worst > opt_.max_overlap) {
-    std::ostringstream m;
-    m << "run blew up at step " << st_.step << " (t = " << st_.time << "): overlap " << worst
-      << " d between rods " << st_.id[slots_[wk].i] << " and " << st_.id[slots_[wk].j]
-      << " exceeds the limit " << opt_.max_overlap
-      << " d. Advice: reduce integration.dt, lower gravity or velocities, or remove initial overlaps with a"
-         " minimize/prepare stage.";
-    restore_backup(m.str());
-  }
+  if (!opt_.check_overlap || !(max_overlap_ > opt_.max_overlap)) return;
+  // Name the first pair (in pair order) with the largest overlap.
+  std::int32_t wq = -1;
+  visit_pairs_in_order([&](std::int32_t q) {
+    if (wq < 0 && pact_[q] && pdat_[q].overlap == max_overlap_) wq = q;
+  });
+  std::ostringstream m;
+  m << "run blew up at step " << st_.step << " (t = " << st_.time << "): overlap " << max_overlap_
+    << " d between rods " << st_.id[perm_[pij_[wq].i]] << " and " << st_.id[perm_[pij_[wq].j]]
+    << " exceeds the limit " << opt_.max_overlap
+    << " d. Advice: reduce integration.dt, lower gravity or velocities, or remove initial overlaps with a"
+       " minimize/prepare stage.";
+  restore_backup(m.str());
 }
 
 void Simulation::restore_backup(const std::string& why) {
   std::string msg = why;
   if (backup_.valid) {
     st_ = backup_.st;
-    slots_ = backup_.slots;
+    perm_ = backup_.perm;
+    rank_ = backup_.rank;
+    pij_ = backup_.pij;
+    pact_ = backup_.pact;
+    pdat_ = backup_.pdat;
+    csr_off_ = backup_.csr_off;
+    csr_ = backup_.csr;
     floor_ = backup_.floor;
     force_ = backup_.force;
     torque_ = backup_.torque;
@@ -487,7 +537,13 @@ void Simulation::run(std::int64_t nsteps) {
     StageLap timer;
     if (opt_.backup_interval > 0 && st_.step % opt_.backup_interval == 0) {
       backup_.st = st_;
-      backup_.slots = slots_;
+      backup_.perm = perm_;
+      backup_.rank = rank_;
+      backup_.pij = pij_;
+      backup_.pact = pact_;
+      backup_.pdat = pdat_;
+      backup_.csr_off = csr_off_;
+      backup_.csr = csr_;
       backup_.floor = floor_;
       backup_.force = force_;
       backup_.torque = torque_;
@@ -505,15 +561,19 @@ void Simulation::run(std::int64_t nsteps) {
     timer.lap(perf::kKickDrift);
     compute_forces(dt);
     timer = StageLap{};
-#pragma omp parallel for schedule(static) if (n > kParallelMin)
+    // Closing kick, fused with the test for non-finite values (first bad rod by index).
+    std::int64_t bad = std::numeric_limits<std::int64_t>::max();
+#pragma omp parallel for schedule(static) reduction(min : bad) if (n > kParallelMin)
     for (std::size_t i = 0; i < n; ++i) {
       st_.vel[i] += (hdt * inv_m) * force_[i];
       st_.angmom[i] += hdt * torque_[i];
+      if (!isfinite(st_.pos[i]) || !isfinite(st_.vel[i]) || !isfinite(st_.angmom[i]) || !isfinite(force_[i]))
+        bad = std::min(bad, static_cast<std::int64_t>(i));
     }
     st_.step += 1;
     st_.time += dt;
     timer.lap(perf::kKick);
-    check_health();
+    check_health(bad == std::numeric_limits<std::int64_t>::max() ? -1 : bad);
     timer.lap(perf::kHealth);
   }
 }
@@ -536,13 +596,14 @@ Thermo Simulation::thermo() const {
   t.ke_trans = st_.kinetic_translational();
   t.ke_rot = st_.kinetic_rotational();
   std::int64_t sliding = 0;
-  for (const PairSlot& s : slots_) {
-    if (!s.active) continue;
+  visit_pairs_in_order([&](std::int32_t q) {
+    if (!pact_[q]) return;
+    const PairData& s = pdat_[q];
     ++t.contacts;
     if (s.sliding) ++sliding;
     t.max_overlap = std::max(t.max_overlap, s.overlap);
     t.elastic += contact_energy(ff_.pair, s.overlap, s.xi);
-  }
+  });
   for (const FloorSlot& f : floor_) {
     if (!f.active) continue;
     ++t.floor_contacts;
@@ -558,14 +619,16 @@ Thermo Simulation::thermo() const {
 
 ContactList Simulation::contacts() const {
   ContactList out;
-  for (const PairSlot& s : slots_) {
-    if (!s.active) continue;
+  visit_pairs_in_order([&](std::int32_t q) {
+    if (!pact_[q]) return;
+    const PairData& s = pdat_[q];
+    const std::int32_t si = perm_[pij_[q].i], sj = perm_[pij_[q].j];
     Vec3 xi = s.xi;
-    const PairEval e = eval_pair(st_, ff_.pair, s.i, s.j, xi, 0.0);
-    if (!e.touching) continue;
+    const PairEval e = eval_pair(st_, ff_.pair, si, sj, xi, 0.0);
+    if (!e.touching) return;
     ContactRecord r;
-    r.id_i = st_.id[s.i];
-    r.id_j = st_.id[s.j];
+    r.id_i = st_.id[si];
+    r.id_j = st_.id[sj];
     r.point = e.point;
     r.normal = e.n;
     r.overlap = e.overlap;
@@ -579,7 +642,7 @@ ContactList Simulation::contacts() const {
     r.end_i = at_backbone_end(e.si, h);
     r.end_j = at_backbone_end(e.sj, h);
     out.push_back(r);
-  }
+  });
   if (ff_.floor_enabled) {
     const int nsites = floor_sites(st_.shape);
     for (std::size_t i = 0; i < st_.size(); ++i) {
@@ -616,8 +679,9 @@ CheckpointData Simulation::checkpoint() const {
   c.state = st_;
   c.force = force_;
   c.torque = torque_;
-  for (const PairSlot& s : slots_)
-    if (s.active) c.pair_history.push_back({st_.id[s.i], st_.id[s.j], s.xi});
+  visit_pairs_in_order([&](std::int32_t q) {
+    if (pact_[q]) c.pair_history.push_back({st_.id[perm_[pij_[q].i]], st_.id[perm_[pij_[q].j]], pdat_[q].xi});
+  });
   for (std::size_t k = 0; k < floor_.size(); ++k)
     if (floor_[k].active) c.floor_history.push_back({st_.id[k / 2], static_cast<int>(k % 2), floor_[k].xi});
   return c;
@@ -631,7 +695,9 @@ void Simulation::restore(const CheckpointData& c) {
   floor_.assign(2 * st_.size(), FloorSlot{});
   force_ = c.force;
   torque_ = c.torque;
-  slots_.clear();
+  pij_.clear();
+  pact_.clear();
+  pdat_.clear();
   nbr_.invalidate();
   ensure_neighbors();
   std::unordered_map<std::int64_t, std::int32_t> index;
@@ -640,7 +706,7 @@ void Simulation::restore(const CheckpointData& c) {
   auto key = [](std::int64_t a, std::int64_t b) {
     return (static_cast<std::uint64_t>(a) << 32) ^ static_cast<std::uint64_t>(b);
   };
-  for (std::size_t k = 0; k < slots_.size(); ++k) slot_of[key(slots_[k].i, slots_[k].j)] = k;
+  for (std::size_t q = 0; q < pij_.size(); ++q) slot_of[key(perm_[pij_[q].i], perm_[pij_[q].j])] = q;
   for (const PairHistory& h : c.pair_history) {
     auto a = index.find(h.id_i), b = index.find(h.id_j);
     if (a == index.end() || b == index.end())
@@ -649,8 +715,8 @@ void Simulation::restore(const CheckpointData& c) {
     if (i > j) std::swap(i, j);
     auto it = slot_of.find(key(i, j));
     if (it == slot_of.end()) throw InputError("checkpoint contact between rods not in contact");
-    slots_[it->second].xi = h.xi;
-    slots_[it->second].active = true;
+    pdat_[it->second].xi = h.xi;
+    pact_[it->second] = 1;
   }
   for (const FloorHistory& h : c.floor_history) {
     auto a = index.find(h.id);

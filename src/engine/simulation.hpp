@@ -137,13 +137,18 @@ class Simulation {
   void recompute_forces();
 
  private:
-  struct PairSlot {
+  /// A listed rod pair by internal index (see perm_). i is the rod with the smaller state index, so
+  /// a pair is evaluated in the same orientation whatever the internal order.
+  struct PairIdx {
     std::int32_t i = 0, j = 0;
+  };
+  /// Spring and results of a listed pair. Read only while the pair is in contact (pact_), so the
+  /// pair loop touches this record for contacts only, not for the listed pairs that do not touch.
+  struct PairData {
     Vec3 xi;             // tangential spring
     Vec3 f;              // force on i (on j: -f)
     Vec3 ti, tj;         // torques on i and j
     double overlap = 0;  // > 0 while in contact
-    bool active = false;
     bool sliding = false;
   };
   struct FloorSlot {
@@ -157,24 +162,44 @@ class Simulation {
   void ensure_neighbors();
   void compute_forces(double dt_spring);
   void wrap_positions();
-  void check_health();
+  void check_health(std::int64_t bad_rod);
+  /// Calls f(q) for every listed pair q in (state index i, state index j) order, the order of the
+  /// rod pairs themselves: sums over pairs then do not depend on the internal order.
+  template <class F>
+  void visit_pairs_in_order(F&& f) const {
+    if (pij_.empty()) return;
+    for (const std::int32_t k : rank_)
+      for (std::int32_t e = csr_off_[k]; e < csr_off_[k + 1]; ++e)
+        if ((csr_[e] & 1) == 0) f(csr_[e] >> 1);
+  }
   void restore_backup(const std::string& why);
 
   State st_;
   ForceField ff_;
   EngineOptions opt_;
   NeighborList nbr_;
-  std::vector<PairSlot> slots_;
+  // Internal order: rod data of the force loop are held in the neighbour list's Morton order, so a
+  // pair's two rods are near each other in memory. perm_[k] is the state index of internal rod k,
+  // rank_ its inverse. Forces, histories and outputs do not depend on it (summation in pair order).
+  std::vector<std::int32_t> perm_, rank_;
+  std::vector<PairIdx> pij_;           // listed pairs, sorted by internal index
+  std::vector<std::uint8_t> pact_;     // 1 while pair q is in contact
+  std::vector<PairData> pdat_;         // springs and results of pair q
   std::vector<FloorSlot> floor_;       // 2 per rod (caps at -l/2, +l/2); one used for spheres
-  std::vector<std::int32_t> csr_off_;  // per-rod gather lists into slots_ (sign in low bit)
-  std::vector<std::int32_t> csr_;
+  std::vector<std::int32_t> csr_off_;  // per internal rod: its pairs, 2q + (1 if it is j), ordered
+  std::vector<std::int32_t> csr_;      //   by the partner's state index (fixed summation order)
+  double max_overlap_ = 0;             // largest overlap of the last evaluation [d]
   std::vector<Vec3> force_, torque_;
   bool forces_valid_ = false;
 
   struct Backup {
     State st;
-    std::vector<PairSlot> slots;
+    std::vector<std::int32_t> perm, rank;
+    std::vector<PairIdx> pij;
+    std::vector<std::uint8_t> pact;
+    std::vector<PairData> pdat;
     std::vector<FloorSlot> floor;
+    std::vector<std::int32_t> csr_off, csr;
     std::vector<Vec3> force, torque;
     bool valid = false;
   } backup_;

@@ -367,7 +367,7 @@ bool NeighborList::needs_rebuild(const State& st) const {
   const double limit = 0.5 * skin_;
   const long long N = static_cast<long long>(n);
   bool moved = false;
-#pragma omp parallel for schedule(static) reduction(|| : moved) if (N > 50000)
+#pragma omp parallel for schedule(static) reduction(|| : moved) if (N > 4096)
   for (long long i = 0; i < N; ++i) {
     const Vec3 dr = b.minimum_image(st.pos[i] - ref_pos_[i]);
     const Vec3 du = st.axis(i) - ref_axis_[i];

@@ -53,6 +53,9 @@ class NeighborList {
   void invalidate() { built_ = false; }
 
   const std::vector<std::pair<std::int32_t, std::int32_t>>& pairs() const { return pairs_; }
+  /// The rods (state indices) in the Morton order of their centres' cells at the last build: a
+  /// spatially coherent order for the engine's per-rod data.
+  const std::vector<std::int32_t>& order() const { return order_; }
   const NeighborStats& stats() const { return stats_; }
   double skin() const { return skin_; }
 
