@@ -2,17 +2,21 @@
 # Cost per rod-step versus N at fixed density (l = 10, phi = 0.42), 1 and 2 threads, and the
 # memory per rod (docs/performance.md). N = 1000 is its own minimised packing (cubic box); the
 # larger systems repeat the cached N = 6144 packing of run_bench.sh (same density and local
-# structure) up to 6 x 6 x 5 = 1 105 920 rods.
-# Usage: bench/run_scaling.sh [--build DIR] [--threads "1 2"] [--max-tiles "6 6 5"]
+# structure) up to 6 x 6 x 5 = 1 105 920 rods. The copies are stored in random order (as generated
+# rods are), so the rate does not profit from an order that happens to be spatial; --ordered keeps
+# them copy by copy.
+# Usage: bench/run_scaling.sh [--build DIR] [--threads "1 2"] [--max-tiles "6 6 5"] [--ordered]
 set -euo pipefail
 build="build"
 threads="1 2"
 max="6 6 5"
+shuffle=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --build) build="$2"; shift ;;
     --threads) threads="$2"; shift ;;
     --max-tiles) max="$2"; shift ;;
+    --ordered) shuffle=0 ;;
     *) echo "run_scaling.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -31,8 +35,8 @@ for tiles in "0" "1 1 1" "2 2 2" "4 4 4" "$mx $my $mz"; do
   elif [ "$tiles" = "1 1 1" ]; then f="$base"; steps=100
   else
     read -r kx ky kz <<< "$tiles"
-    f="$cache/packing_l10_tile${kx}x${ky}x${kz}.dump"
-    [ -s "$f" ] || "$bin" tile --in "$base" --kx "$kx" --ky "$ky" --kz "$kz" --out "$f" >&2
+    f="$cache/packing_l10_tile${kx}x${ky}x${kz}$([ "$shuffle" = 1 ] && echo _shuffled).dump"
+    [ -s "$f" ] || "$bin" tile --in "$base" --kx "$kx" --ky "$ky" --kz "$kz" --shuffle "$shuffle" --out "$f" >&2
     n=$((6144 * kx * ky * kz))
     steps=$(( 2000000 / n > 5 ? 2000000 / n : 5 ))
   fi

@@ -5,7 +5,10 @@
 //       random rods in an lx x lx x (A lx) periodic box, frictionless FIRE (at most M steps),
 //       then Gaussian velocities (rms V per component, tip speed of the same size for the
 //       rotation), written as a dump (src/io/dump.hpp).
-//   rodpile_bench tile --in FILE (--k K | --kx X --ky Y --kz Z) [--seed S] [--vrms V] --out FILE
+//   rodpile_bench tile --in FILE (--k K | --kx X --ky Y --kz Z) [--seed S] [--vrms V] [--shuffle 1] --out
+//   FILE
+//     (--shuffle 1 stores the copies' rods in random order, as generated rods are: the engine must
+//      not depend on the storage order for its speed)
 //       the periodic packing repeated K x K x K (or X x Y x Z) times (same density and local
 //       structure), with fresh velocities: N = 18432 and the N = 1e3 ... 1e6 scaling series.
 //   rodpile_bench run --in FILE --steps S [--threads T] [--warmup W] [--label TEXT]
@@ -15,6 +18,7 @@
 //       the same state as a LAMMPS data file for bench/lammps/in.*.
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -121,13 +125,24 @@ int cmd_tile(const Args& a) {
   st.box = in.box;
   Vec3 L{in.box.length(0), in.box.length(1), in.box.length(2)};
   for (int d = 0; d < 3; ++d) st.box.hi[d] = in.box.lo[d] + kk[d] * L[d];
-  std::int64_t id = 0;
+  struct Copy {
+    Vec3 x;
+    Quat q;
+  };
+  std::vector<Copy> rods;
   for (int ix = 0; ix < kk[0]; ++ix)
     for (int iy = 0; iy < kk[1]; ++iy)
       for (int iz = 0; iz < kk[2]; ++iz)
         for (std::size_t i = 0; i < in.size(); ++i)
-          st.add_rod(id++, in.pos[i] + Vec3{ix * L.x, iy * L.y, iz * L.z}, in.quat[i]);
-  set_velocities(st, num(a, "vrms", 0.05), static_cast<std::uint64_t>(num(a, "seed", 7)));
+          rods.push_back({in.pos[i] + Vec3{ix * L.x, iy * L.y, iz * L.z}, in.quat[i]});
+  const auto seed = static_cast<std::uint64_t>(num(a, "seed", 7));
+  if (num(a, "shuffle", 0) != 0) {
+    std::mt19937_64 rng(seed + 17);
+    std::shuffle(rods.begin(), rods.end(), rng);
+  }
+  std::int64_t id = 0;
+  for (const Copy& c : rods) st.add_rod(id++, c.x, c.q);
+  set_velocities(st, num(a, "vrms", 0.05), seed);
   io::write_dump(need(a, "out"), st);
   std::printf("tile %d x %d x %d N=%zu\n", kk[0], kk[1], kk[2], st.size());
   return 0;

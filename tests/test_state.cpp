@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <random>
+
 #include "core/state.hpp"
 
 using namespace rodpile;
@@ -29,4 +32,26 @@ TEST(State, OmegaAngmomRoundTrip) {
   EXPECT_NEAR(w2.x, w.x, 1e-13);
   EXPECT_NEAR(w2.y, w.y, 1e-13);
   EXPECT_NEAR(w2.z, w.z, 1e-13);
+}
+
+// nearest_int replaces std::nearbyint in the minimum image; it must agree bitwise (ties to even,
+// the sign of zero aside) over the range the engine uses and fall back beyond 2^51.
+TEST(Box, NearestIntIsNearbyint) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> U(-3.0, 3.0);
+  for (int k = 0; k < 100000; ++k) {
+    const double x = U(rng);
+    ASSERT_EQ(nearest_int(x), std::nearbyint(x)) << x;
+  }
+  for (double x : {0.5, 1.5, 2.5, -0.5, -1.5, -2.5, 0.49999999999999994, 1e-300, -1e-300, 4503599627370495.5,
+                   -4503599627370497.0, 1e300, -1e300})
+    EXPECT_EQ(nearest_int(x), std::nearbyint(x)) << x;
+  EXPECT_TRUE(std::isnan(nearest_int(std::nan(""))));
+  Box b;
+  b.hi = {10, 10, 10};
+  // 6/10 rounds to 1; -5/10 = -0.5 ties to 0 (even); 15/10 = 1.5 ties to 2 (even).
+  const Vec3 d = b.minimum_image(Vec3{6.0, -5.0, 15.0});
+  EXPECT_EQ(d.x, -4.0);
+  EXPECT_EQ(d.y, -5.0);
+  EXPECT_EQ(d.z, -5.0);
 }

@@ -168,7 +168,7 @@ StrainResult atomic_strain(const State& ref, const State& cur, const StrainParam
     auto visit = [&](std::size_t j) {
       Vec3 d0 = q[j] - q[i];
       for (int k = 0; k < 3; ++k)
-        if (per[k]) d0[k] -= ref.box.length(k) * std::nearbyint(d0[k] / ref.box.length(k));
+        if (per[k]) d0[k] -= ref.box.length(k) * nearest_int(d0[k] / ref.box.length(k));
       if (norm2(d0) >= rc2) return;
       const Vec3 d = d0 + u[j] - u[i];
       for (int r = 0; r < 3; ++r)
@@ -204,7 +204,7 @@ StrainResult atomic_strain(const State& ref, const State& cur, const StrainParam
             if (j == i || !has[j]) continue;
             Vec3 d0 = q[j] - q[i];
             for (int k = 0; k < 3; ++k)
-              if (per[k]) d0[k] -= ref.box.length(k) * std::nearbyint(d0[k] / ref.box.length(k));
+              if (per[k]) d0[k] -= ref.box.length(k) * nearest_int(d0[k] / ref.box.length(k));
             if (norm2(d0) >= rc2) continue;
             const Vec3 d = d0 + u[j] - u[i];
             for (int r = 0; r < 3; ++r) {

@@ -97,9 +97,9 @@ struct MinImage {
     }
   }
   Vec3 operator()(Vec3 d) const {
-    if (p[0]) d.x -= len[0] * std::nearbyint(d.x * inv[0]);
-    if (p[1]) d.y -= len[1] * std::nearbyint(d.y * inv[1]);
-    if (p[2]) d.z -= len[2] * std::nearbyint(d.z * inv[2]);
+    if (p[0]) d.x -= len[0] * nearest_int(d.x * inv[0]);
+    if (p[1]) d.y -= len[1] * nearest_int(d.y * inv[1]);
+    if (p[2]) d.z -= len[2] * nearest_int(d.z * inv[2]);
     return d;
   }
 };

@@ -304,9 +304,9 @@ void NeighborList::build(const State& st) {
                 std::int32_t* const buf = cand.data();
                 for (; e != e_end; ++e) {  // branch-free: store always, keep when it passes
                   double rx = e->x + ox, ry = e->y + oy, rz = e->z + oz;
-                  if (mi[0]) rx -= Lx * std::nearbyint(rx / Lx);
-                  if (mi[1]) ry -= Ly * std::nearbyint(ry / Ly);
-                  if (mi[2]) rz -= Lz * std::nearbyint(rz / Lz);
+                  if (mi[0]) rx -= Lx * nearest_int(rx / Lx);
+                  if (mi[1]) ry -= Ly * nearest_int(ry / Ly);
+                  if (mi[2]) rz -= Lz * nearest_int(rz / Lz);
                   const double t = std::clamp(rx * ui.x + ry * ui.y + rz * ui.z, -h, h);
                   rx -= t * ui.x;
                   ry -= t * ui.y;
