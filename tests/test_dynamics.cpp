@@ -322,9 +322,10 @@ TEST(Dynamics, ThreadCountDoesNotChangeResults) {
 
 // The engine holds its rod data in the neighbour list's spatial order, recomputed at every rebuild,
 // and sums each rod's contacts in the order of the partners' state indices. A tiny skin (a rebuild
-// and a new internal order almost every step) and a large one must then give bitwise the same
-// trajectory, springs and thermo: listed pairs that do not touch contribute nothing, and springs
-// follow their rod pair through every reordering.
+// and a new internal order almost every step) and a large one (many listed pairs, most of them
+// skipped by the exact gap test) must then give bitwise the same trajectory, springs and thermo:
+// listed pairs that do not touch contribute nothing, a skipped pair is one that cannot touch, and
+// springs follow their rod pair through every reordering. (A skip margin of -0.02 d fails here.)
 TEST(Dynamics, RebuildsAndInternalOrderDoNotChangeResults) {
   State relaxed = squeezed_packing(11, 0.97);
   const State& st = relaxed;

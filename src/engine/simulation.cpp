@@ -20,6 +20,9 @@ namespace {
 /// Results do not depend on it (every loop is order-independent or sums in a fixed order).
 constexpr std::size_t kParallelMin = 256;
 
+/// Rounding margin of the exact pair skip [d]: far above the round-off of distances of O(100 d).
+constexpr double kSkipMargin = 1e-9;
+
 /// Lap timer of the benchmark stage timers (engine/stage_timers.hpp); a no-op when they are off.
 struct StageLap {
   bool on = perf::stage_timers_enabled();
@@ -356,6 +359,26 @@ void Simulation::ensure_neighbors() {
   pij_.swap(pij);
   pact_.swap(pact);
   pdat_.swap(pdat);
+  // Reference configuration and gaps for the pair skipping of compute_forces.
+  const double h = st_.shape.half_length(), d = st_.shape.diameter;
+  const MinImage mi(st_.box);
+  ref_x_.resize(n);
+  ref_u_.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    ref_x_[k] = st_.pos[perm_[k]];
+    ref_u_[k] = st_.axis(perm_[k]);
+  }
+  gap0_.resize(np);
+  const std::int64_t nq = static_cast<std::int64_t>(np);
+#pragma omp parallel for schedule(static) if (np > kParallelMin)
+  for (std::int64_t q = 0; q < nq; ++q) {
+    const Vec3& xa = ref_x_[pij_[q].i];
+    const Vec3 dcom = mi(xa - ref_x_[pij_[q].j]);
+    const double dist2 =
+        h == 0.0 ? norm2(dcom)
+                 : closest_points(xa, ref_u_[pij_[q].i], h, xa - dcom, ref_u_[pij_[q].j], h).dist2;
+    gap0_[q] = std::sqrt(dist2) - d;
+  }
   // Gather lists per internal rod. Filled in pair order, so each rod's entries come ordered by the
   // partner's state index: the same summation order for any internal order and thread count.
   csr_off_.assign(n + 1, 0);
@@ -389,6 +412,11 @@ void Simulation::compute_forces(double dt_spring) {
   std::uint8_t* const pact = pact_.data();
   PairData* const pdat = pdat_.data();
   const std::int32_t* const perm = perm_.data();
+  if (disp_.size() < n) disp_.resize(n);
+  double* const disp = disp_.data();
+  const Vec3* const ref_x = ref_x_.data();
+  const Vec3* const ref_u = ref_u_.data();
+  const double* const gap0 = gap0_.data();
   const bool floor_on = ff_.floor_enabled;
   const int nsites = floor_sites(st_.shape);
   const ContactParams fp = ff_.floor;
@@ -399,12 +427,24 @@ void Simulation::compute_forces(double dt_spring) {
 #pragma omp parallel if (n > kParallelMin)
   {
 #pragma omp for schedule(static)
-    for (std::size_t k = 0; k < n; ++k) kin[k] = rod_kin(st_, perm[k]);
+    for (std::size_t k = 0; k < n; ++k) {
+      kin[k] = rod_kin(st_, perm[k]);
+      disp[k] = norm(mi(kin[k].x - ref_x[k])) + h * norm(kin[k].u - ref_u[k]);
+    }
 
 #pragma omp for schedule(dynamic, 512) reduction(max : worst)
     for (std::int64_t q = 0; q < ns; ++q) {
       const PairIdx p = pij[q];
       PairData& s = pdat[q];
+      // Exact skip: backbone points moved at most disp since the build, so the distance is still
+      // >= gap0 + d - disp_i - disp_j > d (the margin covers rounding). Same as evaluating it.
+      if (gap0[q] > disp[p.i] + disp[p.j] + kSkipMargin) {
+        if (pact[q]) {
+          s = PairData{};
+          pact[q] = 0;
+        }
+        continue;
+      }
       // The spring (zero while closed) is read and advanced only when the rods touch, so a listed
       // pair that does not touch costs its indices, its flag and the two rod records.
       const PairEval e = eval_pair(kin[p.i], kin[p.j], h, d, mi, pp, s.xi, dt_spring);

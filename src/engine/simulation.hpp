@@ -189,6 +189,12 @@ class Simulation {
   std::vector<std::int32_t> csr_off_;  // per internal rod: its pairs, 2q + (1 if it is j), ordered
   std::vector<std::int32_t> csr_;      //   by the partner's state index (fixed summation order)
   double max_overlap_ = 0;             // largest overlap of the last evaluation [d]
+  // Pair skipping: gap0_[q] is pair q's backbone distance minus d at the last list build, ref_x_ and
+  // ref_u_ the centres and axes then (internal order), disp_ each rod's bound on the displacement
+  // of any backbone point since. A pair with gap0 > disp_i + disp_j cannot touch: not evaluated.
+  std::vector<double> gap0_;
+  std::vector<Vec3> ref_x_, ref_u_;
+  std::vector<double> disp_;
   std::vector<Vec3> force_, torque_;
   bool forces_valid_ = false;
 
