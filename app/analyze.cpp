@@ -273,34 +273,40 @@ struct ContactsFor {
 /// conditions, else recomputed by the engine. A dump written after the y walls were opened at
 /// the same step (the runner writes the first collapse frame under the settled step) lacks the
 /// contacts through the periodic y boundary: those are added from the engine (springs zero).
-ContactsFor contacts_for(const State& st, const fs::path& cdump, const RunConfig& cfg, double z0) {
+ContactsFor contacts_for(const State& st, const fs::path& cdump, const RunConfig& cfg, double z0);
+
+/// The same from a contact dump frame already read (`name` for the source line).
+ContactsFor contacts_from_frame(const State& st, io::ContactFrame cf, const std::string& name,
+                                const RunConfig& cfg, double z0) {
   ContactsFor r;
+  if (cf.box.periodic == st.box.periodic) {
+    r.list = std::move(cf.contacts);
+    r.source = "contact dump " + name;
+    return r;
+  }
+  std::set<std::pair<std::int64_t, std::int64_t>> have;
+  for (const auto& c : cf.contacts) have.insert({std::min(c.id_i, c.id_j), std::max(c.id_i, c.id_j)});
+  std::size_t added = 0;
+  for (const auto& c : engine_contacts(st, cfg, z0)) {
+    if (c.id_j < 0) continue;  // floor contacts are unaffected by the y boundary
+    if (have.count({std::min(c.id_i, c.id_j), std::max(c.id_i, c.id_j)})) continue;
+    cf.contacts.push_back(c);
+    ++added;
+  }
+  r.list = std::move(cf.contacts);
+  r.source = "contact dump " + name + " (written after the y walls opened) + " + std::to_string(added) +
+             " contacts through the periodic y boundary recomputed by the engine " +
+             "(their tangential springs are zero)";
+  r.springs_zero = added > 0;
+  return r;
+}
+
+ContactsFor contacts_for(const State& st, const fs::path& cdump, const RunConfig& cfg, double z0) {
   if (!cdump.empty() && fs::exists(cdump)) {
     io::ContactFrame cf = io::read_contacts_dump(cdump.string());
-    if (cf.step == st.step) {
-      if (cf.box.periodic == st.box.periodic) {
-        r.list = std::move(cf.contacts);
-        r.source = "contact dump " + cdump.filename().string();
-        return r;
-      }
-      std::set<std::pair<std::int64_t, std::int64_t>> have;
-      for (const auto& c : cf.contacts) have.insert({std::min(c.id_i, c.id_j), std::max(c.id_i, c.id_j)});
-      std::size_t added = 0;
-      for (const auto& c : engine_contacts(st, cfg, z0)) {
-        if (c.id_j < 0) continue;  // floor contacts are unaffected by the y boundary
-        if (have.count({std::min(c.id_i, c.id_j), std::max(c.id_i, c.id_j)})) continue;
-        cf.contacts.push_back(c);
-        ++added;
-      }
-      r.list = std::move(cf.contacts);
-      r.source = "contact dump " + cdump.filename().string() + " (written after the y walls opened) + " +
-                 std::to_string(added) +
-                 " contacts through the periodic y boundary recomputed by the engine " +
-                 "(their tangential springs are zero)";
-      r.springs_zero = added > 0;
-      return r;
-    }
+    if (cf.step == st.step) return contacts_from_frame(st, std::move(cf), cdump.filename().string(), cfg, z0);
   }
+  ContactsFor r;
   r.list = engine_contacts(st, cfg, z0);
   r.source =
       "recomputed by the engine from the state (tangential springs are zero, so f_t = 0 apart from damping)";
@@ -308,16 +314,18 @@ ContactsFor contacts_for(const State& st, const fs::path& cdump, const RunConfig
   return r;
 }
 
-/// The contact dump written with a stage dump (X.dump -> X.contacts.dump) when it exists and
-/// holds the same step and boundary conditions as `st`; empty otherwise.
-fs::path stage_contacts_for(const fs::path& state_file, const State& st) {
+/// The contact dump written with a stage dump (X.dump -> X.contacts.dump), read, when it exists and
+/// holds the same step and boundary conditions as `st`; with the file's name.
+std::optional<std::pair<io::ContactFrame, std::string>> stage_contacts_for(const fs::path& state_file,
+                                                                           const State& st) {
   std::string name = state_file.filename().string();
   if (name.size() < 5 || name.compare(name.size() - 5, 5, ".dump") != 0 || name.rfind("frame.", 0) == 0)
-    return {};
+    return std::nullopt;
   const fs::path c = state_file.parent_path() / (name.substr(0, name.size() - 5) + ".contacts.dump");
-  if (!fs::exists(c)) return {};
-  const io::ContactFrame cf = io::read_contacts_dump(c.string());
-  return cf.step == st.step && cf.box.periodic == st.box.periodic ? c : fs::path{};
+  if (!fs::exists(c)) return std::nullopt;
+  io::ContactFrame cf = io::read_contacts_dump(c.string());
+  if (cf.step != st.step || cf.box.periodic != st.box.periodic) return std::nullopt;
+  return std::make_pair(std::move(cf), c.filename().string());
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -451,11 +459,14 @@ RunInfo load_run(const fs::path& dir, const Options& o) {
 
   // Its contacts: the stage's own contact dump (settle.dump -> settle.contacts.dump, written
   // with the springs before the y walls opened), else the trajectory's dump of the same step.
-  fs::path cdump = stage_contacts_for(src, r.settled);
-  if (cdump.empty())
+  if (auto sc = stage_contacts_for(src, r.settled)) {
+    r.settled_contacts = contacts_from_frame(r.settled, std::move(sc->first), sc->second, r.cfg, p.z0);
+  } else {
+    fs::path cdump;
     for (const auto& f : traj)
       if (f.step == r.settled.step) cdump = f.contacts;
-  r.settled_contacts = contacts_for(r.settled, cdump, r.cfg, p.z0);
+    r.settled_contacts = contacts_for(r.settled, cdump, r.cfg, p.z0);
+  }
 
   for (const auto& f : traj) (f.step > r.settled.step ? r.later : r.before).push_back(f);
   const fs::path fin = existing(dir / "final.dump");
@@ -845,13 +856,14 @@ int analyze_state(const fs::path& file, const Options& o) {
       std::isnan(p.z0) ? "lowest rod surface point of the state" : "summary.json settle.floor_z";
   if (std::isnan(p.z0)) p.z0 = estimate_floor_z(st);
   // The matching contact dump (traj/frame.X.dump -> traj/contacts.X.dump), else the engine.
-  fs::path cdump;
   const std::string fname = file.filename().string();
+  ContactsFor c;
   if (fname.rfind("frame.", 0) == 0)
-    cdump = file.parent_path() / ("contacts." + fname.substr(6));
+    c = contacts_for(st, file.parent_path() / ("contacts." + fname.substr(6)), cfg, p.z0);
+  else if (auto sc = stage_contacts_for(file, st))
+    c = contacts_from_frame(st, std::move(sc->first), sc->second, cfg, p.z0);
   else
-    cdump = stage_contacts_for(file, st);
-  const ContactsFor c = contacts_for(st, cdump, cfg, p.z0);
+    c = contacts_for(st, fs::path{}, cfg, p.z0);
   am["contacts"] = c.source;
   prog.note("state " + file.string() + ": " + std::to_string(st.size()) + " rods, step " +
             std::to_string(st.step) + "; contacts " + c.source);

@@ -1101,12 +1101,17 @@ def settled_contacts_note(ctx, prof):
     return [txt, ""]
 
 
+def profiles_missing(ctx, prof, sweep):
+    """The lines of a settled-profile section (Figs. 6, 7, 9) when no pooled state exists yet."""
+    return ([f"Not available yet: no settled state at μ = {lstr(ctx.profile_mu)} in the sweep.", ""]
+            + missing_profile_lines(ctx, prof, sweep) + [""])
+
+
 def section_fig6(ctx, prof, sweep):
     L = ["## Fig. 6: orientation P(cos θ) of the settled column", ""]
     av = profile_available(prof)
     if not av:
-        return L + [f"Not available yet: no settled state at μ = {lstr(ctx.profile_mu)} in the sweep.", ""] + \
-            missing_profile_lines(ctx, prof, sweep) + [""]
+        return L + profiles_missing(ctx, prof, sweep)
     col = colors_for(list(av))
     fig, ax = plt.subplots(figsize=(5.5, 4))
     ops = {}
@@ -1168,8 +1173,7 @@ def section_fig7(ctx, prof, sweep):
     prof = {l: p for l, p in prof.items() if l >= 1}
     L += ["Rods only (ℓ ≥ 1): for near-spheres every contact lies at a cap, so the side/end split means nothing.", ""]
     if not av:
-        return L + [f"Not available yet: no settled state at μ = {lstr(ctx.profile_mu)} in the sweep.", ""] + \
-            missing_profile_lines(ctx, prof, sweep) + [""]
+        return L + profiles_missing(ctx, prof, sweep)
     col = colors_for(list(av))
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
     res = {}
@@ -1248,8 +1252,7 @@ def section_fig9(ctx, prof, sweep):
     L = ["## Fig. 9: contact forces and vertical pressure versus height (settled)", ""]
     av = profile_available(prof)
     if not av:
-        return L + [f"Not available yet: no settled state at μ = {lstr(ctx.profile_mu)} in the sweep.", ""] + \
-            missing_profile_lines(ctx, prof, sweep) + [""]
+        return L + profiles_missing(ctx, prof, sweep)
     col = colors_for(list(av))
     fig, axs = plt.subplots(1, 3, figsize=(13, 4))
     res = {}
