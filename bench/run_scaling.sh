@@ -38,7 +38,7 @@ for tiles in "0" "1 1 1" "2 2 2" "4 4 4" "$mx $my $mz"; do
     f="$cache/packing_l10_tile${kx}x${ky}x${kz}$([ "$shuffle" = 1 ] && echo _shuffled).dump"
     [ -s "$f" ] || "$bin" tile --in "$base" --kx "$kx" --ky "$ky" --kz "$kz" --shuffle "$shuffle" --out "$f" >&2
     n=$((6144 * kx * ky * kz))
-    steps=$(( 2000000 / n > 5 ? 2000000 / n : 5 ))
+    steps=$(( 2000000 / n > 10 ? 2000000 / n : 10 ))
   fi
   for t in $threads; do
     OMP_NUM_THREADS=$t "$bin" run --in "$f" --steps "$steps" --warmup 2 --threads "$t" --label scaling
