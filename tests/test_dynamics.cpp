@@ -282,34 +282,44 @@ State random_periodic(int n, double length, double lbox, unsigned seed) {
   return st;
 }
 
-/// Minimised random packing, then squeezed by `factor` (positions and box): many small overlaps,
-/// i.e. lasting contacts with springs, as in a pile.
-State squeezed_packing(unsigned seed, double factor) {
-  State st = random_periodic(400, 3.0, 14.0, seed);
+/// 400 random l = 3 rods in a periodic box of 14, relaxed by 300 FIRE steps (one thread).
+State relaxed_packing(unsigned seed) {
   EngineOptions o;
   o.threads = 1;
-  Simulation a(st, ForceField{}, o);
+  Simulation a(random_periodic(400, 3.0, 14.0, seed), ForceField{}, o);
   MinimizeParams mp;
   mp.max_steps = 300;
   a.minimize(mp);
-  State s = a.state();
+  return a.state();
+}
+
+/// A relaxed packing squeezed by `factor` (positions and box): many small overlaps, i.e. lasting
+/// contacts with springs, as in a pile.
+State squeezed_packing(unsigned seed, double factor) {
+  State s = relaxed_packing(seed);
   for (auto& x : s.pos) x = factor * x;
   s.box.hi = factor * s.box.hi;
   return s;
+}
+
+/// The same contacts, pair by pair, with bitwise equal springs.
+void expect_same_contacts(const ContactList& a, const ContactList& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    EXPECT_EQ(a[k].id_i, b[k].id_i) << k;
+    EXPECT_EQ(a[k].id_j, b[k].id_j) << k;
+    EXPECT_EQ(a[k].xi, b[k].xi) << k;
+  }
 }
 }  // namespace
 
 // The force loop sums each rod's contacts in a fixed order, so 1 and 2 threads agree bitwise.
 TEST(Dynamics, ThreadCountDoesNotChangeResults) {
-  State st = random_periodic(400, 3.0, 14.0, 7);
+  const State relaxed = relaxed_packing(7);
+  const State& st = relaxed;
   EngineOptions o1, o2;
   o1.threads = 1;
   o2.threads = 2;
-  Simulation a(st, ForceField{}, o1);
-  MinimizeParams mp;
-  mp.max_steps = 300;
-  a.minimize(mp);
-  State relaxed = a.state();
   Simulation s1(relaxed, ForceField{}, o1);
   s1.run(300);
   Simulation s2(relaxed, ForceField{}, o2);
@@ -328,7 +338,6 @@ TEST(Dynamics, ThreadCountDoesNotChangeResults) {
 // springs follow their rod pair through every reordering. (A skip margin of -0.02 d fails here.)
 TEST(Dynamics, RebuildsAndInternalOrderDoNotChangeResults) {
   State relaxed = squeezed_packing(11, 0.97);
-  const State& st = relaxed;
   EngineOptions o;
   o.threads = 1;
   for (auto& v : relaxed.vel) v = Vec3{0.02, -0.01, 0.015} + 0.5 * v;
@@ -342,7 +351,7 @@ TEST(Dynamics, RebuildsAndInternalOrderDoNotChangeResults) {
   s2.run(400);
   ASSERT_GT(s1.neighbors().stats().builds, 5 * s2.neighbors().stats().builds)
       << "the skins must differ in effect";
-  for (std::size_t i = 0; i < st.size(); ++i) {
+  for (std::size_t i = 0; i < relaxed.size(); ++i) {
     ASSERT_EQ(s1.state().pos[i], s2.state().pos[i]) << i;
     ASSERT_EQ(s1.state().angmom[i], s2.state().angmom[i]) << i;
   }
@@ -350,13 +359,7 @@ TEST(Dynamics, RebuildsAndInternalOrderDoNotChangeResults) {
   EXPECT_GT(t1.contacts, 100);
   EXPECT_EQ(t1.contacts, t2.contacts);
   EXPECT_EQ(t1.elastic, t2.elastic);
-  const ContactList c1 = s1.contacts(), c2 = s2.contacts();
-  ASSERT_EQ(c1.size(), c2.size());
-  for (std::size_t k = 0; k < c1.size(); ++k) {
-    EXPECT_EQ(c1[k].id_i, c2[k].id_i);
-    EXPECT_EQ(c1[k].id_j, c2[k].id_j);
-    EXPECT_EQ(c1[k].xi, c2[k].xi);
-  }
+  expect_same_contacts(s1.contacts(), s2.contacts());
 }
 
 // A blow-up restores the backup taken every backup_interval steps, including the pair springs and
@@ -382,13 +385,7 @@ TEST(Dynamics, BlowUpRestoresTheBackupWithItsSprings) {
   EXPECT_THROW(sim.run(200), BlowUpError);
   EXPECT_EQ(sim.state().step, 100);
   for (std::size_t i = 0; i < st.size(); ++i) ASSERT_EQ(sim.state().pos[i], st100.pos[i]) << i;
-  const ContactList after = sim.contacts();
-  ASSERT_EQ(after.size(), before.size());
-  for (std::size_t k = 0; k < after.size(); ++k) {
-    EXPECT_EQ(after[k].id_i, before[k].id_i);
-    EXPECT_EQ(after[k].id_j, before[k].id_j);
-    EXPECT_EQ(after[k].xi, before[k].xi);
-  }
+  expect_same_contacts(sim.contacts(), before);
 }
 
 // FIRE moves positions and orientations and removes the overlaps of a random placement
