@@ -42,7 +42,10 @@ TEST(Box, NearestIntIsNearbyint) {
   for (int k = 0; k < 100000; ++k) {
     const double x = U(rng);
     ASSERT_EQ(nearest_int(x), std::nearbyint(x)) << x;
+    ASSERT_EQ(std::signbit(nearest_int(x)), std::signbit(std::nearbyint(x))) << x;
   }
+  for (double x : {-0.0, -0.3, -0.5, 0.0, 0.3, 0.5})  // the sign of a zero result too
+    EXPECT_EQ(std::signbit(nearest_int(x)), std::signbit(std::nearbyint(x))) << x;
   for (double x : {0.5, 1.5, 2.5, -0.5, -1.5, -2.5, 0.49999999999999994, 1e-300, -1e-300, 4503599627370495.5,
                    -4503599627370497.0, 1e300, -1e300})
     EXPECT_EQ(nearest_int(x), std::nearbyint(x)) << x;

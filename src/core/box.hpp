@@ -13,7 +13,9 @@ namespace rodpile {
 inline double nearest_int(double x) {
   constexpr double kMagic = 6755399441055744.0;  // 1.5 * 2^52: adding it rounds to an integer
   if (!(std::fabs(x) < 2251799813685248.0)) return std::nearbyint(x);  // |x| >= 2^51 (or NaN)
-  return (x + kMagic) - kMagic;  // kept in this order without -ffast-math (IEEE semantics)
+  // Kept in this order without -ffast-math (IEEE semantics); copysign gives -0 for x in (-0.5, -0]
+  // as std::nearbyint does.
+  return std::copysign((x + kMagic) - kMagic, x);
 }
 
 struct Box {

@@ -20,7 +20,8 @@ namespace {
 /// Results do not depend on it (every loop is order-independent or sums in a fixed order).
 constexpr std::size_t kParallelMin = 256;
 
-/// Rounding margin of the exact pair skip [d]: far above the round-off of distances of O(100 d).
+/// Rounding margin of the exact pair skip [d]: far above the round-off of distances and
+/// displacements for coordinates up to ~1e5 d (relative round-off 1e-16 of |x|, a few times).
 constexpr double kSkipMargin = 1e-9;
 
 /// Lap timer of the benchmark stage timers (engine/stage_timers.hpp); a no-op when they are off.
@@ -308,7 +309,9 @@ void Simulation::wrap_positions() {
 }
 
 void Simulation::ensure_neighbors() {
-  if (!nbr_.update(st_) && !pij_.empty()) return;
+  // Re-lay the pairs only after a new list build (or when none was laid out for this list yet).
+  if (!nbr_.update(st_) && nbr_.stats().builds == layout_build_) return;
+  layout_build_ = nbr_.stats().builds;
   const auto& pairs = nbr_.pairs();  // state indices, i < j, sorted by (i, j)
   const std::size_t np = pairs.size();
   const std::size_t n = st_.size();
@@ -537,9 +540,9 @@ void Simulation::check_health(std::int64_t bad) {
     if (wq < 0 && pact_[q] && pdat_[q].overlap == max_overlap_) wq = q;
   });
   std::ostringstream m;
-  m << "run blew up at step " << st_.step << " (t = " << st_.time << "): overlap " << max_overlap_
-    << " d between rods " << st_.id[perm_[pij_[wq].i]] << " and " << st_.id[perm_[pij_[wq].j]]
-    << " exceeds the limit " << opt_.max_overlap
+  m << "run blew up at step " << st_.step << " (t = " << st_.time << "): overlap " << max_overlap_ << " d";
+  if (wq >= 0) m << " between rods " << st_.id[perm_[pij_[wq].i]] << " and " << st_.id[perm_[pij_[wq].j]];
+  m << " exceeds the limit " << opt_.max_overlap
     << " d. Advice: reduce integration.dt, lower gravity or velocities, or remove initial overlaps with a"
        " minimize/prepare stage.";
   restore_backup(m.str());

@@ -182,13 +182,14 @@ class Simulation {
   // pair's two rods are near each other in memory. perm_[k] is the state index of internal rod k,
   // rank_ its inverse. Forces, histories and outputs do not depend on it (summation in pair order).
   std::vector<std::int32_t> perm_, rank_;
-  std::vector<PairIdx> pij_;           // listed pairs, sorted by internal index
+  std::vector<PairIdx> pij_;           // listed pairs, sorted by (smaller, larger) internal index
   std::vector<std::uint8_t> pact_;     // 1 while pair q is in contact
   std::vector<PairData> pdat_;         // springs and results of pair q
   std::vector<FloorSlot> floor_;       // 2 per rod (caps at -l/2, +l/2); one used for spheres
   std::vector<std::int32_t> csr_off_;  // per internal rod: its pairs, 2q + (1 if it is j), ordered
   std::vector<std::int32_t> csr_;      //   by the partner's state index (fixed summation order)
   double max_overlap_ = 0;             // largest overlap of the last evaluation [d]
+  std::int64_t layout_build_ = -1;     // the list build the pair arrays were laid out for
   // Pair skipping: gap0_[q] is pair q's backbone distance minus d at the last list build, ref_x_ and
   // ref_u_ the centres and axes then (internal order), disp_ each rod's bound on the displacement
   // of any backbone point since. A pair with gap0 > disp_i + disp_j cannot touch: not evaluated.
