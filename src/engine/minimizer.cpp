@@ -21,7 +21,7 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
   ff_ = fl;
   const bool saved_check = opt_.check_overlap;
   opt_.check_overlap = false;
-  for (auto& s : pdat_) s.xi = Vec3{};
+  for (auto& s : pl_.pdat) s.xi = Vec3{};
   for (auto& f : floor_) f = FloorSlot{};
 
   const std::size_t n = st_.size();
@@ -44,8 +44,8 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
     r.max_overlap = 0;
     r.energy = 0;
     visit_pairs_in_order([&](std::int32_t q) {
-      if (!pact_[q]) return;
-      const double o = pdat_[q].overlap;
+      if (!pl_.pact[q]) return;
+      const double o = pl_.pdat[q].overlap;
       r.max_overlap = std::max(r.max_overlap, o);
       r.energy += 0.5 * ff_.pair.kn * o * o;
     });
@@ -97,7 +97,7 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
   }
 
   for (std::size_t i = 0; i < n; ++i) st_.vel[i] = st_.angmom[i] = Vec3{};
-  for (auto& s : pdat_) s.xi = Vec3{};
+  for (auto& s : pl_.pdat) s.xi = Vec3{};
   ff_ = saved;
   opt_.check_overlap = saved_check;
   forces_valid_ = false;

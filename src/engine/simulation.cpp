@@ -321,24 +321,25 @@ void Simulation::ensure_neighbors() {
   };
   std::vector<Open> open;
   visit_pairs_in_order([&](std::int32_t q) {
-    if (pact_[q]) open.push_back({perm_[pij_[q].i], perm_[pij_[q].j], q});
+    if (pl_.pact[q]) open.push_back({pl_.perm[pl_.pij[q].i], pl_.perm[pl_.pij[q].j], q});
   });
   // New internal order, and the pairs sorted by (smaller, larger) internal index: bucketed by the
   // smaller, each bucket sorted by the larger.
-  perm_ = nbr_.order();
-  rank_.assign(n, 0);
-  for (std::size_t k = 0; k < n; ++k) rank_[perm_[k]] = static_cast<std::int32_t>(k);
+  pl_.perm = nbr_.order();
+  pl_.rank.assign(n, 0);
+  for (std::size_t k = 0; k < n; ++k) pl_.rank[pl_.perm[k]] = static_cast<std::int32_t>(k);
   std::vector<std::int32_t> start(n + 1, 0);
-  for (const auto& pr : pairs) ++start[std::min(rank_[pr.first], rank_[pr.second]) + 1];
+  for (const auto& pr : pairs) ++start[std::min(pl_.rank[pr.first], pl_.rank[pr.second]) + 1];
   for (std::size_t k = 0; k < n; ++k) start[k + 1] += start[k];
   std::vector<std::int32_t> at(np);  // pair (index into pairs) at each slot position
   {
     std::vector<std::int32_t> fill(start.begin(), start.end() - 1);
     for (std::size_t p = 0; p < np; ++p)
-      at[fill[std::min(rank_[pairs[p].first], rank_[pairs[p].second])]++] = static_cast<std::int32_t>(p);
+      at[fill[std::min(pl_.rank[pairs[p].first], pl_.rank[pairs[p].second])]++] =
+          static_cast<std::int32_t>(p);
   }
   const auto hi_rank = [&](std::int32_t p) {
-    return std::max(rank_[pairs[p].first], rank_[pairs[p].second]);
+    return std::max(pl_.rank[pairs[p].first], pl_.rank[pairs[p].second]);
   };
   for (std::size_t k = 0; k < n; ++k)
     std::sort(at.begin() + start[k], at.begin() + start[k + 1],
@@ -349,52 +350,52 @@ void Simulation::ensure_neighbors() {
   std::vector<PairIdx> pij(np);
   std::vector<std::uint8_t> pact(np, 0);
   std::vector<PairData> pdat(np);
-  for (std::size_t q = 0; q < np; ++q) pij[q] = {rank_[pairs[at[q]].first], rank_[pairs[at[q]].second]};
+  for (std::size_t q = 0; q < np; ++q) pij[q] = {pl_.rank[pairs[at[q]].first], pl_.rank[pairs[at[q]].second]};
   std::size_t o = 0;
   for (std::size_t p = 0; p < np; ++p) {
     const std::int32_t a = pairs[p].first, b = pairs[p].second;
     while (o < open.size() && (open[o].a < a || (open[o].a == a && open[o].b < b))) ++o;
     if (o < open.size() && open[o].a == a && open[o].b == b) {
-      pdat[slot_of[p]] = pdat_[open[o].q];
+      pdat[slot_of[p]] = pl_.pdat[open[o].q];
       pact[slot_of[p]] = 1;
     }
   }
-  pij_.swap(pij);
-  pact_.swap(pact);
-  pdat_.swap(pdat);
+  pl_.pij.swap(pij);
+  pl_.pact.swap(pact);
+  pl_.pdat.swap(pdat);
   // Reference configuration and gaps for the pair skipping of compute_forces.
   const double h = st_.shape.half_length(), d = st_.shape.diameter;
   const MinImage mi(st_.box);
   ref_x_.resize(n);
   ref_u_.resize(n);
   for (std::size_t k = 0; k < n; ++k) {
-    ref_x_[k] = st_.pos[perm_[k]];
-    ref_u_[k] = st_.axis(perm_[k]);
+    ref_x_[k] = st_.pos[pl_.perm[k]];
+    ref_u_[k] = st_.axis(pl_.perm[k]);
   }
   gap0_.resize(np);
   const std::int64_t nq = static_cast<std::int64_t>(np);
 #pragma omp parallel for schedule(static) if (np > kParallelMin)
   for (std::int64_t q = 0; q < nq; ++q) {
-    const Vec3& xa = ref_x_[pij_[q].i];
-    const Vec3 dcom = mi(xa - ref_x_[pij_[q].j]);
+    const Vec3& xa = ref_x_[pl_.pij[q].i];
+    const Vec3 dcom = mi(xa - ref_x_[pl_.pij[q].j]);
     const double dist2 =
         h == 0.0 ? norm2(dcom)
-                 : closest_points(xa, ref_u_[pij_[q].i], h, xa - dcom, ref_u_[pij_[q].j], h).dist2;
+                 : closest_points(xa, ref_u_[pl_.pij[q].i], h, xa - dcom, ref_u_[pl_.pij[q].j], h).dist2;
     gap0_[q] = std::sqrt(dist2) - d;
   }
   // Gather lists per internal rod. Filled in pair order, so each rod's entries come ordered by the
   // partner's state index: the same summation order for any internal order and thread count.
-  csr_off_.assign(n + 1, 0);
+  pl_.csr_off.assign(n + 1, 0);
   for (const auto& pr : pairs) {
-    ++csr_off_[rank_[pr.first] + 1];
-    ++csr_off_[rank_[pr.second] + 1];
+    ++pl_.csr_off[pl_.rank[pr.first] + 1];
+    ++pl_.csr_off[pl_.rank[pr.second] + 1];
   }
-  for (std::size_t k = 0; k < n; ++k) csr_off_[k + 1] += csr_off_[k];
-  csr_.resize(csr_off_[n]);
-  std::vector<std::int32_t> fill(csr_off_.begin(), csr_off_.end() - 1);
+  for (std::size_t k = 0; k < n; ++k) pl_.csr_off[k + 1] += pl_.csr_off[k];
+  pl_.csr.resize(pl_.csr_off[n]);
+  std::vector<std::int32_t> fill(pl_.csr_off.begin(), pl_.csr_off.end() - 1);
   for (std::size_t p = 0; p < np; ++p) {
-    csr_[fill[rank_[pairs[p].first]]++] = 2 * slot_of[p];
-    csr_[fill[rank_[pairs[p].second]]++] = 2 * slot_of[p] + 1;
+    pl_.csr[fill[pl_.rank[pairs[p].first]]++] = 2 * slot_of[p];
+    pl_.csr[fill[pl_.rank[pairs[p].second]]++] = 2 * slot_of[p] + 1;
   }
 }
 
@@ -410,11 +411,11 @@ void Simulation::compute_forces(double dt_spring) {
   const ContactParams pp = ff_.pair;
   const double h = st_.shape.half_length(), d = st_.shape.diameter;
   const MinImage mi(st_.box);
-  const std::int64_t ns = static_cast<std::int64_t>(pij_.size());
-  const PairIdx* const pij = pij_.data();
-  std::uint8_t* const pact = pact_.data();
-  PairData* const pdat = pdat_.data();
-  const std::int32_t* const perm = perm_.data();
+  const std::int64_t ns = static_cast<std::int64_t>(pl_.pij.size());
+  const PairIdx* const pij = pl_.pij.data();
+  std::uint8_t* const pact = pl_.pact.data();
+  PairData* const pdat = pl_.pdat.data();
+  const std::int32_t* const perm = pl_.perm.data();
   if (disp_.size() < n) disp_.resize(n);
   double* const disp = disp_.data();
   const Vec3* const ref_x = ref_x_.data();
@@ -442,7 +443,7 @@ void Simulation::compute_forces(double dt_spring) {
       // Exact skip: backbone points moved at most disp since the build, so the distance is still
       // >= gap0 + d - disp_i - disp_j > d (the margin covers rounding). Same as evaluating it.
       if (gap0[q] > disp[p.i] + disp[p.j] + kSkipMargin) {
-        if (pact[q]) {
+        if (pact[q]) {  // not in contact: a closed pair has a zero spring
           s = PairData{};
           pact[q] = 0;
         }
@@ -473,11 +474,11 @@ void Simulation::compute_forces(double dt_spring) {
     for (std::size_t k = 0; k < n; ++k) {
       const std::size_t i = static_cast<std::size_t>(perm[k]);
       Vec3 f = weight, t{};
-      for (std::int32_t e = csr_off_[k]; e < csr_off_[k + 1]; ++e) {
-        const std::int32_t q = csr_[e] >> 1;
+      for (std::int32_t e = pl_.csr_off[k]; e < pl_.csr_off[k + 1]; ++e) {
+        const std::int32_t q = pl_.csr[e] >> 1;
         if (!pact[q]) continue;
         const PairData& s = pdat[q];
-        if ((csr_[e] & 1) == 0) {
+        if ((pl_.csr[e] & 1) == 0) {
           f += s.f;
           t += s.ti;
         } else {
@@ -515,11 +516,11 @@ void Simulation::recompute_forces() {
   // Evaluate with copies of the springs so nothing is advanced (the list is rebuilt first, so the
   // copies line up with the pairs evaluated).
   ensure_neighbors();
-  const auto saved = pdat_;
+  const auto saved = pl_.pdat;
   auto saved_floor = floor_;
   compute_forces(0.0);
-  for (std::size_t q = 0; q < pdat_.size(); ++q)
-    if (pact_[q]) pdat_[q].xi = saved[q].xi;
+  for (std::size_t q = 0; q < pl_.pdat.size(); ++q)
+    if (pl_.pact[q]) pl_.pdat[q].xi = saved[q].xi;
   for (std::size_t k = 0; k < floor_.size(); ++k)
     if (floor_[k].active) floor_[k].xi = saved_floor[k].xi;
 }
@@ -537,11 +538,12 @@ void Simulation::check_health(std::int64_t bad) {
   // Name the first pair (in pair order) with the largest overlap.
   std::int32_t wq = -1;
   visit_pairs_in_order([&](std::int32_t q) {
-    if (wq < 0 && pact_[q] && pdat_[q].overlap == max_overlap_) wq = q;
+    if (wq < 0 && pl_.pact[q] && pl_.pdat[q].overlap == max_overlap_) wq = q;
   });
   std::ostringstream m;
   m << "run blew up at step " << st_.step << " (t = " << st_.time << "): overlap " << max_overlap_ << " d";
-  if (wq >= 0) m << " between rods " << st_.id[perm_[pij_[wq].i]] << " and " << st_.id[perm_[pij_[wq].j]];
+  if (wq >= 0)
+    m << " between rods " << st_.id[pl_.perm[pl_.pij[wq].i]] << " and " << st_.id[pl_.perm[pl_.pij[wq].j]];
   m << " exceeds the limit " << opt_.max_overlap
     << " d. Advice: reduce integration.dt, lower gravity or velocities, or remove initial overlaps with a"
        " minimize/prepare stage.";
@@ -552,13 +554,7 @@ void Simulation::restore_backup(const std::string& why) {
   std::string msg = why;
   if (backup_.valid) {
     st_ = backup_.st;
-    perm_ = backup_.perm;
-    rank_ = backup_.rank;
-    pij_ = backup_.pij;
-    pact_ = backup_.pact;
-    pdat_ = backup_.pdat;
-    csr_off_ = backup_.csr_off;
-    csr_ = backup_.csr;
+    pl_ = backup_.pl;
     floor_ = backup_.floor;
     force_ = backup_.force;
     torque_ = backup_.torque;
@@ -580,13 +576,7 @@ void Simulation::run(std::int64_t nsteps) {
     StageLap timer;
     if (opt_.backup_interval > 0 && st_.step % opt_.backup_interval == 0) {
       backup_.st = st_;
-      backup_.perm = perm_;
-      backup_.rank = rank_;
-      backup_.pij = pij_;
-      backup_.pact = pact_;
-      backup_.pdat = pdat_;
-      backup_.csr_off = csr_off_;
-      backup_.csr = csr_;
+      backup_.pl = pl_;
       backup_.floor = floor_;
       backup_.force = force_;
       backup_.torque = torque_;
@@ -640,8 +630,8 @@ Thermo Simulation::thermo() const {
   t.ke_rot = st_.kinetic_rotational();
   std::int64_t sliding = 0;
   visit_pairs_in_order([&](std::int32_t q) {
-    if (!pact_[q]) return;
-    const PairData& s = pdat_[q];
+    if (!pl_.pact[q]) return;
+    const PairData& s = pl_.pdat[q];
     ++t.contacts;
     if (s.sliding) ++sliding;
     t.max_overlap = std::max(t.max_overlap, s.overlap);
@@ -663,9 +653,9 @@ Thermo Simulation::thermo() const {
 ContactList Simulation::contacts() const {
   ContactList out;
   visit_pairs_in_order([&](std::int32_t q) {
-    if (!pact_[q]) return;
-    const PairData& s = pdat_[q];
-    const std::int32_t si = perm_[pij_[q].i], sj = perm_[pij_[q].j];
+    if (!pl_.pact[q]) return;
+    const PairData& s = pl_.pdat[q];
+    const std::int32_t si = pl_.perm[pl_.pij[q].i], sj = pl_.perm[pl_.pij[q].j];
     Vec3 xi = s.xi;
     const PairEval e = eval_pair(st_, ff_.pair, si, sj, xi, 0.0);
     if (!e.touching) return;
@@ -723,7 +713,9 @@ CheckpointData Simulation::checkpoint() const {
   c.force = force_;
   c.torque = torque_;
   visit_pairs_in_order([&](std::int32_t q) {
-    if (pact_[q]) c.pair_history.push_back({st_.id[perm_[pij_[q].i]], st_.id[perm_[pij_[q].j]], pdat_[q].xi});
+    if (pl_.pact[q])
+      c.pair_history.push_back(
+          {st_.id[pl_.perm[pl_.pij[q].i]], st_.id[pl_.perm[pl_.pij[q].j]], pl_.pdat[q].xi});
   });
   for (std::size_t k = 0; k < floor_.size(); ++k)
     if (floor_[k].active) c.floor_history.push_back({st_.id[k / 2], static_cast<int>(k % 2), floor_[k].xi});
@@ -738,9 +730,9 @@ void Simulation::restore(const CheckpointData& c) {
   floor_.assign(2 * st_.size(), FloorSlot{});
   force_ = c.force;
   torque_ = c.torque;
-  pij_.clear();
-  pact_.clear();
-  pdat_.clear();
+  pl_.pij.clear();
+  pl_.pact.clear();
+  pl_.pdat.clear();
   nbr_.invalidate();
   ensure_neighbors();
   std::unordered_map<std::int64_t, std::int32_t> index;
@@ -749,7 +741,8 @@ void Simulation::restore(const CheckpointData& c) {
   auto key = [](std::int64_t a, std::int64_t b) {
     return (static_cast<std::uint64_t>(a) << 32) ^ static_cast<std::uint64_t>(b);
   };
-  for (std::size_t q = 0; q < pij_.size(); ++q) slot_of[key(perm_[pij_[q].i], perm_[pij_[q].j])] = q;
+  for (std::size_t q = 0; q < pl_.pij.size(); ++q)
+    slot_of[key(pl_.perm[pl_.pij[q].i], pl_.perm[pl_.pij[q].j])] = q;
   for (const PairHistory& h : c.pair_history) {
     auto a = index.find(h.id_i), b = index.find(h.id_j);
     if (a == index.end() || b == index.end())
@@ -758,8 +751,8 @@ void Simulation::restore(const CheckpointData& c) {
     if (i > j) std::swap(i, j);
     auto it = slot_of.find(key(i, j));
     if (it == slot_of.end()) throw InputError("checkpoint contact between rods not in contact");
-    pdat_[it->second].xi = h.xi;
-    pact_[it->second] = 1;
+    pl_.pdat[it->second].xi = h.xi;
+    pl_.pact[it->second] = 1;
   }
   for (const FloorHistory& h : c.floor_history) {
     auto a = index.find(h.id);

@@ -137,12 +137,12 @@ class Simulation {
   void recompute_forces();
 
  private:
-  /// A listed rod pair by internal index (see perm_). i is the rod with the smaller state index, so
+  /// A listed rod pair by internal index (see pl_.perm). i is the rod with the smaller state index, so
   /// a pair is evaluated in the same orientation whatever the internal order.
   struct PairIdx {
     std::int32_t i = 0, j = 0;
   };
-  /// Spring and results of a listed pair. Read only while the pair is in contact (pact_), so the
+  /// Spring and results of a listed pair. Read only while the pair is in contact (pl_.pact), so the
   /// pair loop touches this record for contacts only, not for the listed pairs that do not touch.
   struct PairData {
     Vec3 xi;             // tangential spring
@@ -167,10 +167,10 @@ class Simulation {
   /// rod pairs themselves: sums over pairs then do not depend on the internal order.
   template <class F>
   void visit_pairs_in_order(F&& f) const {
-    if (pij_.empty()) return;
-    for (const std::int32_t k : rank_)
-      for (std::int32_t e = csr_off_[k]; e < csr_off_[k + 1]; ++e)
-        if ((csr_[e] & 1) == 0) f(csr_[e] >> 1);
+    if (pl_.pij.empty()) return;
+    for (const std::int32_t k : pl_.rank)
+      for (std::int32_t e = pl_.csr_off[k]; e < pl_.csr_off[k + 1]; ++e)
+        if ((pl_.csr[e] & 1) == 0) f(pl_.csr[e] >> 1);
   }
   void restore_backup(const std::string& why);
 
@@ -179,17 +179,20 @@ class Simulation {
   EngineOptions opt_;
   NeighborList nbr_;
   // Internal order: rod data of the force loop are held in the neighbour list's Morton order, so a
-  // pair's two rods are near each other in memory. perm_[k] is the state index of internal rod k,
-  // rank_ its inverse. Forces, histories and outputs do not depend on it (summation in pair order).
-  std::vector<std::int32_t> perm_, rank_;
-  std::vector<PairIdx> pij_;           // listed pairs, sorted by (smaller, larger) internal index
-  std::vector<std::uint8_t> pact_;     // 1 while pair q is in contact
-  std::vector<PairData> pdat_;         // springs and results of pair q
-  std::vector<FloorSlot> floor_;       // 2 per rod (caps at -l/2, +l/2); one used for spheres
-  std::vector<std::int32_t> csr_off_;  // per internal rod: its pairs, 2q + (1 if it is j), ordered
-  std::vector<std::int32_t> csr_;      //   by the partner's state index (fixed summation order)
-  double max_overlap_ = 0;             // largest overlap of the last evaluation [d]
-  std::int64_t layout_build_ = -1;     // the list build the pair arrays were laid out for
+  // pair's two rods are near each other in memory. Forces, histories and outputs do not depend on
+  // it (summation in pair order). Everything laid out at a list rebuild, kept (and backed up)
+  // together:
+  struct PairLists {
+    std::vector<std::int32_t> perm, rank;  // perm[k]: state index of internal rod k; rank: inverse
+    std::vector<PairIdx> pij;              // listed pairs, sorted by (smaller, larger) internal index
+    std::vector<std::uint8_t> pact;        // 1 while pair q is in contact
+    std::vector<PairData> pdat;            // springs and results of pair q
+    std::vector<std::int32_t> csr_off;     // per internal rod: its pairs, 2q + (1 if it is j), ordered
+    std::vector<std::int32_t> csr;         //   by the partner's state index (fixed summation order)
+  } pl_;
+  std::vector<FloorSlot> floor_;    // 2 per rod (caps at -l/2, +l/2); one used for spheres
+  double max_overlap_ = 0;          // largest overlap of the last evaluation [d]
+  std::int64_t layout_build_ = -1;  // the list build the pair arrays were laid out for
   // Pair skipping: gap0_[q] is pair q's backbone distance minus d at the last list build, ref_x_ and
   // ref_u_ the centres and axes then (internal order), disp_ each rod's bound on the displacement
   // of any backbone point since. A pair with gap0 > disp_i + disp_j cannot touch: not evaluated.
@@ -201,12 +204,8 @@ class Simulation {
 
   struct Backup {
     State st;
-    std::vector<std::int32_t> perm, rank;
-    std::vector<PairIdx> pij;
-    std::vector<std::uint8_t> pact;
-    std::vector<PairData> pdat;
+    PairLists pl;
     std::vector<FloorSlot> floor;
-    std::vector<std::int32_t> csr_off, csr;
     std::vector<Vec3> force, torque;
     bool valid = false;
   } backup_;
