@@ -153,6 +153,7 @@ int cmd_run(const Args& a) {
   const State st = io::read_dump(need(a, "in"));
   EngineOptions opt;
   opt.threads = static_cast<int>(num(a, "threads", 1));
+  opt.skin = num(a, "skin", opt.skin);
   opt.max_overlap = 0.95;  // the packings keep some FIRE residue (see docs/performance.md)
   const auto steps = static_cast<std::int64_t>(num(a, "steps", 100));
   const auto warm = static_cast<std::int64_t>(num(a, "warmup", 5));

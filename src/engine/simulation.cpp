@@ -45,10 +45,9 @@ double oscillator_dt(double k, double m, double c) {
   return 2.0 / w0 * (std::sqrt(1.0 + z * z) - z);
 }
 
-/// Unit contact normal from j to i. When the backbones cross (r = 0) the normal is undefined;
-/// fall back to the direction normal to both axes, oriented along the centre separation.
-Vec3 contact_normal(const Vec3& r, double dist, const Vec3& ui, const Vec3& uj, const Vec3& dcom) {
-  if (dist > 1e-12) return r / dist;
+/// Normal of backbones that cross (r = 0), where r/|r| is undefined: the direction normal to both
+/// axes, oriented along the centre separation. Out of line: it (almost) never runs.
+[[gnu::noinline]] Vec3 crossing_normal(const Vec3& ui, const Vec3& uj, const Vec3& dcom) {
   Vec3 n = cross(ui, uj);
   double nn = norm(n);
   if (nn < 1e-12) {  // parallel and touching along a line: use the COM separation normal to the axis
@@ -61,6 +60,13 @@ Vec3 contact_normal(const Vec3& r, double dist, const Vec3& ui, const Vec3& uj, 
   }
   n = n / nn;
   return dot(n, dcom) < 0.0 ? -n : n;
+}
+
+/// Unit contact normal from j to i (r = p_i - p_j of the closest backbone points, dist = |r|).
+inline Vec3 contact_normal(const Vec3& r, double dist, const Vec3& ui, const Vec3& uj, const Vec3& dcom) {
+  if (dist > 1e-12) [[likely]]
+    return r / dist;
+  return crossing_normal(ui, uj, dcom);
 }
 
 struct PairEval {

@@ -1,6 +1,8 @@
 #pragma once
 // Closest points between two rod backbones (line segments). This decides where a contact
 // force acts, so it must be exact and continuous: see tests/test_geometry.cpp.
+#include <cmath>
+
 #include "core/vec3.hpp"
 
 namespace rodpile {
@@ -32,8 +34,74 @@ inline constexpr double kParallelBlendSin = 1e-6;
 /// (see kParallelBlendSin). `parallel` is set when sin(theta) < kParallelBlendSin and the
 /// projections overlap over a positive length (> 1e-12 d) on both axes.
 /// No allocation, no trig; one sqrt only inside the blending window.
-SegmentClosest closest_points(const Vec3& c1, const Vec3& u1, double h1, const Vec3& c2, const Vec3& u2,
-                              double h2);
+/// Inline: it is the innermost call of the force loop, where a call costs ~10% of a rod step.
+inline SegmentClosest closest_points(const Vec3& c1, const Vec3& u1, double h1, const Vec3& c2,
+                                     const Vec3& u2, double h2);
+
+namespace detail {
+
+inline double clamp_to(double x, double h) { return x < -h ? -h : (x > h ? h : x); }
+
+/// Inputs of the near-parallel blend, computed by closest_points (see segment_distance.cpp).
+struct NearParallel {
+  Vec3 u1, u2, d;                   // axes, c2 - c1
+  double h1, h2, c, e1, e2, sigma;  // half-lengths, u1.u2, d.u1, d.u2, sign(c)
+  double nn, s, t;                  // |u1 x u2|^2, exact minimiser (valid when skew)
+  bool skew;
+};
+
+/// The rare branch sin(theta) < kParallelBlendSin, out of line (segment_distance.cpp).
+SegmentClosest closest_points_near_parallel(const NearParallel& in);
+
+}  // namespace detail
+
+// Closest points of two segments p1(s) = c1 + s u1, p2(t) = c2 + t u2, s in [-h1, h1],
+// t in [-h2, h2]. With d = c2 - c1, c = u1.u2, e1 = d.u1, e2 = d.u2 the squared distance
+//   f(s, t) = |s u1 - t u2 - d|^2
+// is a convex quadratic; df/ds = 0 <=> s = e1 + c t, df/dt = 0 <=> t = c s - e2.
+//
+// Exact part (unique minimiser for non-parallel axes):
+//  1. line-line parameter s* = ((d x u2).n) / |n|^2 with n = u1 x u2. n is evaluated as
+//     u1 x (u2 - sigma u1), sigma = sign(c): the difference of nearly equal unit vectors is exact
+//     (Sterbenz), so n keeps full relative accuracy even when |n| ~ 1e-8, and s* is accurate to
+//     ~eps |d| / |n|. The error that remains only moves s* along the flat valley of f, which changes f
+//     by at most ~(eps |d|)^2 + 4 h eps |gap|: far below 1e-12 d.
+//  2. clamp s* to [-h1, h1], set t to the minimiser for that s; if t leaves [-h2, h2], clamp it and
+//     re-minimise s for that t (clamped). The final pair satisfies the KKT conditions of the box.
+//  r and dist2 are always evaluated at this pair, so the distance is exact.
+inline SegmentClosest closest_points(const Vec3& c1, const Vec3& u1, double h1, const Vec3& c2,
+                                     const Vec3& u2, double h2) {
+  using detail::clamp_to;
+  const Vec3 d = c2 - c1;
+  const double c = dot(u1, u2);
+  const double e1 = dot(d, u1);
+  const double e2 = dot(d, u2);
+  const double sigma = c >= 0 ? 1.0 : -1.0;
+  const Vec3 n = cross(u1, u2 - sigma * u1);
+  const double nn = norm2(n);
+
+  double s = 0, t = 0;
+  const bool skew = nn > 1e-300;
+  if (skew) {
+    s = clamp_to(dot(cross(d, u2), n) / nn, h1);
+    t = c * s - e2;
+    if (t > h2) {
+      t = h2;
+      s = clamp_to(e1 + c * h2, h1);
+    } else if (t < -h2) {
+      t = -h2;
+      s = clamp_to(e1 - c * h2, h1);
+    }
+  }
+  if (nn < kParallelBlendSin * kParallelBlendSin) [[unlikely]]
+    return detail::closest_points_near_parallel({u1, u2, d, h1, h2, c, e1, e2, sigma, nn, s, t, skew});
+  SegmentClosest out;
+  out.s1 = s;
+  out.s2 = t;
+  out.r = s * u1 - t * u2 - d;
+  out.dist2 = norm2(out.r);
+  return out;
+}
 
 /// Cheap necessary condition (fast reject) for the backbones to come within `reach` of each
 /// other: |c1 - c2| <= h1 + h2 + reach. Use it before closest_points in the force loop.
