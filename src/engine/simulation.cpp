@@ -317,6 +317,10 @@ void Simulation::wrap_positions() {
 void Simulation::ensure_neighbors() {
   // Re-lay the pairs only after a new list build (or when none was laid out for this list yet).
   if (!nbr_.update(st_) && nbr_.stats().builds == layout_build_) return;
+  relayout();
+}
+
+void Simulation::relayout() {
   layout_build_ = nbr_.stats().builds;
   const auto& pairs = nbr_.pairs();  // state indices, i < j, sorted by (i, j)
   const std::size_t np = pairs.size();
@@ -334,28 +338,33 @@ void Simulation::ensure_neighbors() {
   pl_.perm = nbr_.order();
   pl_.rank.assign(n, 0);
   for (std::size_t k = 0; k < n; ++k) pl_.rank[pl_.perm[k]] = static_cast<std::int32_t>(k);
-  std::vector<std::int32_t> start(n + 1, 0);
+  // Scratch kept between rebuilds (no page faults on fresh allocations at every rebuild).
+  std::vector<std::int32_t>& start = lay_.start;
+  std::vector<std::int32_t>& at = lay_.at;  // pair (index into pairs) at each slot position
+  std::vector<std::int32_t>& slot_of = lay_.slot_of;
+  std::vector<std::int32_t>& fill = lay_.fill;
+  start.assign(n + 1, 0);
   for (const auto& pr : pairs) ++start[std::min(pl_.rank[pr.first], pl_.rank[pr.second]) + 1];
   for (std::size_t k = 0; k < n; ++k) start[k + 1] += start[k];
-  std::vector<std::int32_t> at(np);  // pair (index into pairs) at each slot position
-  {
-    std::vector<std::int32_t> fill(start.begin(), start.end() - 1);
-    for (std::size_t p = 0; p < np; ++p)
-      at[fill[std::min(pl_.rank[pairs[p].first], pl_.rank[pairs[p].second])]++] =
-          static_cast<std::int32_t>(p);
-  }
+  at.resize(np);
+  fill.assign(start.begin(), start.end() - 1);
+  for (std::size_t p = 0; p < np; ++p)
+    at[fill[std::min(pl_.rank[pairs[p].first], pl_.rank[pairs[p].second])]++] = static_cast<std::int32_t>(p);
   const auto hi_rank = [&](std::int32_t p) {
     return std::max(pl_.rank[pairs[p].first], pl_.rank[pairs[p].second]);
   };
   for (std::size_t k = 0; k < n; ++k)
     std::sort(at.begin() + start[k], at.begin() + start[k + 1],
               [&](std::int32_t x, std::int32_t y) { return hi_rank(x) < hi_rank(y); });
-  std::vector<std::int32_t> slot_of(np);
+  slot_of.resize(np);
   for (std::size_t q = 0; q < np; ++q) slot_of[at[q]] = static_cast<std::int32_t>(q);
 
-  std::vector<PairIdx> pij(np);
-  std::vector<std::uint8_t> pact(np, 0);
-  std::vector<PairData> pdat(np);
+  std::vector<PairIdx>& pij = lay_.pij;
+  std::vector<std::uint8_t>& pact = lay_.pact;
+  std::vector<PairData>& pdat = lay_.pdat;
+  pij.resize(np);
+  pact.assign(np, 0);
+  pdat.assign(np, PairData{});
   for (std::size_t q = 0; q < np; ++q) pij[q] = {pl_.rank[pairs[at[q]].first], pl_.rank[pairs[at[q]].second]};
   std::size_t o = 0;
   for (std::size_t p = 0; p < np; ++p) {
@@ -369,9 +378,9 @@ void Simulation::ensure_neighbors() {
   pl_.pij.swap(pij);
   pl_.pact.swap(pact);
   pl_.pdat.swap(pdat);
-  // Reference configuration and gaps for the pair skipping of compute_forces.
-  const double h = st_.shape.half_length(), d = st_.shape.diameter;
-  const MinImage mi(st_.box);
+  // Reference configuration and gaps for the pair skipping of compute_forces: the list's own
+  // distances at the build, which are those of this configuration (same positions, axes and image).
+  const double d = st_.shape.diameter;
   ref_x_.resize(n);
   ref_u_.resize(n);
   for (std::size_t k = 0; k < n; ++k) {
@@ -379,16 +388,8 @@ void Simulation::ensure_neighbors() {
     ref_u_[k] = st_.axis(pl_.perm[k]);
   }
   gap0_.resize(np);
-  const std::int64_t nq = static_cast<std::int64_t>(np);
-#pragma omp parallel for schedule(static) if (np > kParallelMin)
-  for (std::int64_t q = 0; q < nq; ++q) {
-    const Vec3& xa = ref_x_[pl_.pij[q].i];
-    const Vec3 dcom = mi(xa - ref_x_[pl_.pij[q].j]);
-    const double dist2 =
-        h == 0.0 ? norm2(dcom)
-                 : closest_points(xa, ref_u_[pl_.pij[q].i], h, xa - dcom, ref_u_[pl_.pij[q].j], h).dist2;
-    gap0_[q] = std::sqrt(dist2) - d;
-  }
+  const std::vector<double>& dist2 = nbr_.pair_dist2();
+  for (std::size_t p = 0; p < np; ++p) gap0_[slot_of[p]] = std::sqrt(dist2[p]) - d;
   // Gather lists per internal rod. Filled in pair order, so each rod's entries come ordered by the
   // partner's state index: the same summation order for any internal order and thread count.
   pl_.csr_off.assign(n + 1, 0);
@@ -398,7 +399,7 @@ void Simulation::ensure_neighbors() {
   }
   for (std::size_t k = 0; k < n; ++k) pl_.csr_off[k + 1] += pl_.csr_off[k];
   pl_.csr.resize(pl_.csr_off[n]);
-  std::vector<std::int32_t> fill(pl_.csr_off.begin(), pl_.csr_off.end() - 1);
+  fill.assign(pl_.csr_off.begin(), pl_.csr_off.end() - 1);
   for (std::size_t p = 0; p < np; ++p) {
     pl_.csr[fill[pl_.rank[pairs[p].first]]++] = 2 * slot_of[p];
     pl_.csr[fill[pl_.rank[pairs[p].second]]++] = 2 * slot_of[p] + 1;
@@ -407,25 +408,49 @@ void Simulation::ensure_neighbors() {
 
 void Simulation::compute_forces(double dt_spring) {
   StageLap timer;
-  ensure_neighbors();
+  // Only a missing or stale reference (first call, new box or shape, restored backup) takes the
+  // list's full update here; otherwise its displacement test is fused into the rod-record pass.
+  if (!nbr_.reference_valid(st_) || nbr_.stats().builds != layout_build_) ensure_neighbors();
   timer.lap(perf::kNeighbor);
   const std::size_t n = st_.size();
   std::vector<RodKin>& kin_vec = tl_kin;
   if (kin_vec.size() < n) kin_vec.resize(n);
   RodKin* const kin = kin_vec.data();
-
-  const ContactParams pp = ff_.pair;
+  if (disp_.size() < n) disp_.resize(n);
+  double* const disp = disp_.data();
   const double h = st_.shape.half_length(), d = st_.shape.diameter;
   const MinImage mi(st_.box);
+  // Rod records in internal order, and each rod's bound on the displacement of its backbone
+  // points since the build: the list's rebuild test (NeighborList::needs_rebuild, same formula)
+  // and the pair skip below both use it.
+  const double limit = 0.5 * nbr_.skin();
+  const auto gather_rods = [&] {
+    const std::int32_t* const perm = pl_.perm.data();
+    const Vec3* const ref_x = ref_x_.data();
+    const Vec3* const ref_u = ref_u_.data();
+    bool moved = false;
+#pragma omp parallel for schedule(static) reduction(|| : moved) if (n > kParallelMin)
+    for (std::size_t k = 0; k < n; ++k) {
+      kin[k] = rod_kin(st_, perm[k]);
+      disp[k] = norm(mi(kin[k].x - ref_x[k])) + h * norm(kin[k].u - ref_u[k]);
+      if (!(disp[k] <= limit)) moved = true;  // not "<=": NaN also rebuilds (and the build reports it)
+    }
+    return moved;
+  };
+  if (gather_rods()) {
+    timer.lap(perf::kPairs);
+    nbr_.build(st_);
+    relayout();
+    gather_rods();
+    timer.lap(perf::kNeighbor);
+  }
+
+  const ContactParams pp = ff_.pair;
   const std::int64_t ns = static_cast<std::int64_t>(pl_.pij.size());
   const PairIdx* const pij = pl_.pij.data();
   std::uint8_t* const pact = pl_.pact.data();
   PairData* const pdat = pl_.pdat.data();
   const std::int32_t* const perm = pl_.perm.data();
-  if (disp_.size() < n) disp_.resize(n);
-  double* const disp = disp_.data();
-  const Vec3* const ref_x = ref_x_.data();
-  const Vec3* const ref_u = ref_u_.data();
   const double* const gap0 = gap0_.data();
   const bool floor_on = ff_.floor_enabled;
   const int nsites = floor_sites(st_.shape);
@@ -433,15 +458,9 @@ void Simulation::compute_forces(double dt_spring) {
   const Vec3 weight = st_.shape.mass * ff_.gravity;
   double worst = 0;
 
-  // One parallel region for the three loops (rod records, pairs, per-rod gather).
+  // One parallel region for the pair loop and the per-rod gather.
 #pragma omp parallel if (n > kParallelMin)
   {
-#pragma omp for schedule(static)
-    for (std::size_t k = 0; k < n; ++k) {
-      kin[k] = rod_kin(st_, perm[k]);
-      disp[k] = norm(mi(kin[k].x - ref_x[k])) + h * norm(kin[k].u - ref_u[k]);
-    }
-
 #pragma omp for schedule(dynamic, 512) reduction(max : worst)
     for (std::int64_t q = 0; q < ns; ++q) {
       const PairIdx p = pij[q];

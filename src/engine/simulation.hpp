@@ -160,6 +160,7 @@ class Simulation {
 
   void validate() const;
   void ensure_neighbors();
+  void relayout();  // lay the pair arrays out for the list just built
   void compute_forces(double dt_spring);
   void wrap_positions();
   void check_health(std::int64_t bad_rod);
@@ -199,6 +200,12 @@ class Simulation {
   std::vector<double> gap0_;
   std::vector<Vec3> ref_x_, ref_u_;
   std::vector<double> disp_;
+  struct LayoutScratch {  // relayout's work arrays, kept so rebuilds do not reallocate
+    std::vector<std::int32_t> start, at, slot_of, fill;
+    std::vector<PairIdx> pij;
+    std::vector<std::uint8_t> pact;
+    std::vector<PairData> pdat;
+  } lay_;
   std::vector<Vec3> force_, torque_;
   bool forces_valid_ = false;
 

@@ -33,8 +33,8 @@ using PairVec = std::vector<std::pair<std::int32_t, std::int32_t>>;
 
 /// Squared backbone-backbone distance of rods i and j (minimum image on periodic axes). The
 /// single definition shared by the list and the brute-force oracle, so both agree bit for bit.
-inline double pair_dist2(const Box& box, const Vec3& ci, const Vec3& ui, const Vec3& cj, const Vec3& uj,
-                         double h) {
+inline double backbone_dist2(const Box& box, const Vec3& ci, const Vec3& ui, const Vec3& cj, const Vec3& uj,
+                             double h) {
   const Vec3 dr = box.minimum_image(cj - ci);
   return closest_points(ci, ui, h, ci + dr, uj, h).dist2;
 }
@@ -256,7 +256,10 @@ void NeighborList::build(const State& st) {
   // Narrow phase per rod, in blocks of the spatial order; each block lists its pairs rod by rod.
   constexpr int kBlock = 64;
   const int n_blocks = (N + kBlock - 1) / kBlock;
-  if (static_cast<int>(block_pairs_.size()) < n_blocks) block_pairs_.resize(n_blocks);
+  if (static_cast<int>(block_pairs_.size()) < n_blocks) {
+    block_pairs_.resize(n_blocks);
+    block_dist2_.resize(n_blocks);
+  }
   pair_offset_.assign(n_rods + 1, 0);
   std::int64_t n_candidates = 0;
   const double Lx = box.length(0), Ly = box.length(1), Lz = box.length(2);
@@ -269,7 +272,9 @@ void NeighborList::build(const State& st) {
 #pragma omp for schedule(dynamic, 1)
     for (int b = 0; b < n_blocks; ++b) {
       PairVec& out = block_pairs_[b];
+      std::vector<double>& out_d2 = block_dist2_[b];
       out.clear();
+      out_d2.clear();
       const int k_end = std::min(N, (b + 1) * kBlock);
       for (int k = b * kBlock; k < k_end; ++k) {
         const int i = order_[k];
@@ -322,9 +327,13 @@ void NeighborList::build(const State& st) {
         const auto c_end = std::unique(cand.begin(), cand.begin() + n_cand);
         n_candidates += c_end - cand.begin();
         const std::size_t before = out.size();
-        for (auto it = cand.begin(); it != c_end; ++it)
-          if (const std::int32_t j = *it; pair_dist2(box, ci, ui, st.pos[j], ref_axis_[j], h) < rc2)
+        for (auto it = cand.begin(); it != c_end; ++it) {
+          const std::int32_t j = *it;
+          if (const double r2 = backbone_dist2(box, ci, ui, st.pos[j], ref_axis_[j], h); r2 < rc2) {
             out.emplace_back(i, j);
+            out_d2.push_back(r2);
+          }
+        }
         pair_offset_[i + 1] = static_cast<std::int64_t>(out.size() - before);
       }
     }
@@ -333,14 +342,19 @@ void NeighborList::build(const State& st) {
   // Each rod's pairs are sorted by j and contiguous in its block: place them at the rod's offset.
   for (std::size_t i = 0; i < n_rods; ++i) pair_offset_[i + 1] += pair_offset_[i];
   pairs_.resize(static_cast<std::size_t>(pair_offset_[n_rods]));
+  pair_dist2_.resize(pairs_.size());
 #pragma omp parallel for schedule(static)
   for (int b = 0; b < n_blocks; ++b) {
     const PairVec& v = block_pairs_[b];
+    const std::vector<double>& v_d2 = block_dist2_[b];
     std::size_t q = 0;
     while (q < v.size()) {
       const std::int32_t i = v[q].first;
       std::int64_t dst = pair_offset_[i];
-      for (; q < v.size() && v[q].first == i; ++q) pairs_[dst++] = v[q];
+      for (; q < v.size() && v[q].first == i; ++q) {
+        pairs_[dst] = v[q];
+        pair_dist2_[dst++] = v_d2[q];
+      }
     }
   }
 
@@ -356,13 +370,17 @@ void NeighborList::build(const State& st) {
   stats_.last_build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-bool NeighborList::needs_rebuild(const State& st) const {
-  if (!built_) return true;
-  const std::size_t n = st.size();
-  if (n != ref_pos_.size()) return true;
+bool NeighborList::reference_valid(const State& st) const {
+  if (!built_ || st.size() != ref_pos_.size()) return false;
   const Box& b = st.box;
-  if (!(b.lo == ref_box_.lo) || !(b.hi == ref_box_.hi) || b.periodic != ref_box_.periodic) return true;
-  if (st.shape.length != ref_length_ || st.shape.diameter != ref_diameter_) return true;
+  if (!(b.lo == ref_box_.lo) || !(b.hi == ref_box_.hi) || b.periodic != ref_box_.periodic) return false;
+  return st.shape.length == ref_length_ && st.shape.diameter == ref_diameter_;
+}
+
+bool NeighborList::needs_rebuild(const State& st) const {
+  if (!reference_valid(st)) return true;
+  const std::size_t n = st.size();
+  const Box& b = st.box;
   const double h = 0.5 * st.shape.length;
   const double limit = 0.5 * skin_;
   const long long N = static_cast<long long>(n);
@@ -386,7 +404,7 @@ std::vector<std::pair<std::int32_t, std::int32_t>> brute_force_pairs(const State
   PairVec out;
   for (int i = 0; i < N; ++i)
     for (int j = i + 1; j < N; ++j)
-      if (pair_dist2(st.box, st.pos[i], u[i], st.pos[j], u[j], h) < rc2) out.emplace_back(i, j);
+      if (backbone_dist2(st.box, st.pos[i], u[i], st.pos[j], u[j], h) < rc2) out.emplace_back(i, j);
   return out;
 }
 

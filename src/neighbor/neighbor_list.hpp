@@ -42,6 +42,9 @@ class NeighborList {
   void build(const State& st);
   /// True when a rod moved or turned far enough that a contact could be missed.
   bool needs_rebuild(const State& st) const;
+  /// The O(1) part of needs_rebuild: a list was built for this box, rod shape and rod count. The
+  /// engine then tests the displacements itself, in a pass it makes anyway (see Simulation).
+  bool reference_valid(const State& st) const;
   /// Rebuild if needed; returns true when it rebuilt.
   bool update(const State& st) {
     if (!built_ || needs_rebuild(st)) {
@@ -53,6 +56,8 @@ class NeighborList {
   void invalidate() { built_ = false; }
 
   const std::vector<std::pair<std::int32_t, std::int32_t>>& pairs() const { return pairs_; }
+  /// Squared backbone distance of each listed pair at the build (aligned with pairs()) [d^2].
+  const std::vector<double>& pair_dist2() const { return pair_dist2_; }
   /// The rods (state indices) in the Morton order of their centres' cells at the last build: a
   /// spatially coherent order for the engine's per-rod data.
   const std::vector<std::int32_t>& order() const { return order_; }
@@ -70,6 +75,7 @@ class NeighborList {
   double seg_len_ = 0;
   bool built_ = false;
   std::vector<std::pair<std::int32_t, std::int32_t>> pairs_;
+  std::vector<double> pair_dist2_;
   std::vector<Vec3> ref_pos_;   ///< positions at the last build
   std::vector<Vec3> ref_axis_;  ///< axes at the last build
   Box ref_box_;
@@ -85,6 +91,7 @@ class NeighborList {
   std::vector<std::int32_t> order_;            ///< rods in spatial (Morton) order
   std::vector<std::int64_t> pair_offset_;      ///< where each rod's pairs start in pairs_
   std::vector<std::vector<std::pair<std::int32_t, std::int32_t>>> block_pairs_;
+  std::vector<std::vector<double>> block_dist2_;
 };
 
 /// O(N^2) oracle with the same contract as NeighborList::build (tests only).
