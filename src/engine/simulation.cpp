@@ -8,6 +8,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "core/reserve.hpp"
 #include "engine/stage_timers.hpp"
 #include "geometry/segment_distance.hpp"
 #include "physics/rigid_body.hpp"
@@ -346,6 +347,7 @@ void Simulation::relayout() {
   start.assign(n + 1, 0);
   for (const auto& pr : pairs) ++start[std::min(pl_.rank[pr.first], pl_.rank[pr.second]) + 1];
   for (std::size_t k = 0; k < n; ++k) start[k + 1] += start[k];
+  reserve_with_slack(at, np);
   at.resize(np);
   fill.assign(start.begin(), start.end() - 1);
   for (std::size_t p = 0; p < np; ++p)
@@ -356,12 +358,16 @@ void Simulation::relayout() {
   for (std::size_t k = 0; k < n; ++k)
     std::sort(at.begin() + start[k], at.begin() + start[k + 1],
               [&](std::int32_t x, std::int32_t y) { return hi_rank(x) < hi_rank(y); });
+  reserve_with_slack(slot_of, np);
   slot_of.resize(np);
   for (std::size_t q = 0; q < np; ++q) slot_of[at[q]] = static_cast<std::int32_t>(q);
 
   std::vector<PairIdx>& pij = lay_.pij;
   std::vector<std::uint8_t>& pact = lay_.pact;
   std::vector<PairData>& pdat = lay_.pdat;
+  reserve_with_slack(pij, np);
+  reserve_with_slack(pact, np);
+  reserve_with_slack(pdat, np);
   pij.resize(np);
   pact.assign(np, 0);
   pdat.assign(np, PairData{});
@@ -387,6 +393,7 @@ void Simulation::relayout() {
     ref_x_[k] = st_.pos[pl_.perm[k]];
     ref_u_[k] = st_.axis(pl_.perm[k]);
   }
+  reserve_with_slack(gap0_, np);
   gap0_.resize(np);
   const std::vector<double>& dist2 = nbr_.pair_dist2();
   for (std::size_t p = 0; p < np; ++p) gap0_[slot_of[p]] = std::sqrt(dist2[p]) - d;
@@ -398,6 +405,7 @@ void Simulation::relayout() {
     ++pl_.csr_off[pl_.rank[pr.second] + 1];
   }
   for (std::size_t k = 0; k < n; ++k) pl_.csr_off[k + 1] += pl_.csr_off[k];
+  reserve_with_slack(pl_.csr, static_cast<std::size_t>(pl_.csr_off[n]));
   pl_.csr.resize(pl_.csr_off[n]);
   fill.assign(pl_.csr_off.begin(), pl_.csr_off.end() - 1);
   for (std::size_t p = 0; p < np; ++p) {
@@ -575,6 +583,16 @@ void Simulation::check_health(std::int64_t bad) {
   restore_backup(m.str());
 }
 
+void Simulation::PairLists::copy_from(const PairLists& o) {
+  copy_with_slack(perm, o.perm);
+  copy_with_slack(rank, o.rank);
+  copy_with_slack(pij, o.pij);
+  copy_with_slack(pact, o.pact);
+  copy_with_slack(pdat, o.pdat);
+  copy_with_slack(csr_off, o.csr_off);
+  copy_with_slack(csr, o.csr);
+}
+
 void Simulation::restore_backup(const std::string& why) {
   std::string msg = why;
   if (backup_.valid) {
@@ -601,7 +619,7 @@ void Simulation::run(std::int64_t nsteps) {
     StageLap timer;
     if (opt_.backup_interval > 0 && st_.step % opt_.backup_interval == 0) {
       backup_.st = st_;
-      backup_.pl = pl_;
+      backup_.pl.copy_from(pl_);
       backup_.floor = floor_;
       backup_.force = force_;
       backup_.torque = torque_;

@@ -36,7 +36,7 @@ struct EngineOptions {
   bool allow_large_dt = false;  ///< skip the stability check (expert override)
   bool check_overlap = true;    ///< stop when an overlap exceeds max_overlap (blow-up guard)
   double max_overlap = 0.5;     ///< [d]
-  int backup_interval = 50;     ///< steps between in-memory backups restored on blow-up
+  int backup_interval = 200;    ///< steps between in-memory backups restored on blow-up
 };
 
 /// Raised for input that cannot be simulated; the message names the value and the allowed range.
@@ -190,6 +190,7 @@ class Simulation {
     std::vector<PairData> pdat;            // springs and results of pair q
     std::vector<std::int32_t> csr_off;     // per internal rod: its pairs, 2q + (1 if it is j), ordered
     std::vector<std::int32_t> csr;         //   by the partner's state index (fixed summation order)
+    void copy_from(const PairLists& o);    // = o, keeping capacity (see core/reserve.hpp)
   } pl_;
   std::vector<FloorSlot> floor_;    // 2 per rod (caps at -l/2, +l/2); one used for spheres
   double max_overlap_ = 0;          // largest overlap of the last evaluation [d]

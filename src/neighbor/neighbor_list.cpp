@@ -23,6 +23,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "core/reserve.hpp"
 #include "geometry/segment_distance.hpp"
 
 namespace rodpile {
@@ -341,8 +342,11 @@ void NeighborList::build(const State& st) {
 
   // Each rod's pairs are sorted by j and contiguous in its block: place them at the rod's offset.
   for (std::size_t i = 0; i < n_rods; ++i) pair_offset_[i + 1] += pair_offset_[i];
-  pairs_.resize(static_cast<std::size_t>(pair_offset_[n_rods]));
-  pair_dist2_.resize(pairs_.size());
+  const std::size_t n_pairs = static_cast<std::size_t>(pair_offset_[n_rods]);
+  reserve_with_slack(pairs_, n_pairs);
+  reserve_with_slack(pair_dist2_, n_pairs);
+  pairs_.resize(n_pairs);
+  pair_dist2_.resize(n_pairs);
 #pragma omp parallel for schedule(static)
   for (int b = 0; b < n_blocks; ++b) {
     const PairVec& v = block_pairs_[b];
