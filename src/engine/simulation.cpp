@@ -408,10 +408,23 @@ void Simulation::relayout() {
   reserve_with_slack(pl_.csr, static_cast<std::size_t>(pl_.csr_off[n]));
   pl_.csr.resize(pl_.csr_off[n]);
   fill.assign(pl_.csr_off.begin(), pl_.csr_off.end() - 1);
+  reserve_with_slack(epos_, np);
+  epos_.resize(np);
   for (std::size_t p = 0; p < np; ++p) {
-    pl_.csr[fill[pl_.rank[pairs[p].first]]++] = 2 * slot_of[p];
-    pl_.csr[fill[pl_.rank[pairs[p].second]]++] = 2 * slot_of[p] + 1;
+    const std::int32_t ei = fill[pl_.rank[pairs[p].first]]++, ej = fill[pl_.rank[pairs[p].second]]++;
+    pl_.csr[ei] = 2 * slot_of[p];
+    pl_.csr[ej] = 2 * slot_of[p] + 1;
+    epos_[slot_of[p]] = {ei, ej};
   }
+  // Gather entries: valid exactly for the pairs in contact (those carried over are rewritten or
+  // cleared by the next pair loop, since the skip never passes over a touching pair).
+  const std::size_t ne = pl_.csr.size();
+  reserve_with_slack(gout_, ne);
+  reserve_with_slack(gon_, ne);
+  gout_.resize(ne);
+  gon_.assign(ne, 0);
+  for (std::size_t q = 0; q < np; ++q)
+    if (pl_.pact[q]) gon_[epos_[q].i] = gon_[epos_[q].j] = 1;
 }
 
 void Simulation::compute_forces(double dt_spring) {
@@ -459,6 +472,9 @@ void Simulation::compute_forces(double dt_spring) {
   std::uint8_t* const pact = pl_.pact.data();
   PairData* const pdat = pl_.pdat.data();
   const std::int32_t* const perm = pl_.perm.data();
+  const PairIdx* const epos = epos_.data();
+  GatherEntry* const gout = gout_.data();
+  std::uint8_t* const gon = gon_.data();
   const double* const gap0 = gap0_.data();
   const bool floor_on = ff_.floor_enabled;
   const int nsites = floor_sites(st_.shape);
@@ -479,6 +495,7 @@ void Simulation::compute_forces(double dt_spring) {
         if (pact[q]) {  // not in contact: a closed pair has a zero spring
           s = PairData{};
           pact[q] = 0;
+          gon[epos[q].i] = gon[epos[q].j] = 0;
         }
         continue;
       }
@@ -489,15 +506,17 @@ void Simulation::compute_forces(double dt_spring) {
         if (pact[q]) {
           s = PairData{};
           pact[q] = 0;
+          gon[epos[q].i] = gon[epos[q].j] = 0;
         }
         continue;
       }
       pact[q] = 1;
       s.sliding = e.cf.sliding;
       s.overlap = e.overlap;
-      s.f = e.f;
-      s.ti = e.ti;
-      s.tj = e.tj;
+      // Results straight into both rods' gather entries (-f: f - x and f + (-x) are the same sum).
+      gout[epos[q].i] = {e.f, e.ti};
+      gout[epos[q].j] = {-e.f, e.tj};
+      gon[epos[q].i] = gon[epos[q].j] = 1;
       worst = std::max(worst, e.overlap);
     }
 #pragma omp master
@@ -508,16 +527,9 @@ void Simulation::compute_forces(double dt_spring) {
       const std::size_t i = static_cast<std::size_t>(perm[k]);
       Vec3 f = weight, t{};
       for (std::int32_t e = pl_.csr_off[k]; e < pl_.csr_off[k + 1]; ++e) {
-        const std::int32_t q = pl_.csr[e] >> 1;
-        if (!pact[q]) continue;
-        const PairData& s = pdat[q];
-        if ((pl_.csr[e] & 1) == 0) {
-          f += s.f;
-          t += s.ti;
-        } else {
-          f -= s.f;
-          t += s.tj;
-        }
+        if (!gon[e]) continue;
+        f += gout[e].f;
+        t += gout[e].t;
       }
       if (floor_on) {
         const RodKin& r = kin[k];

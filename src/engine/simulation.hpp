@@ -142,14 +142,16 @@ class Simulation {
   struct PairIdx {
     std::int32_t i = 0, j = 0;
   };
-  /// Spring and results of a listed pair. Read only while the pair is in contact (pl_.pact), so the
+  /// Spring and state of a listed pair. Read only while the pair is in contact (pl_.pact), so the
   /// pair loop touches this record for contacts only, not for the listed pairs that do not touch.
+  /// Its force and torques go to the gather entries (gout_).
   struct PairData {
     Vec3 xi;             // tangential spring
-    Vec3 f;              // force on i (on j: -f)
-    Vec3 ti, tj;         // torques on i and j
     double overlap = 0;  // > 0 while in contact
     bool sliding = false;
+  };
+  struct GatherEntry {  // one pair's force and torque on one of its rods
+    Vec3 f, t;
   };
   struct FloorSlot {
     Vec3 xi;
@@ -201,6 +203,12 @@ class Simulation {
   std::vector<double> gap0_;
   std::vector<Vec3> ref_x_, ref_u_;
   std::vector<double> disp_;
+  // Gather entries, one per CSR entry (so the gather streams): the pair loop writes a contact's
+  // force and torques into the entries of both rods (epos_[q]: their positions), gon_ marks the
+  // entries of pairs in contact. Rebuilt at every relayout, so not part of the backup.
+  std::vector<PairIdx> epos_;
+  std::vector<GatherEntry> gout_;
+  std::vector<std::uint8_t> gon_;
   struct LayoutScratch {  // relayout's work arrays, kept so rebuilds do not reallocate
     std::vector<std::int32_t> start, at, slot_of, fill;
     std::vector<PairIdx> pij;
