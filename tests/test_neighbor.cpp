@@ -299,7 +299,8 @@ TEST(NeighborList, DeterministicAcrossThreadCounts) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Rebuild criterion: max tip displacement |dr| + (l/2)|du| since the last build > skin/2.
+// Rebuild criterion: largest tip displacement max(|dr + (l/2) du|, |dr - (l/2) du|) since the
+// last build > skin/2.
 
 TEST(NeighborList, NeedsRebuildTranslation) {
   const double skin = 0.4;
@@ -346,10 +347,36 @@ TEST(NeighborList, NeedsRebuildRotation) {
   // Spinning about the rod's own axis moves nothing.
   st.quat[11] = q0 * quat_from_rotation_vector({0, 0, 2.0});
   EXPECT_FALSE(nl.needs_rebuild(st));
-  // Translation and rotation add up: 0.12 + 0.12 > 0.2.
+  // Translation and rotation add up at a tip, |dx + h du|: along the tip's motion 0.12 + 0.12 >
+  // 0.2; along the rotation axis (normal to it) sqrt(0.12^2 + 0.12^2) = 0.17 < 0.2, where the
+  // looser bound |dx| + h |du| = 0.24 would have rebuilt.
+  const Vec3 p0 = st.pos[11], u0 = st.axis(11);
   st.quat[11] = rotated_by_tip_shift(0.12);
-  st.pos[11] += Vec3{0.12, 0, 0};
+  const Vec3 tip_dir = unit(st.axis(11) - u0);
+  st.pos[11] = p0 + 0.12 * tip_dir;
   EXPECT_TRUE(nl.needs_rebuild(st));
+  st.pos[11] = p0 + 0.12 * perp;
+  EXPECT_FALSE(nl.needs_rebuild(st));
+  st.pos[11] = p0 + 0.14 * perp + 0.03 * tip_dir;  // |(0.14, 0.15)| = 0.205 > 0.2
+  EXPECT_TRUE(nl.needs_rebuild(st));
+}
+
+// backbone_displacement is the largest displacement of any backbone point: brute force over s.
+TEST(NeighborList, BackboneDisplacementIsTheLargestPointDisplacement) {
+  std::mt19937_64 rng(31);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    const double h = 10.0 * (U(rng) + 1.0);
+    const Vec3 dx{0.1 * U(rng), 0.1 * U(rng), 0.1 * U(rng)};
+    const Vec3 du{0.01 * U(rng), 0.01 * U(rng), 0.01 * U(rng)};
+    double worst = 0;
+    for (int m = 0; m <= 1000; ++m) worst = std::max(worst, norm(dx + (-h + 2.0 * h * m / 1000.0) * du));
+    EXPECT_NEAR(backbone_displacement(dx, du, h), worst, 1e-15) << "trial " << trial;
+    EXPECT_LE(backbone_displacement(dx, du, h), norm(dx) + h * norm(du) + 1e-15);
+  }
+  EXPECT_EQ(backbone_displacement({0.3, 0, 0}, {0, 0.1, 0}, 0.0), 0.3);  // a sphere: its centre
+  EXPECT_TRUE(std::isnan(backbone_displacement({NAN, 0, 0}, {0, 0, 0}, 5.0)));
+  EXPECT_TRUE(std::isnan(backbone_displacement({0, 0, 0}, {0, NAN, 0}, 5.0)));
 }
 
 TEST(NeighborList, NeedsRebuildBoxShapeAndCount) {

@@ -13,6 +13,7 @@ TEST(RodShape, InertiaMatchesClosedForm) {
   const RodShape s0 = RodShape::uniform(1.0, 0.0, 1.0);
   EXPECT_NEAR(s0.inertia_perp, 0.1, 1e-14);
   EXPECT_NEAR(s0.inertia_axial, 0.1, 1e-14);
+  EXPECT_EQ(s0.inertia_axial, s0.inertia_perp);  // exactly: a sphere is a spherical top
   const RodShape s40 = RodShape::uniform(1.0, 40.0, 1.0);
   EXPECT_NEAR(s40.inertia_perp, 137.9, 0.05);
   EXPECT_NEAR(s40.inertia_axial, 0.1246, 5e-4);

@@ -26,7 +26,9 @@ RodShape RodShape::uniform(double diameter, double length, double mass) {
   // I_perp = m_c(l^2/12 + r^2/4) + 2 m_h (2r^2/5 + l^2/4 + 3 l r/8).
   s.inertia_perp = mc * (length * length / 12.0 + r * r / 4.0) +
                    2.0 * mh * (2.0 * r * r / 5.0 + length * length / 4.0 + 3.0 * length * r / 8.0);
-  s.inertia_axial = mc * r * r / 2.0 + 2.0 * mh * (2.0 / 5.0) * r * r;
+  // The hemispheres' term is written as in I_perp, so a sphere (l = 0) gets I_par == I_perp
+  // exactly: its free rotation then has no spin term (no second sincos per step).
+  s.inertia_axial = mc * r * r / 2.0 + 2.0 * mh * (2.0 * r * r / 5.0);
   return s;
 }
 

@@ -441,7 +441,7 @@ void Simulation::compute_forces(double dt_spring) {
   double* const disp = disp_.data();
   const double h = st_.shape.half_length(), d = st_.shape.diameter;
   const MinImage mi(st_.box);
-  // Rod records in internal order, and each rod's bound on the displacement of its backbone
+  // Rod records in internal order, and the largest displacement of each rod's backbone
   // points since the build: the list's rebuild test (NeighborList::needs_rebuild, same formula)
   // and the pair skip below both use it.
   const double limit = 0.5 * nbr_.skin();
@@ -453,7 +453,7 @@ void Simulation::compute_forces(double dt_spring) {
 #pragma omp parallel for schedule(static) reduction(|| : moved) if (n > kParallelMin)
     for (std::size_t k = 0; k < n; ++k) {
       kin[k] = rod_kin(st_, perm[k]);
-      disp[k] = norm(mi(kin[k].x - ref_x[k])) + h * norm(kin[k].u - ref_u[k]);
+      disp[k] = backbone_displacement(mi(kin[k].x - ref_x[k]), kin[k].u - ref_u[k], h);
       if (!(disp[k] <= limit)) moved = true;  // not "<=": NaN also rebuilds (and the build reports it)
     }
     return moved;

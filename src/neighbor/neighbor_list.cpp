@@ -394,7 +394,7 @@ bool NeighborList::needs_rebuild(const State& st) const {
     const Vec3 dr = b.minimum_image(st.pos[i] - ref_pos_[i]);
     const Vec3 du = st.axis(i) - ref_axis_[i];
     // Not "<=": a NaN displacement must also trigger a rebuild.
-    if (!(norm(dr) + h * norm(du) <= limit)) moved = true;
+    if (!(backbone_displacement(dr, du, h) <= limit)) moved = true;
   }
   return moved;
 }

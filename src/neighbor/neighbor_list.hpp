@@ -40,7 +40,8 @@ class NeighborList {
   /// Rebuild from scratch. Pairs (i, j) with i < j, sorted, whose backbone distance < d + skin.
   /// Throws std::invalid_argument when a periodic axis is shorter than 2 (l + d + skin).
   void build(const State& st);
-  /// True when a rod moved or turned far enough that a contact could be missed.
+  /// True when a rod moved or turned far enough that a contact could be missed: some rod's
+  /// backbone_displacement since the build exceeds skin/2.
   bool needs_rebuild(const State& st) const;
   /// The O(1) part of needs_rebuild: a list was built for this box, rod shape and rod count. The
   /// engine then tests the displacements itself, in a pass it makes anyway (see Simulation).
@@ -93,6 +94,14 @@ class NeighborList {
   std::vector<std::vector<std::pair<std::int32_t, std::int32_t>>> block_pairs_;
   std::vector<std::vector<double>> block_dist2_;
 };
+
+/// Largest displacement of any point of a backbone of half-length h whose centre moved by dx and
+/// whose axis changed by du [d]. |dx + s du| is convex in s, so over s in [-h, h] it peaks at a
+/// tip: this is exact, and up to ~1.4x tighter than the bound |dx| + h |du|. NaN in, NaN out.
+inline double backbone_displacement(const Vec3& dx, const Vec3& du, double h) {
+  const double a = norm(dx + h * du), b = norm(dx - h * du);
+  return a < b ? b : a;
+}
 
 /// O(N^2) oracle with the same contract as NeighborList::build (tests only).
 std::vector<std::pair<std::int32_t, std::int32_t>> brute_force_pairs(const State& st, double cutoff);
