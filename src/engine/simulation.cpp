@@ -385,13 +385,13 @@ void Simulation::relayout() {
   pl_.pact.swap(pact);
   pl_.pdat.swap(pdat);
   // Reference configuration and gaps for the pair skipping of compute_forces: the list's own
-  // distances at the build, which are those of this configuration (same positions, axes and image).
+  // build configuration and its distances then (so they agree even if the rods moved since).
   const double d = st_.shape.diameter;
   ref_x_.resize(n);
   ref_u_.resize(n);
   for (std::size_t k = 0; k < n; ++k) {
-    ref_x_[k] = st_.pos[pl_.perm[k]];
-    ref_u_[k] = st_.axis(pl_.perm[k]);
+    ref_x_[k] = nbr_.ref_pos()[pl_.perm[k]];
+    ref_u_[k] = nbr_.ref_axis()[pl_.perm[k]];
   }
   reserve_with_slack(gap0_, np);
   gap0_.resize(np);

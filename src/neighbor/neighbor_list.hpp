@@ -57,6 +57,9 @@ class NeighborList {
   void invalidate() { built_ = false; }
 
   const std::vector<std::pair<std::int32_t, std::int32_t>>& pairs() const { return pairs_; }
+  /// Centres and axes at the last build (state order): the configuration pair_dist2() refers to.
+  const std::vector<Vec3>& ref_pos() const { return ref_pos_; }
+  const std::vector<Vec3>& ref_axis() const { return ref_axis_; }
   /// Squared backbone distance of each listed pair at the build (aligned with pairs()) [d^2].
   const std::vector<double>& pair_dist2() const { return pair_dist2_; }
   /// The rods (state indices) in the Morton order of their centres' cells at the last build: a
