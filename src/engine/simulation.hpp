@@ -199,7 +199,8 @@ class Simulation {
   std::int64_t layout_build_ = -1;  // the list build the pair arrays were laid out for
   // Pair skipping: gap0_[q] is pair q's backbone distance minus d at the last list build, ref_x_ and
   // ref_u_ the centres and axes then (internal order), disp_ each rod's largest displacement of
-  // any backbone point since (backbone_displacement). A pair with gap0 > disp_i + disp_j cannot touch: not evaluated.
+  // any backbone point since (backbone_displacement). A pair with gap0 > disp_i + disp_j cannot
+  // touch: not evaluated.
   std::vector<double> gap0_;
   std::vector<Vec3> ref_x_, ref_u_;
   std::vector<double> disp_;
