@@ -416,15 +416,11 @@ void Simulation::relayout() {
     pl_.csr[ej] = 2 * slot_of[p] + 1;
     epos_[slot_of[p]] = {ei, ej};
   }
-  // Gather entries: valid exactly for the pairs in contact (those carried over are rewritten or
-  // cleared by the next pair loop, since the skip never passes over a touching pair).
+  // Gather entries: zero except for pairs in contact (those carried over are rewritten or zeroed
+  // by the next pair loop, since the skip never passes over a touching pair).
   const std::size_t ne = pl_.csr.size();
   reserve_with_slack(gout_, ne);
-  reserve_with_slack(gon_, ne);
-  gout_.resize(ne);
-  gon_.assign(ne, 0);
-  for (std::size_t q = 0; q < np; ++q)
-    if (pl_.pact[q]) gon_[epos_[q].i] = gon_[epos_[q].j] = 1;
+  gout_.assign(ne, GatherEntry{});
 }
 
 void Simulation::compute_forces(double dt_spring) {
@@ -474,7 +470,6 @@ void Simulation::compute_forces(double dt_spring) {
   const std::int32_t* const perm = pl_.perm.data();
   const PairIdx* const epos = epos_.data();
   GatherEntry* const gout = gout_.data();
-  std::uint8_t* const gon = gon_.data();
   const double* const gap0 = gap0_.data();
   const bool floor_on = ff_.floor_enabled;
   const int nsites = floor_sites(st_.shape);
@@ -495,7 +490,7 @@ void Simulation::compute_forces(double dt_spring) {
         if (pact[q]) {  // not in contact: a closed pair has a zero spring
           s = PairData{};
           pact[q] = 0;
-          gon[epos[q].i] = gon[epos[q].j] = 0;
+          gout[epos[q].i] = gout[epos[q].j] = GatherEntry{};
         }
         continue;
       }
@@ -506,7 +501,7 @@ void Simulation::compute_forces(double dt_spring) {
         if (pact[q]) {
           s = PairData{};
           pact[q] = 0;
-          gon[epos[q].i] = gon[epos[q].j] = 0;
+          gout[epos[q].i] = gout[epos[q].j] = GatherEntry{};
         }
         continue;
       }
@@ -516,7 +511,6 @@ void Simulation::compute_forces(double dt_spring) {
       // Results straight into both rods' gather entries (-f: f - x and f + (-x) are the same sum).
       gout[epos[q].i] = {e.f, e.ti};
       gout[epos[q].j] = {-e.f, e.tj};
-      gon[epos[q].i] = gon[epos[q].j] = 1;
       worst = std::max(worst, e.overlap);
     }
 #pragma omp master
@@ -526,8 +520,9 @@ void Simulation::compute_forces(double dt_spring) {
     for (std::size_t k = 0; k < n; ++k) {
       const std::size_t i = static_cast<std::size_t>(perm[k]);
       Vec3 f = weight, t{};
+      // Every entry, without a test: the entries of pairs not in contact hold exact zeros, and
+      // x + 0 == x, so the sum is the contacts' sum (up to the sign of an exactly zero total).
       for (std::int32_t e = pl_.csr_off[k]; e < pl_.csr_off[k + 1]; ++e) {
-        if (!gon[e]) continue;
         f += gout[e].f;
         t += gout[e].t;
       }

@@ -205,11 +205,10 @@ class Simulation {
   std::vector<Vec3> ref_x_, ref_u_;
   std::vector<double> disp_;
   // Gather entries, one per CSR entry (so the gather streams): the pair loop writes a contact's
-  // force and torques into the entries of both rods (epos_[q]: their positions), gon_ marks the
-  // entries of pairs in contact. Rebuilt at every relayout, so not part of the backup.
+  // force and torques into the entries of both rods (epos_[q]: their positions) and zeroes them
+  // when the contact opens. Rebuilt at every relayout, so not part of the backup.
   std::vector<PairIdx> epos_;
   std::vector<GatherEntry> gout_;
-  std::vector<std::uint8_t> gon_;
   struct LayoutScratch {  // relayout's work arrays, kept so rebuilds do not reallocate
     std::vector<std::int32_t> start, at, slot_of, fill;
     std::vector<PairIdx> pij;
