@@ -2,8 +2,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <numbers>
 #include <random>
+#include <set>
 
 #include "engine/simulation.hpp"
 
@@ -360,6 +362,48 @@ TEST(Dynamics, RebuildsAndInternalOrderDoNotChangeResults) {
   EXPECT_EQ(t1.contacts, t2.contacts);
   EXPECT_EQ(t1.elastic, t2.elastic);
   expect_same_contacts(s1.contacts(), s2.contacts());
+}
+
+// The gather: the force the engine applies to each rod is the sum of its contacts' forces, as
+// listed independently by contacts() (which re-evaluates every contact from the state), also
+// after contacts open and close (entries of opened contacts must not linger). Undamped law and
+// no rolling friction, so the forces depend on positions and springs only; two threads, so the
+// pair loop's writes into both rods' entries run concurrently. Tolerance 1e-12 k_n d: the
+// re-evaluation projects an already tangential spring once more (round-off only).
+TEST(Dynamics, ForceOnEachRodIsTheSumOfItsContacts) {
+  State relaxed = squeezed_packing(13, 0.97);
+  for (auto& v : relaxed.vel) v = Vec3{0.03, -0.02, 0.01} + v;
+  ForceField ff;
+  ff.pair.cn = ff.pair.ct = 0.0;
+  ff.pair.gamma = 0.0;
+  ff.pair.mu = 0.5;
+  EngineOptions o;
+  o.threads = 2;
+  Simulation sim(relaxed, ff, o);
+  std::map<std::int64_t, std::size_t> index;
+  for (std::size_t i = 0; i < relaxed.size(); ++i) index[relaxed.id[i]] = i;
+  std::set<std::pair<std::int64_t, std::int64_t>> before;
+  int opened = 0;
+  for (int chunk = 0; chunk < 8; ++chunk) {
+    sim.run(25);
+    const ContactList cl = sim.contacts();
+    std::vector<Vec3> sum(relaxed.size());
+    std::set<std::pair<std::int64_t, std::int64_t>> now;
+    for (const ContactRecord& c : cl) {
+      ASSERT_GE(c.id_j, 0);  // no floor here
+      sum[index.at(c.id_i)] += c.fn + c.ft;
+      sum[index.at(c.id_j)] -= c.fn + c.ft;
+      now.insert({c.id_i, c.id_j});
+    }
+    for (const auto& pr : before) opened += now.count(pr) == 0 ? 1 : 0;
+    before = now;
+    EXPECT_GT(cl.size(), 100u);
+    for (std::size_t i = 0; i < relaxed.size(); ++i)
+      for (int k = 0; k < 3; ++k)
+        ASSERT_NEAR(sim.forces()[i][k], sum[i][k], 1e-12)
+            << "chunk " << chunk << " rod " << i << " axis " << k;
+  }
+  EXPECT_GT(opened, 10) << "contacts must open during the run for the test to mean something";
 }
 
 // A blow-up restores the backup taken every backup_interval steps, including the pair springs and
