@@ -13,6 +13,18 @@ void reserve_with_slack(std::vector<T>& v, std::size_t n) {
   if (v.capacity() < n) v.reserve(n + n / 4);
 }
 
+/// v.resize(n) and v.assign(n, x), growing with slack.
+template <class T>
+void resize_with_slack(std::vector<T>& v, std::size_t n) {
+  reserve_with_slack(v, n);
+  v.resize(n);
+}
+template <class T>
+void assign_with_slack(std::vector<T>& v, std::size_t n, const T& x) {
+  reserve_with_slack(v, n);
+  v.assign(n, x);
+}
+
 /// dst = src, keeping dst's capacity (with slack when it must grow).
 template <class T>
 void copy_with_slack(std::vector<T>& dst, const std::vector<T>& src) {

@@ -347,8 +347,7 @@ void Simulation::relayout() {
   start.assign(n + 1, 0);
   for (const auto& pr : pairs) ++start[std::min(pl_.rank[pr.first], pl_.rank[pr.second]) + 1];
   for (std::size_t k = 0; k < n; ++k) start[k + 1] += start[k];
-  reserve_with_slack(at, np);
-  at.resize(np);
+  resize_with_slack(at, np);
   fill.assign(start.begin(), start.end() - 1);
   for (std::size_t p = 0; p < np; ++p)
     at[fill[std::min(pl_.rank[pairs[p].first], pl_.rank[pairs[p].second])]++] = static_cast<std::int32_t>(p);
@@ -358,19 +357,15 @@ void Simulation::relayout() {
   for (std::size_t k = 0; k < n; ++k)
     std::sort(at.begin() + start[k], at.begin() + start[k + 1],
               [&](std::int32_t x, std::int32_t y) { return hi_rank(x) < hi_rank(y); });
-  reserve_with_slack(slot_of, np);
-  slot_of.resize(np);
+  resize_with_slack(slot_of, np);
   for (std::size_t q = 0; q < np; ++q) slot_of[at[q]] = static_cast<std::int32_t>(q);
 
   std::vector<PairIdx>& pij = lay_.pij;
   std::vector<std::uint8_t>& pact = lay_.pact;
   std::vector<PairData>& pdat = lay_.pdat;
-  reserve_with_slack(pij, np);
-  reserve_with_slack(pact, np);
-  reserve_with_slack(pdat, np);
-  pij.resize(np);
-  pact.assign(np, 0);
-  pdat.assign(np, PairData{});
+  resize_with_slack(pij, np);
+  assign_with_slack(pact, np, std::uint8_t{0});
+  assign_with_slack(pdat, np, PairData{});
   for (std::size_t q = 0; q < np; ++q) pij[q] = {pl_.rank[pairs[at[q]].first], pl_.rank[pairs[at[q]].second]};
   std::size_t o = 0;
   for (std::size_t p = 0; p < np; ++p) {
@@ -393,8 +388,7 @@ void Simulation::relayout() {
     ref_x_[k] = nbr_.ref_pos()[pl_.perm[k]];
     ref_u_[k] = nbr_.ref_axis()[pl_.perm[k]];
   }
-  reserve_with_slack(gap0_, np);
-  gap0_.resize(np);
+  resize_with_slack(gap0_, np);
   const std::vector<double>& dist2 = nbr_.pair_dist2();
   for (std::size_t p = 0; p < np; ++p) gap0_[slot_of[p]] = std::sqrt(dist2[p]) - d;
   // Gather lists per internal rod. Filled in pair order, so each rod's entries come ordered by the
@@ -405,11 +399,9 @@ void Simulation::relayout() {
     ++pl_.csr_off[pl_.rank[pr.second] + 1];
   }
   for (std::size_t k = 0; k < n; ++k) pl_.csr_off[k + 1] += pl_.csr_off[k];
-  reserve_with_slack(pl_.csr, static_cast<std::size_t>(pl_.csr_off[n]));
-  pl_.csr.resize(pl_.csr_off[n]);
+  resize_with_slack(pl_.csr, static_cast<std::size_t>(pl_.csr_off[n]));
   fill.assign(pl_.csr_off.begin(), pl_.csr_off.end() - 1);
-  reserve_with_slack(epos_, np);
-  epos_.resize(np);
+  resize_with_slack(epos_, np);
   for (std::size_t p = 0; p < np; ++p) {
     const std::int32_t ei = fill[pl_.rank[pairs[p].first]]++, ej = fill[pl_.rank[pairs[p].second]]++;
     pl_.csr[ei] = 2 * slot_of[p];
@@ -418,9 +410,7 @@ void Simulation::relayout() {
   }
   // Gather entries: zero except for pairs in contact (those carried over are rewritten or zeroed
   // by the next pair loop, since the skip never passes over a touching pair).
-  const std::size_t ne = pl_.csr.size();
-  reserve_with_slack(gout_, ne);
-  gout_.assign(ne, GatherEntry{});
+  assign_with_slack(gout_, pl_.csr.size(), GatherEntry{});
 }
 
 void Simulation::compute_forces(double dt_spring) {
@@ -440,7 +430,7 @@ void Simulation::compute_forces(double dt_spring) {
   // Rod records in internal order, and the largest displacement of each rod's backbone
   // points since the build: the list's rebuild test (NeighborList::needs_rebuild, same formula)
   // and the pair skip below both use it.
-  const double limit = 0.5 * nbr_.skin();
+  const double limit = nbr_.rebuild_limit();
   const auto gather_rods = [&] {
     const std::int32_t* const perm = pl_.perm.data();
     const Vec3* const ref_x = ref_x_.data();

@@ -189,7 +189,7 @@ class Simulation {
     std::vector<std::int32_t> perm, rank;  // perm[k]: state index of internal rod k; rank: inverse
     std::vector<PairIdx> pij;              // listed pairs, sorted by (smaller, larger) internal index
     std::vector<std::uint8_t> pact;        // 1 while pair q is in contact
-    std::vector<PairData> pdat;            // springs and results of pair q
+    std::vector<PairData> pdat;            // spring, overlap and sliding flag of pair q
     std::vector<std::int32_t> csr_off;     // per internal rod: its pairs, 2q + (1 if it is j), ordered
     std::vector<std::int32_t> csr;         //   by the partner's state index (fixed summation order)
     void copy_from(const PairLists& o);    // = o, keeping capacity (see core/reserve.hpp)

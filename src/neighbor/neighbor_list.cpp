@@ -343,10 +343,8 @@ void NeighborList::build(const State& st) {
   // Each rod's pairs are sorted by j and contiguous in its block: place them at the rod's offset.
   for (std::size_t i = 0; i < n_rods; ++i) pair_offset_[i + 1] += pair_offset_[i];
   const std::size_t n_pairs = static_cast<std::size_t>(pair_offset_[n_rods]);
-  reserve_with_slack(pairs_, n_pairs);
-  reserve_with_slack(pair_dist2_, n_pairs);
-  pairs_.resize(n_pairs);
-  pair_dist2_.resize(n_pairs);
+  resize_with_slack(pairs_, n_pairs);
+  resize_with_slack(pair_dist2_, n_pairs);
 #pragma omp parallel for schedule(static)
   for (int b = 0; b < n_blocks; ++b) {
     const PairVec& v = block_pairs_[b];
@@ -386,7 +384,7 @@ bool NeighborList::needs_rebuild(const State& st) const {
   const std::size_t n = st.size();
   const Box& b = st.box;
   const double h = 0.5 * st.shape.length;
-  const double limit = 0.5 * skin_;
+  const double limit = rebuild_limit();
   const long long N = static_cast<long long>(n);
   bool moved = false;
 #pragma omp parallel for schedule(static) reduction(|| : moved) if (N > 4096)

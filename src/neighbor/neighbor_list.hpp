@@ -67,6 +67,8 @@ class NeighborList {
   const std::vector<std::int32_t>& order() const { return order_; }
   const NeighborStats& stats() const { return stats_; }
   double skin() const { return skin_; }
+  /// The rebuild threshold [d]: a rebuild is due once some backbone_displacement exceeds it.
+  double rebuild_limit() const { return 0.5 * skin_; }
 
   /// Target sub-segment length of the broad phase [d]; <= 0 (default) means 2 (d + skin).
   /// Shorter sub-segments give fewer candidates but more binned points and cells to scan.
