@@ -1,6 +1,6 @@
 // Google Benchmark kernels of the engine's hot paths: backbone-backbone closest points, the
-// contact law, the neighbour-list build and the whole force loop (Simulation::run) on a
-// minimised packing for l = 0, 10, 40.
+// contact law, one contact scalar versus four-lane batched, the neighbour-list build and the whole force loop
+// (Simulation::run) on a minimised packing for l = 0, 10, 40.
 //   build-perf/bench_kernels --benchmark_filter=Run
 #include <benchmark/benchmark.h>
 
@@ -8,6 +8,7 @@
 #include <memory>
 #include <random>
 
+#include "engine/pair_batch.hpp"
 #include "engine/simulation.hpp"
 #include "geometry/segment_distance.hpp"
 #include "neighbor/neighbor_list.hpp"
@@ -81,6 +82,82 @@ void BM_ContactLaw(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations());
 }
 BENCHMARK(BM_ContactLaw);
+
+/// Random pairs in contact (centres within reach, rods that touch), with motion and springs: the
+/// pairs the force loop hands to the law, for the scalar-versus-batch kernels below.
+struct ContactPairs {
+  std::vector<pair::RodKin> a, b;
+  std::vector<Vec3> xi;
+  ContactPairs(double l, int n = 4096) {
+    std::mt19937_64 rng(9);
+    std::uniform_real_distribution<double> U(-1, 1);
+    const double h = 0.5 * l;
+    while (static_cast<int>(a.size()) < n) {
+      pair::RodKin ra, rb;
+      ra.u = random_unit(rng);
+      rb.u = random_unit(rng);
+      rb.x = 0.5 * (l + 1.0) * Vec3{U(rng), U(rng), U(rng)};
+      ra.v = 0.05 * random_unit(rng);
+      rb.v = 0.05 * random_unit(rng);
+      ra.w = 0.01 * random_unit(rng);
+      rb.w = 0.01 * random_unit(rng);
+      const SegmentClosest sc = closest_points(ra.x, ra.u, h, rb.x, rb.u, h);
+      if (sc.dist2 >= 1.0) continue;
+      a.push_back(ra);
+      b.push_back(rb);
+      xi.push_back(0.01 * random_unit(rng));
+    }
+  }
+};
+
+/// One contact per item through the scalar reference pair::eval_pair.
+void BM_PairScalar(benchmark::State& state) {
+  const double l = static_cast<double>(state.range(0));
+  ContactPairs c(l);
+  const ContactParams p;
+  const std::size_t n = c.a.size();
+  std::size_t k = 0;
+  for (auto _ : state) {
+    const pair::PairEval e =
+        pair::eval_pair(c.a[k], c.b[k], c.a[k].x - c.b[k].x, 0.5 * l, 1.0, p, c.xi[k], 0.0);
+    benchmark::DoNotOptimize(e);
+    k = k + 1 == n ? 0 : k + 1;
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_PairScalar)->Arg(0)->Arg(10)->Arg(40);
+
+/// The same contacts through the four-lane kernel, 64 per batch (staging included); second
+/// argument 0 = baseline (SSE2), 1 = AVX2.
+void BM_PairBatch(benchmark::State& state) {
+  const double l = static_cast<double>(state.range(0));
+  const pair::BatchIsa isa = state.range(1) ? pair::BatchIsa::kAvx2 : pair::BatchIsa::kBaseline;
+  if (!pair::batch_isa_available(isa)) {
+    state.SkipWithError("instruction set not available on this CPU");
+    return;
+  }
+  ContactPairs c(l);
+  const ContactParams p;
+  const int n = static_cast<int>(c.a.size());
+  pair::PairBatch batch;
+  int k = 0;
+  for (auto _ : state) {
+    batch.m = 0;
+    for (int j = 0; j < pair::PairBatch::kCap; ++j, k = k + 1 == n ? 0 : k + 1)
+      batch.push(k, c.a[k], c.b[k], c.a[k].x - c.b[k].x, c.xi[k]);
+    pair::eval_pair_batch(batch, p, 0.5 * l, 1.0, 0.0, isa);
+    benchmark::DoNotOptimize(batch.f[0][0]);
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * pair::PairBatch::kCap);
+}
+BENCHMARK(BM_PairBatch)
+    ->Args({0, 0})
+    ->Args({0, 1})
+    ->Args({10, 0})
+    ->Args({10, 1})
+    ->Args({40, 0})
+    ->Args({40, 1});
 
 /// Minimised periodic packings, made once per (l, N) and shared by the benchmarks below.
 const State& packing(double l, int n) {

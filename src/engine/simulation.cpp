@@ -9,6 +9,7 @@
 #include <unordered_map>
 
 #include "core/reserve.hpp"
+#include "engine/pair_batch.hpp"
 #include "engine/stage_timers.hpp"
 #include "geometry/segment_distance.hpp"
 #include "physics/rigid_body.hpp"
@@ -16,6 +17,12 @@
 namespace rodpile {
 
 namespace {
+
+using pair::eval_pair;
+using pair::MinImage;
+using pair::PairEval;
+using pair::rod_kin;
+using pair::RodKin;
 
 /// Below this many rods (or pairs) loops run serially: a fork/join costs more than the work.
 /// Results do not depend on it (every loop is order-independent or sums in a fixed order).
@@ -46,125 +53,9 @@ double oscillator_dt(double k, double m, double c) {
   return 2.0 / w0 * (std::sqrt(1.0 + z * z) - z);
 }
 
-/// Normal of backbones that cross (r = 0), where r/|r| is undefined: the direction normal to both
-/// axes, oriented along the centre separation. Out of line: it (almost) never runs.
-[[gnu::noinline]] Vec3 crossing_normal(const Vec3& ui, const Vec3& uj, const Vec3& dcom) {
-  Vec3 n = cross(ui, uj);
-  double nn = norm(n);
-  if (nn < 1e-12) {  // parallel and touching along a line: use the COM separation normal to the axis
-    n = dcom - dot(dcom, ui) * ui;
-    nn = norm(n);
-    if (nn < 1e-12) {  // coincident: any direction normal to the axis
-      n = std::fabs(ui.x) < 0.9 ? cross(ui, Vec3{1, 0, 0}) : cross(ui, Vec3{0, 1, 0});
-      nn = norm(n);
-    }
-  }
-  n = n / nn;
-  return dot(n, dcom) < 0.0 ? -n : n;
-}
-
-/// Unit contact normal from j to i (r = p_i - p_j of the closest backbone points, dist = |r|).
-inline Vec3 contact_normal(const Vec3& r, double dist, const Vec3& ui, const Vec3& uj, const Vec3& dcom) {
-  if (dist > 1e-12) [[likely]]
-    return r / dist;
-  return crossing_normal(ui, uj, dcom);
-}
-
-struct PairEval {
-  bool touching = false;
-  double overlap = 0;
-  Vec3 n, point, f, ti, tj;
-  double si = 0, sj = 0;
-  ContactForce cf;
-};
-
-/// What the pair loop needs of one rod, gathered once per force evaluation into one contiguous
-/// record (one or two cache lines per rod instead of four arrays, and the axis and angular
-/// velocity are computed once per rod instead of once per pair).
-struct RodKin {
-  Vec3 x, u, v, w;  // centre, axis, velocity, angular velocity
-};
-
-inline RodKin rod_kin(const State& st, std::size_t i) {
-  const Vec3 u = st.axis(i);
-  return {st.pos[i], u, st.vel[i], omega_from_angmom(st.shape, u, st.angmom[i])};
-}
-
 /// Scratch of the force loop, reused between evaluations (no allocation per step). One per
 /// calling thread, so independent Simulations in different threads do not share it.
 thread_local std::vector<RodKin> tl_kin;
-
-/// Minimum image with the reciprocal box lengths precomputed and open axes skipped. It picks the
-/// same image as Box::minimum_image except when a separation is within one rounding of exactly half
-/// a box length, where both images are L/2 >= l + d + skin apart: no contact either way.
-struct MinImage {
-  bool p[3];
-  double len[3], inv[3];
-  explicit MinImage(const Box& b) {
-    for (int k = 0; k < 3; ++k) {
-      p[k] = b.periodic[k];
-      len[k] = b.length(k);
-      inv[k] = 1.0 / len[k];
-    }
-  }
-  Vec3 operator()(Vec3 d) const {
-    if (p[0]) d.x -= len[0] * nearest_int(d.x * inv[0]);
-    if (p[1]) d.y -= len[1] * nearest_int(d.y * inv[1]);
-    if (p[2]) d.z -= len[2] * nearest_int(d.z * inv[2]);
-    return d;
-  }
-};
-
-#if defined(__GNUC__)
-#define RODPILE_ALWAYS_INLINE inline __attribute__((always_inline))
-#else
-#define RODPILE_ALWAYS_INLINE inline
-#endif
-
-/// Geometry + law for one rod pair. xi is advanced by dt (0: evaluate only). Forced inline: as a
-/// call, its result travels through memory and the pair loop ran 1.3x slower (GCC 12 stopped
-/// inlining it once the loop body grew).
-RODPILE_ALWAYS_INLINE PairEval eval_pair(const RodKin& a, const RodKin& b, double h, double d,
-                                         const MinImage& mi, const ContactParams& p, Vec3& xi, double dt) {
-  PairEval e;
-  const Vec3 dcom = mi(a.x - b.x);
-  // Cheap reject: backbones whose centres are further apart than l + d cannot touch.
-  const double reach = 2.0 * h + d;
-  if (norm2(dcom) >= reach * reach) return e;
-  const Vec3 cj = a.x - dcom;  // image of j nearest to i
-  SegmentClosest sc;
-  if (h == 0.0) {
-    // Spheres: the closest points are the centres. Same arithmetic as closest_points' result
-    // for h = 0 (r = -(c2 - c1)), without its call and its skew/parallel analysis.
-    sc.r = -(cj - a.x);
-    sc.dist2 = norm2(sc.r);
-  } else {
-    sc = closest_points(a.x, a.u, h, cj, b.u, h);
-  }
-  if (sc.dist2 >= d * d) return e;
-  e.touching = true;
-  const double dist = std::sqrt(sc.dist2);
-  e.n = contact_normal(sc.r, dist, a.u, b.u, dcom);
-  e.overlap = d - dist;
-  e.si = sc.s1;
-  e.sj = sc.s2;
-  const Vec3 pi = a.x + sc.s1 * a.u;
-  e.point = pi - (0.5 * d - 0.5 * e.overlap) * e.n;
-  const Vec3 ai = e.point - a.x;
-  const Vec3 aj = e.point - cj;
-  const Vec3 vrel = (a.v + cross(a.w, ai)) - (b.v + cross(b.w, aj));
-  e.cf = contact_force(p, e.n, e.overlap, vrel, xi, dt);
-  e.f = e.cf.fn + e.cf.ft;
-  const Vec3 roll = rolling_torque(p.gamma, a.w, b.w);
-  e.ti = cross(ai, e.f) + roll;
-  e.tj = -cross(aj, e.f) - roll;
-  return e;
-}
-
-inline PairEval eval_pair(const State& st, const ContactParams& p, int i, int j, Vec3& xi, double dt) {
-  return eval_pair(rod_kin(st, i), rod_kin(st, j), st.shape.half_length(), st.shape.diameter,
-                   MinImage(st.box), p, xi, dt);
-}
 
 /// Wrap rod i into the box on periodic axes (image counters follow).
 inline void wrap_rod(State& st, std::size_t i) {
@@ -467,42 +358,87 @@ void Simulation::compute_forces(double dt_spring) {
   const Vec3 weight = st_.shape.mass * ff_.gravity;
   double worst = 0;
 
+  // Pairs in blocks of kBlock (the unit of dynamic scheduling); within a block the listed pairs
+  // that survive the two cheap rejects go to a PairBatch and are evaluated four at a time.
+  constexpr std::int64_t kBlock = 512;
+  const std::int64_t nblocks = (ns + kBlock - 1) / kBlock;
+  const double reach = 2.0 * h + d;  // as eval_pair's reject: centres l + d apart cannot touch
+  const double reach2 = reach * reach;
+  const pair::BatchIsa isa = pair::batch_isa();
+
   // One parallel region for the pair loop and the per-rod gather.
 #pragma omp parallel if (n > kParallelMin)
   {
-#pragma omp for schedule(dynamic, 512) reduction(max : worst)
-    for (std::int64_t q = 0; q < ns; ++q) {
-      const PairIdx p = pij[q];
-      PairData& s = pdat[q];
-      // Exact skip: backbone points moved at most disp since the build, so the distance is still
-      // >= gap0 + d - disp_i - disp_j > d (the margin covers rounding). Same as evaluating it.
-      if (gap0[q] > disp[p.i] + disp[p.j] + kSkipMargin) {
-        if (pact[q]) {  // not in contact: a closed pair has a zero spring
-          s = PairData{};
-          pact[q] = 0;
-          gout[epos[q].i] = gout[epos[q].j] = GatherEntry{};
-        }
-        continue;
-      }
-      // The spring (zero while closed) is read and advanced only when the rods touch, so a listed
-      // pair that does not touch costs its indices, its flag and the two rod records.
-      const PairEval e = eval_pair(kin[p.i], kin[p.j], h, d, mi, pp, s.xi, dt_spring);
-      if (!e.touching) {
-        if (pact[q]) {
-          s = PairData{};
-          pact[q] = 0;
-          gout[epos[q].i] = gout[epos[q].j] = GatherEntry{};
-        }
-        continue;
-      }
+    pair::PairBatch batch;
+    double my_worst = 0;
+    const auto open_pair = [&](std::int32_t q) {  // not in contact: a closed pair has a zero spring
+      if (!pact[q]) return;
+      pdat[q] = PairData{};
+      pact[q] = 0;
+      gout[epos[q].i] = gout[epos[q].j] = GatherEntry{};
+    };
+    // Results straight into both rods' gather entries (-f: f - x and f + (-x) are the same sum).
+    const auto store = [&](std::int32_t q, const Vec3& f, const Vec3& ti, const Vec3& tj, double overlap,
+                           bool sliding) {
       pact[q] = 1;
-      s.sliding = e.cf.sliding;
-      s.overlap = e.overlap;
-      // Results straight into both rods' gather entries (-f: f - x and f + (-x) are the same sum).
-      gout[epos[q].i] = {e.f, e.ti};
-      gout[epos[q].j] = {-e.f, e.tj};
-      worst = std::max(worst, e.overlap);
+      pdat[q].sliding = sliding;
+      pdat[q].overlap = overlap;
+      gout[epos[q].i] = {f, ti};
+      gout[epos[q].j] = {-f, tj};
+      my_worst = std::max(my_worst, overlap);
+    };
+    const auto flush = [&] {
+      if (batch.m == 0) return;
+      pair::eval_pair_batch(batch, pp, h, d, dt_spring, isa);
+      for (int k = 0; k < batch.m; ++k) {
+        const std::int32_t q = batch.q[k];
+        if (batch.special[k]) [[unlikely]] {  // near-parallel or crossing: the scalar path
+          const PairIdx p = pij[q];
+          const PairEval e = eval_pair(kin[p.i], kin[p.j], h, d, mi, pp, pdat[q].xi, dt_spring);
+          if (e.touching)
+            store(q, e.f, e.ti, e.tj, e.overlap, e.cf.sliding);
+          else
+            open_pair(q);
+          continue;
+        }
+        if (!batch.touching[k]) {
+          open_pair(q);
+          continue;
+        }
+        pdat[q].xi = {batch.xi[0][k], batch.xi[1][k], batch.xi[2][k]};
+        store(q, {batch.f[0][k], batch.f[1][k], batch.f[2][k]},
+              {batch.ti[0][k], batch.ti[1][k], batch.ti[2][k]},
+              {batch.tj[0][k], batch.tj[1][k], batch.tj[2][k]}, batch.overlap[k], batch.sliding[k] != 0);
+      }
+      batch.m = 0;
+    };
+#pragma omp for schedule(dynamic, 1)
+    for (std::int64_t blk = 0; blk < nblocks; ++blk) {
+      const std::int64_t qend = std::min(ns, (blk + 1) * kBlock);
+      for (std::int64_t q = blk * kBlock; q < qend; ++q) {
+        const PairIdx p = pij[q];
+        // Exact skip: backbone points moved at most disp since the build, so the distance is still
+        // >= gap0 + d - disp_i - disp_j > d (the margin covers rounding). Same as evaluating it.
+        if (gap0[q] > disp[p.i] + disp[p.j] + kSkipMargin) {
+          open_pair(static_cast<std::int32_t>(q));
+          continue;
+        }
+        // The spring (zero while closed) is read only for pairs within reach, so a listed pair
+        // that cannot touch costs its indices, its flag and the two rod records.
+        const RodKin& a = kin[p.i];
+        const RodKin& b = kin[p.j];
+        const Vec3 dcom = mi(a.x - b.x);
+        if (norm2(dcom) >= reach2) {
+          open_pair(static_cast<std::int32_t>(q));
+          continue;
+        }
+        batch.push(static_cast<std::int32_t>(q), a, b, dcom, pdat[q].xi);
+        if (batch.full()) flush();
+      }
+      flush();
     }
+#pragma omp critical(rodpile_worst_overlap)
+    worst = std::max(worst, my_worst);  // max: the same whatever the order
 #pragma omp master
     timer.lap(perf::kPairs);
 
