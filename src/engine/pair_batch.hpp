@@ -29,6 +29,12 @@ struct PairBatch {
   bool full() const { return m == kCap; }
   /// Append one pair (a, b its rods' records).
   void push(std::int32_t pair, const RodKin& a, const RodKin& b, const Vec3& dc, const Vec3& spring) {
+    stage(pair, a, b, dc, spring);
+    ++m;
+  }
+  /// Write lane m without taking it: the caller adds 1 to m to keep it (branch-free compaction).
+  /// Needs m < kCap.
+  void stage(std::int32_t pair, const RodKin& a, const RodKin& b, const Vec3& dc, const Vec3& spring) {
     q[m] = pair;
     put(ax, a.x);
     put(au, a.u);
@@ -39,7 +45,6 @@ struct PairBatch {
     put(bw, b.w);
     put(dcom, dc);
     put(xi, spring);
-    ++m;
   }
 
  private:

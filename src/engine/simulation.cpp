@@ -412,28 +412,57 @@ void Simulation::compute_forces(double dt_spring) {
       }
       batch.m = 0;
     };
+    // Exact skip: backbone points moved at most disp since the build, so the distance is still
+    // >= gap0 + d - disp_i - disp_j > d (the margin covers rounding). Same as evaluating it.
+    const auto skipped = [&](std::int32_t q, const PairIdx p) {
+      return gap0[q] > disp[p.i] + disp[p.j] + kSkipMargin;
+    };
 #pragma omp for schedule(dynamic, 1)
     for (std::int64_t blk = 0; blk < nblocks; ++blk) {
-      const std::int64_t qend = std::min(ns, (blk + 1) * kBlock);
-      for (std::int64_t q = blk * kBlock; q < qend; ++q) {
-        const PairIdx p = pij[q];
-        // Exact skip: backbone points moved at most disp since the build, so the distance is still
-        // >= gap0 + d - disp_i - disp_j > d (the margin covers rounding). Same as evaluating it.
-        if (gap0[q] > disp[p.i] + disp[p.j] + kSkipMargin) {
-          open_pair(static_cast<std::int32_t>(q));
-          continue;
+      const std::int32_t q0 = static_cast<std::int32_t>(blk * kBlock);
+      const std::int32_t q1 = static_cast<std::int32_t>(std::min(ns, (blk + 1) * kBlock));
+      if (h == 0.0) {
+        // Spheres: the skip and the reach test each reject about half of the pairs in no
+        // predictable order, so both are compactions without a branch on the outcome (only the
+        // rare reject of a pair in contact branches): 1.07-1.14x. Rods, whose skips come in runs
+        // and which are almost never out of reach, lose 3-4 % that way and take the loop below.
+        std::int32_t cand[kBlock];
+        int nc = 0;
+        for (std::int32_t q = q0; q < q1; ++q) {
+          const bool skip = skipped(q, pij[q]);
+          cand[nc] = q;
+          nc += !skip;
+          if (skip & (pact[q] != 0)) open_pair(q);
         }
-        // The spring (zero while closed) is read only for pairs within reach, so a listed pair
-        // that cannot touch costs its indices, its flag and the two rod records.
-        const RodKin& a = kin[p.i];
-        const RodKin& b = kin[p.j];
-        const Vec3 dcom = mi(a.x - b.x);
-        if (norm2(dcom) >= reach2) {
-          open_pair(static_cast<std::int32_t>(q));
-          continue;
+        for (int c = 0; c < nc; ++c) {
+          const std::int32_t q = cand[c];
+          const PairIdx p = pij[q];
+          const Vec3 dcom = mi(kin[p.i].x - kin[p.j].x);
+          const bool far = norm2(dcom) >= reach2;
+          batch.stage(q, kin[p.i], kin[p.j], dcom, pdat[q].xi);
+          batch.m += !far;
+          if (far & (pact[q] != 0)) open_pair(q);
+          if (batch.full()) flush();
         }
-        batch.push(static_cast<std::int32_t>(q), a, b, dcom, pdat[q].xi);
-        if (batch.full()) flush();
+      } else {
+        for (std::int32_t q = q0; q < q1; ++q) {
+          const PairIdx p = pij[q];
+          if (skipped(q, p)) {
+            open_pair(q);
+            continue;
+          }
+          // The spring (zero while closed) is read only for pairs within reach, so a listed pair
+          // that cannot touch costs its indices, its flag and the two rod records.
+          const RodKin& a = kin[p.i];
+          const RodKin& b = kin[p.j];
+          const Vec3 dcom = mi(a.x - b.x);
+          if (norm2(dcom) >= reach2) {
+            open_pair(q);
+            continue;
+          }
+          batch.push(q, a, b, dcom, pdat[q].xi);
+          if (batch.full()) flush();
+        }
       }
       flush();
     }
