@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include "core/state.hpp"
 
@@ -58,4 +59,36 @@ TEST(Box, NearestIntIsNearbyint) {
   EXPECT_EQ(d.x, -4.0);
   EXPECT_EQ(d.y, -5.0);
   EXPECT_EQ(d.z, -5.0);
+}
+
+// quat_from_rotation_vector takes Taylor series for half-angles up to kSmallHalfAngle. They must
+// agree with libm's cos(x) and sin(x)/x to 2 ulp (relative 2^-52) over that range, including the
+// smallest angles and the switch point, and the rotation must stay a unit quaternion.
+TEST(Quat, SmallAngleSeriesMatchLibm) {
+  const double ulp = std::ldexp(1.0, -52);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::vector<double> xs = {
+      1e-150, 1e-12, 1e-8, 1e-4, 1e-3, 0.01, 0.03, kSmallHalfAngle, std::nextafter(kSmallHalfAngle, 0.0)};
+  for (int k = 0; k < 20000; ++k) xs.push_back(kSmallHalfAngle * U(rng));
+  for (int k = 0; k < 2000; ++k) xs.push_back(kSmallHalfAngle * std::pow(10.0, -12.0 * U(rng)));
+  for (const double x : xs) {
+    double c, sinc;
+    small_angle_cos_sinc(x, c, sinc);
+    const double c_ref = std::cos(x), sinc_ref = std::sin(x) / x;
+    ASSERT_LE(std::fabs(c - c_ref), 2 * ulp * c_ref) << "cos at x = " << x;
+    ASSERT_LE(std::fabs(sinc - sinc_ref), 2 * ulp * sinc_ref) << "sin x / x at x = " << x;
+  }
+  // The quaternion itself, on both sides of the switch: half-angle, axis and unit norm.
+  const Vec3 axis = Vec3{0.3, -0.4, 0.866} / norm(Vec3{0.3, -0.4, 0.866});
+  for (const double a :
+       {1e-9, 0.02, 2 * kSmallHalfAngle, std::nextafter(2 * kSmallHalfAngle, 1.0), 0.5, 3.0}) {
+    const Quat q = quat_from_rotation_vector(a * axis);
+    EXPECT_NEAR(q.w, std::cos(0.5 * a), 4 * ulp) << a;
+    const Vec3 v = Vec3{q.x, q.y, q.z} / std::sin(0.5 * a);
+    EXPECT_NEAR(v.x, axis.x, 1e-14) << a;
+    EXPECT_NEAR(v.y, axis.y, 1e-14) << a;
+    EXPECT_NEAR(v.z, axis.z, 1e-14) << a;
+    EXPECT_NEAR(norm(q), 1.0, 4 * ulp) << a;
+  }
 }
