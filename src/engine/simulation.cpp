@@ -358,8 +358,12 @@ void Simulation::compute_forces(double dt_spring) {
   const Vec3 weight = st_.shape.mass * ff_.gravity;
   double worst = 0;
 
-  // Pairs in blocks of kBlock (the unit of dynamic scheduling); within a block the listed pairs
-  // that survive the two cheap rejects go to a PairBatch and are evaluated four at a time.
+  // Pairs in blocks of kBlock; within a block the listed pairs that survive the two cheap rejects
+  // go to a PairBatch and are evaluated four at a time. Each thread takes one contiguous range of
+  // blocks (static schedule): a pair's j-side gather entry sits among the entries of the rods
+  // that follow i, so threads on neighbouring blocks (a dynamic schedule) kept writing the same
+  // cache lines, and 2 threads ran no faster than one (l = 40, N = 6144: 2.9e6 rod-steps/s
+  // either way; static: 5.6e6).
   constexpr std::int64_t kBlock = 512;
   const std::int64_t nblocks = (ns + kBlock - 1) / kBlock;
   const double reach = 2.0 * h + d;  // as eval_pair's reject: centres l + d apart cannot touch
@@ -417,7 +421,7 @@ void Simulation::compute_forces(double dt_spring) {
     const auto skipped = [&](std::int32_t q, const PairIdx p) {
       return gap0[q] > disp[p.i] + disp[p.j] + kSkipMargin;
     };
-#pragma omp for schedule(dynamic, 1)
+#pragma omp for schedule(static)
     for (std::int64_t blk = 0; blk < nblocks; ++blk) {
       const std::int32_t q0 = static_cast<std::int32_t>(blk * kBlock);
       const std::int32_t q1 = static_cast<std::int32_t>(std::min(ns, (blk + 1) * kBlock));
