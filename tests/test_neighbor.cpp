@@ -10,6 +10,7 @@
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "neighbor/neighbor_list.hpp"
 
@@ -421,6 +422,71 @@ TEST(NeighborList, ListStaysValidWithoutRebuild) {
   const PairList contacts = brute_force_pairs(st, 1.0);
   EXPECT_GT(contacts.size(), st.size() / 2);
   for (const auto& p : contacts) EXPECT_EQ(listed.count(p), 1u) << p.first << " " << p.second;
+}
+
+// The outer list: later builds refilter the pairs within d + skin + margin of the last full build
+// until a backbone has moved margin / 2. Over a random walk of the rods, each build must give
+// exactly the brute-force list within d + skin and the same pairs and distances (bitwise) as a
+// list without the outer one, while most builds skip the broad phase; a walk that exceeds
+// margin / 2 must trigger a full build.
+TEST(NeighborList, OuterListGivesTheSameListsAsFullBuilds) {
+  const double skin = 0.4, L = 36, l = 10;
+  State st = random_rods(rods_for_phi(0.3, l, L * L * L), l, {L, L, L}, {true, true, true}, 31);
+  NeighborList outer(skin), plain(skin);
+  plain.set_outer_margin(0.0);
+  const double margin = NeighborList::outer_margin_for(l, 1.0, skin);
+  ASSERT_DOUBLE_EQ(margin, 1.2);  // 3 skin for l >= 10 d
+  std::mt19937_64 rng(32);
+  // Each rod drifts along its own direction and turns about its own axis normal to it.
+  std::vector<Vec3> dir(st.size()), perp(st.size());
+  for (std::size_t i = 0; i < st.size(); ++i) {
+    dir[i] = random_unit(rng);
+    perp[i] = unit(cross(st.axis(i), random_unit(rng)));
+  }
+  for (int step = 0; step < 12; ++step) {
+    outer.build(st);
+    plain.build(st);
+    SCOPED_TRACE(testing::Message() << "build " << step);
+    EXPECT_EQ(outer.stats().outer_margin, margin);
+    EXPECT_EQ(plain.stats().outer_margin, 0.0);
+    ASSERT_TRUE(outer.pairs() == plain.pairs());
+    ASSERT_TRUE(outer.pair_dist2() == plain.pair_dist2());  // the same exact distances, bit for bit
+    EXPECT_TRUE(outer.pairs() == brute_force_pairs(st, 1.0 + skin));
+    // Per build: 0.06 d along dir and 0.006 rad about perp (tips move 0.06-0.09 d).
+    for (std::size_t i = 0; i < st.size(); ++i) {
+      st.pos[i] += 0.06 * dir[i];
+      st.quat[i] = normalized(quat_from_rotation_vector(0.006 * perp[i]) * st.quat[i]);
+    }
+  }
+  // After k builds a backbone point has moved 0.06 k to 0.09 k, so the outer list (margin / 2 =
+  // 0.6 d) serves the builds up to k = 6 and is rebuilt between k = 7 and k = 10; a third full
+  // build would need k >= 14.
+  EXPECT_EQ(outer.stats().builds, 12);
+  EXPECT_EQ(outer.stats().grid_builds, 2);
+  EXPECT_EQ(plain.stats().grid_builds, 12);
+  // A jump of one rod beyond margin / 2 forces the full build at once.
+  const std::int64_t before = outer.stats().grid_builds;
+  outer.build(st);  // refilter (nothing moved)
+  EXPECT_EQ(outer.stats().grid_builds, before);
+  st.pos[0] += Vec3{0.61, 0, 0};
+  outer.build(st);
+  EXPECT_EQ(outer.stats().grid_builds, before + 1);
+  EXPECT_TRUE(outer.pairs() == brute_force_pairs(st, 1.0 + skin));
+}
+
+// Spheres and short rods keep no outer list (it would hold 6.5x the pairs for spheres), and a
+// box too small for the outer cutoff's minimum image falls back to none.
+TEST(NeighborList, OuterMarginDefaultsAndSmallBoxes) {
+  EXPECT_EQ(NeighborList::outer_margin_for(0.0, 1.0, 0.4), 0.0);
+  EXPECT_EQ(NeighborList::outer_margin_for(5.0, 1.0, 0.4), 0.0);
+  EXPECT_DOUBLE_EQ(NeighborList::outer_margin_for(40.0, 1.0, 0.4), 1.2);
+  // l = 10 in a periodic box of 2 (l + d + skin) = 22.8 <= L < 2 (l + d + skin + 1.2) = 25.2.
+  const double L = 24;
+  const State st = random_rods(rods_for_phi(0.2, 10, L * L * L), 10.0, {L, L, L}, {true, true, true}, 33);
+  NeighborList nl(0.4);
+  nl.build(st);
+  EXPECT_EQ(nl.stats().outer_margin, 0.0);
+  EXPECT_TRUE(nl.pairs() == brute_force_pairs(st, 1.4));
 }
 
 // ---------------------------------------------------------------------------------------------

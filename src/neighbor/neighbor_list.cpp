@@ -137,10 +137,108 @@ void NeighborList::build(const State& st) {
   check_box(st, skin_);
 
   const std::size_t n_rods = st.size();
+  const int N = static_cast<int>(n_rods);
   const double d = st.shape.diameter;
   const double l = st.shape.length;
   const double h = 0.5 * l;
   const double rc = d + skin_;
+
+  // Reference configuration for needs_rebuild, and the axes used below.
+  ref_axis_.resize(n_rods);
+  for (int i = 0; i < N; ++i) {
+    if (!isfinite(st.pos[i]))
+      throw std::invalid_argument("NeighborList: rod " + std::to_string(i) + " has a non-finite position");
+    ref_axis_[i] = st.axis(i);
+  }
+  ref_pos_.assign(st.pos.begin(), st.pos.end());
+  ref_box_ = box;
+  ref_length_ = l;
+  ref_diameter_ = d;
+
+  // The outer list needs the minimum image to stay unique at its larger cutoff.
+  double margin = outer_margin_ >= 0.0 ? outer_margin_ : outer_margin_for(l, d, skin_);
+  for (int k = 0; k < 3; ++k)
+    if (box.periodic[k] && !(box.length(k) >= 2.0 * (l + rc + margin))) margin = 0.0;
+  std::int64_t n_candidates = 0;
+  if (margin > 0.0) {
+    if (!outer_covers(st, margin)) {
+      grid_build(st, rc + margin, outer_pairs_, outer_dist2_);
+      outer_pos_.assign(st.pos.begin(), st.pos.end());
+      outer_axis_ = ref_axis_;
+      outer_box_ = box;
+      outer_length_ = l;
+      outer_diameter_ = d;
+      outer_skin_ = skin_;
+      outer_used_ = margin;
+      outer_valid_ = true;
+      ++stats_.grid_builds;
+    }
+    // Every pair now closer than rc was closer than rc + margin at the outer build (each backbone
+    // point moved at most margin / 2 since): filter the outer pairs by their exact distance now.
+    const std::size_t no = outer_pairs_.size();
+    keep_.resize(no);
+    const double rc2 = rc * rc;
+    const long long NO = static_cast<long long>(no);
+#pragma omp parallel for schedule(static) if (NO > 4096)
+    for (long long q = 0; q < NO; ++q) {
+      const auto [i, j] = outer_pairs_[q];
+      const double r2 = backbone_dist2(box, st.pos[i], ref_axis_[i], st.pos[j], ref_axis_[j], h);
+      outer_dist2_[q] = r2;
+      keep_[q] = r2 < rc2;
+    }
+    std::size_t n_keep = 0;
+    for (std::size_t q = 0; q < no; ++q) n_keep += keep_[q];
+    resize_with_slack(pairs_, n_keep);
+    resize_with_slack(pair_dist2_, n_keep);
+    std::size_t m = 0;
+    for (std::size_t q = 0; q < no; ++q) {
+      if (!keep_[q]) continue;
+      pairs_[m] = outer_pairs_[q];
+      pair_dist2_[m++] = outer_dist2_[q];
+    }
+    n_candidates = static_cast<std::int64_t>(no);
+  } else {
+    outer_valid_ = false;
+    n_candidates = grid_build(st, rc, pairs_, pair_dist2_);
+    ++stats_.grid_builds;
+  }
+
+  built_ = true;
+  ++stats_.builds;
+  stats_.candidates = n_candidates;
+  stats_.n_pairs = static_cast<std::int64_t>(pairs_.size());
+  stats_.candidates_per_rod = N > 0 ? 2.0 * static_cast<double>(n_candidates) / N : 0.0;
+  stats_.pairs_per_rod = N > 0 ? 2.0 * static_cast<double>(pairs_.size()) / N : 0.0;
+  stats_.outer_margin = margin;
+  stats_.last_build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+bool NeighborList::outer_covers(const State& st, double margin) const {
+  if (!outer_valid_ || outer_used_ != margin || outer_skin_ != skin_ || st.size() != outer_pos_.size())
+    return false;
+  const Box& b = st.box;
+  if (!(b.lo == outer_box_.lo) || !(b.hi == outer_box_.hi) || b.periodic != outer_box_.periodic) return false;
+  if (st.shape.length != outer_length_ || st.shape.diameter != outer_diameter_) return false;
+  const double h = 0.5 * st.shape.length;
+  const long long N = static_cast<long long>(st.size());
+  bool moved = false;
+#pragma omp parallel for schedule(static) reduction(|| : moved) if (N > 4096)
+  for (long long i = 0; i < N; ++i) {
+    const double disp =
+        backbone_displacement(b.minimum_image(st.pos[i] - outer_pos_[i]), ref_axis_[i] - outer_axis_[i], h);
+    // Two rods' displacements must fit in the margin, with room for the rounding of the
+    // distances (far below 1e-9 d); not "<=": NaN also fails.
+    if (!(2.0 * disp + 1e-9 <= margin)) moved = true;
+  }
+  return !moved;
+}
+
+std::int64_t NeighborList::grid_build(const State& st, double rc, PairVec& out_pairs,
+                                      std::vector<double>& out_dist2) {
+  const Box& box = st.box;
+  const std::size_t n_rods = st.size();
+  const double l = st.shape.length;
+  const double h = 0.5 * l;
   const double rc2 = rc * rc;
 
   // Default 2 rc: measured fastest region for l = 10..100 (fewer points to bin and scan, while
@@ -159,18 +257,6 @@ void NeighborList::build(const State& st) {
   const double tube = rc + 0.5 * s + eps;
   const double tube2 = tube * tube;
   const double cell_min = rc + s + 2.0 * eps;
-
-  // Reference configuration for needs_rebuild, and the axes used below.
-  ref_axis_.resize(n_rods);
-  for (int i = 0; i < N; ++i) {
-    if (!isfinite(st.pos[i]))
-      throw std::invalid_argument("NeighborList: rod " + std::to_string(i) + " has a non-finite position");
-    ref_axis_[i] = st.axis(i);
-  }
-  ref_pos_.assign(st.pos.begin(), st.pos.end());
-  ref_box_ = box;
-  ref_length_ = l;
-  ref_diameter_ = d;
 
   // Sub-segment centres (periodic coordinates wrapped into the box).
   pts_.resize(n_pts);
@@ -343,8 +429,8 @@ void NeighborList::build(const State& st) {
   // Each rod's pairs are sorted by j and contiguous in its block: place them at the rod's offset.
   for (std::size_t i = 0; i < n_rods; ++i) pair_offset_[i + 1] += pair_offset_[i];
   const std::size_t n_pairs = static_cast<std::size_t>(pair_offset_[n_rods]);
-  resize_with_slack(pairs_, n_pairs);
-  resize_with_slack(pair_dist2_, n_pairs);
+  resize_with_slack(out_pairs, n_pairs);
+  resize_with_slack(out_dist2, n_pairs);
 #pragma omp parallel for schedule(static)
   for (int b = 0; b < n_blocks; ++b) {
     const PairVec& v = block_pairs_[b];
@@ -354,22 +440,15 @@ void NeighborList::build(const State& st) {
       const std::int32_t i = v[q].first;
       std::int64_t dst = pair_offset_[i];
       for (; q < v.size() && v[q].first == i; ++q) {
-        pairs_[dst] = v[q];
-        pair_dist2_[dst++] = v_d2[q];
+        out_pairs[dst] = v[q];
+        out_dist2[dst++] = v_d2[q];
       }
     }
   }
-
-  built_ = true;
-  ++stats_.builds;
-  stats_.candidates = n_candidates;
-  stats_.n_pairs = static_cast<std::int64_t>(pairs_.size());
-  stats_.candidates_per_rod = N > 0 ? 2.0 * static_cast<double>(n_candidates) / N : 0.0;
-  stats_.pairs_per_rod = N > 0 ? 2.0 * static_cast<double>(pairs_.size()) / N : 0.0;
   stats_.n_sub = n_sub;
   stats_.cells = g.n;
   stats_.cell_size = cell_size;
-  stats_.last_build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return n_candidates;
 }
 
 bool NeighborList::reference_valid(const State& st) const {

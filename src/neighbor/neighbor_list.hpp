@@ -21,6 +21,7 @@ struct NeighborPoint {
 
 struct NeighborStats {
   std::int64_t builds = 0;        ///< number of (re)builds so far
+  std::int64_t grid_builds = 0;   ///< of which full broad-phase builds (the others refilter the outer list)
   double candidates_per_rod = 0;  ///< broad-phase candidate pairs per rod at the last build
   double pairs_per_rod = 0;       ///< pairs kept (within d + skin) per rod at the last build
   double last_build_seconds = 0;
@@ -30,6 +31,7 @@ struct NeighborStats {
   int n_sub = 1;                      ///< sub-segments per backbone at the last build
   std::array<int, 3> cells{1, 1, 1};  ///< broad-phase grid at the last build
   double cell_size = 0;               ///< smallest cell edge of that grid [d]
+  double outer_margin = 0;            ///< outer-list margin used at the last build (0: none) [d]
 };
 
 class NeighborList {
@@ -54,7 +56,10 @@ class NeighborList {
     }
     return false;
   }
-  void invalidate() { built_ = false; }
+  void invalidate() {
+    built_ = false;
+    outer_valid_ = false;
+  }
 
   const std::vector<std::pair<std::int32_t, std::int32_t>>& pairs() const { return pairs_; }
   /// Centres and axes at the last build (state order): the configuration pair_dist2() refers to.
@@ -76,9 +81,42 @@ class NeighborList {
   void set_segment_length(double seg_len) { seg_len_ = seg_len; }
   double segment_length() const { return seg_len_; }
 
+  /// Margin of the outer list [d]; 0 turns it off, < 0 (default) picks it from the rod shape
+  /// (outer_margin_for). A build keeps, besides the list, an outer list of the pairs within
+  /// d + skin + margin from a full broad phase; later builds only refilter it by exact distance,
+  /// until some backbone has moved margin / 2 since the outer build. The pairs are the same
+  /// either way (the exact set within d + skin); only the cost differs. Periodic axes shorter
+  /// than 2 (l + d + skin + margin) fall back to 0. Takes effect at the next build.
+  void set_outer_margin(double margin) { outer_margin_ = margin; }
+  double outer_margin() const { return outer_margin_; }
+  /// The default margin: 3 skin for rods of l >= 10 d, none below. It must exceed the skin to
+  /// save anything (a list rebuild is due at skin / 2 of motion, the outer one at margin / 2):
+  /// 3 skin cuts the full builds of the real l = 40 collapse to a third, 2.2 s -> 0.8 s of list
+  /// builds over its first 30 tau. For spheres the outer list holds pairs within 2.6 d instead
+  /// of 1.4 d (6.5x as many) and the list's share of a step rose from 3.5 % to 10 %.
+  static double outer_margin_for(double length, double diameter, double skin) {
+    return length >= 10.0 * diameter ? 3.0 * skin : 0.0;
+  }
+
  private:
+  using PairVec = std::vector<std::pair<std::int32_t, std::int32_t>>;
+  /// The broad and narrow phase: all pairs closer than rc, sorted, with their squared distances;
+  /// sets order_ and returns the number of distinct candidates tested exactly.
+  std::int64_t grid_build(const State& st, double rc, PairVec& out_pairs, std::vector<double>& out_dist2);
+  /// True when the outer list (margin) still holds every pair now within d + skin.
+  bool outer_covers(const State& st, double margin) const;
+
   double skin_;
   double seg_len_ = 0;
+  double outer_margin_ = -1.0;
+  // Outer list: pairs within d + skin + outer_used_ at its build, and that build's configuration.
+  bool outer_valid_ = false;
+  PairVec outer_pairs_;
+  std::vector<double> outer_dist2_;  // scratch: the pairs' squared distances at the current build
+  std::vector<std::uint8_t> keep_;
+  std::vector<Vec3> outer_pos_, outer_axis_;
+  Box outer_box_;
+  double outer_length_ = 0, outer_diameter_ = 0, outer_skin_ = 0, outer_used_ = 0;
   bool built_ = false;
   std::vector<std::pair<std::int32_t, std::int32_t>> pairs_;
   std::vector<double> pair_dist2_;
