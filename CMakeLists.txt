@@ -27,6 +27,11 @@ endif()
 configure_file(src/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/core/version.hpp @ONLY)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wno-unknown-pragmas)
+# No fused multiply-add contraction (GCC contracts by default in C++ whenever the target has FMA,
+# e.g. with RODPILE_NATIVE): the four-lane pair kernel reproduces the scalar pair evaluation bit
+# for bit only when both round every product (src/engine/pair_batch.hpp). A no-op for the
+# default x86-64 baseline build, which has no FMA.
+add_compile_options(-ffp-contract=off)
 if(CMAKE_BUILD_TYPE STREQUAL "Release")
   add_compile_options(-O3)
 endif()

@@ -66,18 +66,24 @@ bool sorted_unique(const PairList& p) {
   return true;
 }
 
+/// Both ways of building: the full broad phase at d + skin (outer margin 0) and the default
+/// (for l >= 10 d a broad phase at d + skin + margin, refiltered).
 void expect_matches_brute_force(const State& st, double skin, const char* label, double seg_len = 0) {
-  NeighborList nl(skin);
-  nl.set_segment_length(seg_len);
-  nl.build(st);
   const PairList ref = brute_force_pairs(st, st.shape.diameter + skin);
-  EXPECT_TRUE(sorted_unique(nl.pairs())) << label;
   EXPECT_TRUE(sorted_unique(ref)) << label;
-  EXPECT_EQ(nl.pairs().size(), ref.size()) << label;
-  EXPECT_TRUE(nl.pairs() == ref) << label;
-  std::printf("[%s] N=%zu n_sub=%d cells=%dx%dx%d pairs/rod=%.2f candidates/rod=%.2f\n", label, st.size(),
-              nl.stats().n_sub, nl.stats().cells[0], nl.stats().cells[1], nl.stats().cells[2],
-              nl.stats().pairs_per_rod, nl.stats().candidates_per_rod);
+  for (const double margin : {0.0, -1.0}) {
+    NeighborList nl(skin);
+    nl.set_segment_length(seg_len);
+    nl.set_outer_margin(margin);
+    nl.build(st);
+    EXPECT_TRUE(sorted_unique(nl.pairs())) << label << " margin " << margin;
+    EXPECT_EQ(nl.pairs().size(), ref.size()) << label << " margin " << margin;
+    EXPECT_TRUE(nl.pairs() == ref) << label << " margin " << margin;
+    std::printf("[%s, outer margin %.2f] N=%zu n_sub=%d cells=%dx%dx%d pairs/rod=%.2f candidates/rod=%.2f\n",
+                label, nl.stats().outer_margin, st.size(), nl.stats().n_sub, nl.stats().cells[0],
+                nl.stats().cells[1], nl.stats().cells[2], nl.stats().pairs_per_rod,
+                nl.stats().candidates_per_rod);
+  }
 }
 
 /// Independent reference for the squared distance of two segments c + s u, |s| <= h: a convex
@@ -226,14 +232,26 @@ TEST(NeighborList, CraftedPairsAtTheCutoff) {
       st.add_rod(ia + 1, pb, quat_from_axis(w));
       if (delta < rc) inside.emplace_back(ia, ia + 1);
     }
-    NeighborList nl(skin);
-    nl.build(st);
+    // The full broad phase at the cutoff itself (margin 0), the default, and a broad phase at
+    // a larger cutoff whose own bound then sits exactly at these pairs (skin 0.4 - 0.3, margin 0.3).
     const PairList ref = brute_force_pairs(st, rc);
-    EXPECT_TRUE(nl.pairs() == ref) << "l=" << l;
-    const std::set<std::pair<std::int32_t, std::int32_t>> listed(nl.pairs().begin(), nl.pairs().end());
-    for (const auto& pr : inside) EXPECT_EQ(listed.count(pr), 1u) << "l=" << l << " pair " << pr.first;
-    for (std::int32_t a = 1; a < static_cast<std::int32_t>(st.size()); a += 4)  // odd q: just outside
-      EXPECT_EQ(listed.count({a + 1, a + 2}), 0u) << "l=" << l << " pair " << a + 1;
+    for (const auto& [sk, margin] :
+         {std::pair{skin, 0.0}, std::pair{skin, -1.0}, std::pair{skin - 0.3, 0.3}}) {
+      NeighborList nl(sk);
+      nl.set_outer_margin(margin);
+      nl.build(st);
+      if (sk != skin) {
+        // The outer list holds the pairs within (1 + 0.1) + 0.3 = rc; the list itself those within 1.1.
+        EXPECT_EQ(nl.stats().outer_margin, 0.3) << "l=" << l;
+        EXPECT_TRUE(nl.pairs() == brute_force_pairs(st, 1.0 + sk)) << "l=" << l;
+        continue;
+      }
+      EXPECT_TRUE(nl.pairs() == ref) << "l=" << l << " margin " << margin;
+      const std::set<std::pair<std::int32_t, std::int32_t>> listed(nl.pairs().begin(), nl.pairs().end());
+      for (const auto& pr : inside) EXPECT_EQ(listed.count(pr), 1u) << "l=" << l << " pair " << pr.first;
+      for (std::int32_t a = 1; a < static_cast<std::int32_t>(st.size()); a += 4)  // odd q: just outside
+        EXPECT_EQ(listed.count({a + 1, a + 2}), 0u) << "l=" << l << " pair " << a + 1;
+    }
   }
 }
 
@@ -289,14 +307,20 @@ TEST(NeighborList, DeterministicAcrossThreadCounts) {
   const double L = 120;
   const State st = random_rods(rods_for_phi(0.1, 40, L * L * L), 40.0, {L, L, L}, {true, true, true}, 17);
   const int saved = omp_get_max_threads();
-  NeighborList a, b;
-  omp_set_num_threads(1);
-  a.build(st);
-  omp_set_num_threads(4);
-  b.build(st);
-  omp_set_num_threads(saved);
-  EXPECT_TRUE(a.pairs() == b.pairs());
-  EXPECT_EQ(a.stats().candidates, b.stats().candidates);
+  for (const double margin : {0.0, -1.0}) {
+    NeighborList a, b;
+    a.set_outer_margin(margin);
+    b.set_outer_margin(margin);
+    omp_set_num_threads(1);
+    a.build(st);
+    omp_set_num_threads(4);
+    b.build(st);
+    omp_set_num_threads(saved);
+    EXPECT_TRUE(a.pairs() == b.pairs());
+    EXPECT_TRUE(a.pair_dist2() == b.pair_dist2());
+    EXPECT_TRUE(a.order() == b.order());
+    EXPECT_EQ(a.stats().candidates, b.stats().candidates);
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -498,6 +522,7 @@ TEST(NeighborList, CandidatesPerRodL40) {
   const int n = rods_for_phi(0.1, 40, L * L * L);
   const State st = random_rods(n, 40.0, {L, L, L}, {true, true, true}, 23);
   NeighborList nl(0.4);
+  nl.set_outer_margin(0.0);  // the broad phase at d + skin itself
   nl.build(st);
   const double cand = nl.stats().candidates_per_rod, real = nl.stats().pairs_per_rod;
   const double centre_cell = n * std::pow(2 * (40 + 1.4), 3) / (L * L * L);
@@ -519,7 +544,8 @@ TEST(NeighborList, BuildTimeN20000L40) {
   const int saved = omp_get_max_threads();
   omp_set_num_threads(1);
   NeighborList nl(0.4);
-  nl.build(st);  // warm-up (page faults)
+  nl.set_outer_margin(0.0);  // every build a full one (with the outer list they would refilter)
+  nl.build(st);              // warm-up (page faults)
   double best = 1e30;
   for (int r = 0; r < 3; ++r) {
     nl.build(st);

@@ -62,7 +62,7 @@ TEST(Box, NearestIntIsNearbyint) {
 }
 
 // quat_from_rotation_vector takes Taylor series for half-angles up to kSmallHalfAngle. They must
-// agree with libm's cos(x) and sin(x)/x to 2 ulp (relative 2^-52) over that range, including the
+// agree with libm's cos(x) and sin(x)/x to a relative 2^-52 (1-2 ulp) over that range, including the
 // smallest angles and the switch point, and the rotation must stay a unit quaternion.
 TEST(Quat, SmallAngleSeriesMatchLibm) {
   const double ulp = std::ldexp(1.0, -52);
@@ -76,8 +76,8 @@ TEST(Quat, SmallAngleSeriesMatchLibm) {
     double c, sinc;
     small_angle_cos_sinc(x, c, sinc);
     const double c_ref = std::cos(x), sinc_ref = std::sin(x) / x;
-    ASSERT_LE(std::fabs(c - c_ref), 2 * ulp * c_ref) << "cos at x = " << x;
-    ASSERT_LE(std::fabs(sinc - sinc_ref), 2 * ulp * sinc_ref) << "sin x / x at x = " << x;
+    ASSERT_LE(std::fabs(c - c_ref), ulp * c_ref) << "cos at x = " << x;
+    ASSERT_LE(std::fabs(sinc - sinc_ref), ulp * sinc_ref) << "sin x / x at x = " << x;
   }
   // The quaternion itself, on both sides of the switch: half-angle, axis and unit norm.
   const Vec3 axis = Vec3{0.3, -0.4, 0.866} / norm(Vec3{0.3, -0.4, 0.866});

@@ -28,8 +28,8 @@ inline constexpr double kSmallHalfAngle = 0.0625;
 
 /// cos x and sin x / x for |x| <= kSmallHalfAngle, by their Taylor series through x^8: the first
 /// terms left out, x^10/10! and x^10/11!, are below 3e-19 there (the x^8 terms are not, 6e-15 and
-/// 6e-16), so the result is libm's to rounding (tested to 2 ulp). The rotation of every rod in every step
-/// takes this path
+/// 6e-16), so the result is libm's to rounding (tested to 2^-52 relative, 1-2 ulp). The rotation of every rod
+/// in every step takes this path
 /// (|omega| dt is ~1e-2 rad or less), where a libm sincos call cost 5 % of a step.
 inline void small_angle_cos_sinc(double x, double& c, double& sinc) {
   const double x2 = x * x;

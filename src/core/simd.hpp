@@ -42,7 +42,6 @@ RODPILE_SIMD_INLINE void store(std::int64_t* p, m64x4 v) { std::memcpy(p, &v, si
 
 /// m ? a : b, lane by lane.
 RODPILE_SIMD_INLINE f64x4 select(m64x4 m, f64x4 a, f64x4 b) { return m ? a : b; }
-RODPILE_SIMD_INLINE bool any(m64x4 m) { return (m[0] | m[1] | m[2] | m[3]) != 0; }
 
 /// Correctly rounded square root of each lane (as std::sqrt).
 RODPILE_SIMD_INLINE f64x4 sqrt(f64x4 x) {

@@ -155,8 +155,9 @@ RODPILE_SIMD_INLINE void run_batch(PairBatch& b, const ContactParams& p, double 
 
 #if defined(__GNUC__) && defined(__x86_64__)
 #define RODPILE_HAVE_AVX2_VARIANT 1
-// AVX2 without FMA: -mavx2 does not enable FMA, so nothing is contracted and the bits stay the
-// baseline's.
+// AVX2 without FMA: target("avx2") adds no FMA to the default build, and the whole project is
+// compiled with -ffp-contract=off (CMakeLists.txt), so nothing is contracted even where the
+// command line enables FMA (RODPILE_NATIVE): the bits stay the scalar code's.
 __attribute__((target("avx2"))) void batch_avx2(PairBatch& b, const ContactParams& p, double h, double d,
                                                 double dt) {
   run_batch(b, p, h, d, dt);

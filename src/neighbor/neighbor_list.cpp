@@ -161,8 +161,10 @@ void NeighborList::build(const State& st) {
     if (box.periodic[k] && !(box.length(k) >= 2.0 * (l + rc + margin))) margin = 0.0;
   std::int64_t n_candidates = 0;
   if (margin > 0.0) {
+    std::int64_t grid_candidates = -1;
     if (!outer_covers(st, margin)) {
-      grid_build(st, rc + margin, outer_pairs_, outer_dist2_);
+      outer_valid_ = false;  // until the outer list is complete (the build may throw)
+      grid_candidates = grid_build(st, rc + margin, outer_pairs_, outer_dist2_);
       outer_pos_.assign(st.pos.begin(), st.pos.end());
       outer_axis_ = ref_axis_;
       outer_box_ = box;
@@ -196,7 +198,8 @@ void NeighborList::build(const State& st) {
       pairs_[m] = outer_pairs_[q];
       pair_dist2_[m++] = outer_dist2_[q];
     }
-    n_candidates = static_cast<std::int64_t>(no);
+    // Tested exactly at this build: the grid's candidates at a full build, else the outer pairs.
+    n_candidates = grid_candidates >= 0 ? grid_candidates : static_cast<std::int64_t>(no);
   } else {
     outer_valid_ = false;
     n_candidates = grid_build(st, rc, pairs_, pair_dist2_);

@@ -20,16 +20,17 @@ struct NeighborPoint {
 }  // namespace detail
 
 struct NeighborStats {
-  std::int64_t builds = 0;        ///< number of (re)builds so far
-  std::int64_t grid_builds = 0;   ///< of which full broad-phase builds (the others refilter the outer list)
-  double candidates_per_rod = 0;  ///< broad-phase candidate pairs per rod at the last build
-  double pairs_per_rod = 0;       ///< pairs kept (within d + skin) per rod at the last build
+  std::int64_t builds = 0;       ///< number of (re)builds so far
+  std::int64_t grid_builds = 0;  ///< of which full broad-phase builds (the others refilter the outer list)
+  double candidates_per_rod =
+      0;                     ///< pairs tested exactly per rod at the last build (outer pairs when refiltered)
+  double pairs_per_rod = 0;  ///< pairs kept (within d + skin) per rod at the last build
   double last_build_seconds = 0;
   // Both "per rod" figures count partners: 2 * (number of distinct pairs) / N.
   std::int64_t candidates = 0;        ///< distinct rod pairs tested exactly at the last build
   std::int64_t n_pairs = 0;           ///< pairs kept at the last build
-  int n_sub = 1;                      ///< sub-segments per backbone at the last build
-  std::array<int, 3> cells{1, 1, 1};  ///< broad-phase grid at the last build
+  int n_sub = 1;                      ///< sub-segments per backbone at the last full build
+  std::array<int, 3> cells{1, 1, 1};  ///< broad-phase grid at the last full build
   double cell_size = 0;               ///< smallest cell edge of that grid [d]
   double outer_margin = 0;            ///< outer-list margin used at the last build (0: none) [d]
 };
@@ -67,8 +68,9 @@ class NeighborList {
   const std::vector<Vec3>& ref_axis() const { return ref_axis_; }
   /// Squared backbone distance of each listed pair at the build (aligned with pairs()) [d^2].
   const std::vector<double>& pair_dist2() const { return pair_dist2_; }
-  /// The rods (state indices) in the Morton order of their centres' cells at the last build: a
-  /// spatially coherent order for the engine's per-rod data.
+  /// The rods (state indices) in the Morton order of their centres' cells at the last full build
+  /// (a refilter of the outer list keeps it): a spatially coherent order for the engine's per-rod
+  /// data.
   const std::vector<std::int32_t>& order() const { return order_; }
   const NeighborStats& stats() const { return stats_; }
   double skin() const { return skin_; }
