@@ -35,17 +35,17 @@ using simd::splat;
 using simd::V3;
 constexpr int kCap = PairBatch::kCap;
 
-RODPILE_SIMD_INLINE V3 ld(const double (&a)[3][kCap], int k) {
+RODPILE_ALWAYS_INLINE V3 ld(const double (&a)[3][kCap], int k) {
   return {simd::load(a[0] + k), simd::load(a[1] + k), simd::load(a[2] + k)};
 }
-RODPILE_SIMD_INLINE void st(double (&a)[3][kCap], int k, const V3& v) {
+RODPILE_ALWAYS_INLINE void st(double (&a)[3][kCap], int k, const V3& v) {
   simd::store(a[0] + k, v.x);
   simd::store(a[1] + k, v.y);
   simd::store(a[2] + k, v.z);
 }
 
 /// detail::clamp_to, lane by lane: x < -h ? -h : (x > h ? h : x).
-RODPILE_SIMD_INLINE f64x4 clamp_to(f64x4 x, f64x4 h, f64x4 minus_h) {
+RODPILE_ALWAYS_INLINE f64x4 clamp_to(f64x4 x, f64x4 h, f64x4 minus_h) {
   return select(x < minus_h, minus_h, select(x > h, h, x));
 }
 
@@ -53,7 +53,7 @@ RODPILE_SIMD_INLINE f64x4 clamp_to(f64x4 x, f64x4 h, f64x4 minus_h) {
 /// project_history it copies, with its branches turned into selects (both sides computed, the
 /// scalar code's side kept); NaN compares the same way in both.
 template <bool kSphere>
-RODPILE_SIMD_INLINE void lanes(PairBatch& b, int k, const ContactParams& p, double h, double d, double dt) {
+RODPILE_ALWAYS_INLINE void lanes(PairBatch& b, int k, const ContactParams& p, double h, double d, double dt) {
   const f64x4 zero = splat(0.0);
   const V3 dcom = ld(b.dcom, k), ax = ld(b.ax, k), au = ld(b.au, k);
   const V3 cj = ax - dcom;
@@ -130,7 +130,7 @@ RODPILE_SIMD_INLINE void lanes(PairBatch& b, int k, const ContactParams& p, doub
 }
 
 /// The whole batch: padding, then the groups of four. Inlined into each instruction-set variant.
-RODPILE_SIMD_INLINE void run_batch(PairBatch& b, const ContactParams& p, double h, double d, double dt) {
+RODPILE_ALWAYS_INLINE void run_batch(PairBatch& b, const ContactParams& p, double h, double d, double dt) {
   // Pad the last group with copies of lane 0 (finite values; their results are not read).
   const int end = (b.m + simd::kLanes - 1) / simd::kLanes * simd::kLanes;
   for (int k = b.m; k < end; ++k) {

@@ -1,17 +1,12 @@
 #pragma once
 // One rod pair's geometry and contact law, scalar: the reference that the four-lane kernel
 // (engine/pair_batch.hpp) reproduces bit for bit, and the path its rare lanes fall back to.
+#include "core/always_inline.hpp"
 #include "core/box.hpp"
 #include "core/state.hpp"
 #include "geometry/segment_distance.hpp"
 #include "physics/contact_law.hpp"
 #include "physics/rigid_body.hpp"
-
-#if defined(__GNUC__)
-#define RODPILE_ALWAYS_INLINE inline __attribute__((always_inline))
-#else
-#define RODPILE_ALWAYS_INLINE inline
-#endif
 
 namespace rodpile::pair {
 
@@ -70,15 +65,20 @@ struct MinImage {
   }
 };
 
+/// Cheap reject: backbones (half-length h) whose centres are l + d = 2h + d or more apart cannot
+/// touch. The pair loop applies it before staging a pair, eval_pair on its own.
+inline bool out_of_reach(const Vec3& dcom, double h, double d) {
+  const double reach = 2.0 * h + d;
+  return norm2(dcom) >= reach * reach;
+}
+
 /// Geometry + law for one rod pair, dcom = mi(a.x - b.x) the minimum-image centre separation.
 /// xi is advanced by dt (0: evaluate only). Forced inline: as a call, its result travels through
 /// memory and the pair loop ran 1.3x slower (GCC 12 stopped inlining it once the loop body grew).
 RODPILE_ALWAYS_INLINE PairEval eval_pair(const RodKin& a, const RodKin& b, const Vec3& dcom, double h,
                                          double d, const ContactParams& p, Vec3& xi, double dt) {
   PairEval e;
-  // Cheap reject: backbones whose centres are further apart than l + d cannot touch.
-  const double reach = 2.0 * h + d;
-  if (norm2(dcom) >= reach * reach) return e;
+  if (out_of_reach(dcom, h, d)) return e;
   const Vec3 cj = a.x - dcom;  // image of j nearest to i
   SegmentClosest sc;
   if (h == 0.0) {

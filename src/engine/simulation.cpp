@@ -366,8 +366,6 @@ void Simulation::compute_forces(double dt_spring) {
   // either way; static: 5.6e6).
   constexpr std::int64_t kBlock = 512;
   const std::int64_t nblocks = (ns + kBlock - 1) / kBlock;
-  const double reach = 2.0 * h + d;  // as eval_pair's reject: centres l + d apart cannot touch
-  const double reach2 = reach * reach;
   const pair::BatchIsa isa = pair::batch_isa();
 
   // One parallel region for the pair loop and the per-rod gather.
@@ -442,7 +440,7 @@ void Simulation::compute_forces(double dt_spring) {
           const std::int32_t q = cand[c];
           const PairIdx p = pij[q];
           const Vec3 dcom = mi(kin[p.i].x - kin[p.j].x);
-          const bool far = norm2(dcom) >= reach2;
+          const bool far = pair::out_of_reach(dcom, h, d);
           batch.stage(q, kin[p.i], kin[p.j], dcom, pdat[q].xi);
           batch.m += !far;
           if (far & (pact[q] != 0)) open_pair(q);
@@ -460,7 +458,7 @@ void Simulation::compute_forces(double dt_spring) {
           const RodKin& a = kin[p.i];
           const RodKin& b = kin[p.j];
           const Vec3 dcom = mi(a.x - b.x);
-          if (norm2(dcom) >= reach2) {
+          if (pair::out_of_reach(dcom, h, d)) {
             open_pair(q);
             continue;
           }

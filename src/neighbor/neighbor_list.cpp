@@ -177,16 +177,20 @@ void NeighborList::build(const State& st) {
     }
     // Every pair now closer than rc was closer than rc + margin at the outer build (each backbone
     // point moved at most margin / 2 since): filter the outer pairs by their exact distance now.
+    // Right after a full build the grid has just computed those distances (same function, same
+    // arguments), so they are only recomputed at a refilter.
+    const bool fresh = grid_candidates >= 0;
     const std::size_t no = outer_pairs_.size();
     keep_.resize(no);
     const double rc2 = rc * rc;
     const long long NO = static_cast<long long>(no);
 #pragma omp parallel for schedule(static) if (NO > 4096)
     for (long long q = 0; q < NO; ++q) {
-      const auto [i, j] = outer_pairs_[q];
-      const double r2 = backbone_dist2(box, st.pos[i], ref_axis_[i], st.pos[j], ref_axis_[j], h);
-      outer_dist2_[q] = r2;
-      keep_[q] = r2 < rc2;
+      if (!fresh) {
+        const auto [i, j] = outer_pairs_[q];
+        outer_dist2_[q] = backbone_dist2(box, st.pos[i], ref_axis_[i], st.pos[j], ref_axis_[j], h);
+      }
+      keep_[q] = outer_dist2_[q] < rc2;
     }
     std::size_t n_keep = 0;
     for (std::size_t q = 0; q < no; ++q) n_keep += keep_[q];
@@ -199,7 +203,7 @@ void NeighborList::build(const State& st) {
       pair_dist2_[m++] = outer_dist2_[q];
     }
     // Tested exactly at this build: the grid's candidates at a full build, else the outer pairs.
-    n_candidates = grid_candidates >= 0 ? grid_candidates : static_cast<std::int64_t>(no);
+    n_candidates = fresh ? grid_candidates : static_cast<std::int64_t>(no);
   } else {
     outer_valid_ = false;
     n_candidates = grid_build(st, rc, pairs_, pair_dist2_);

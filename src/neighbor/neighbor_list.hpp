@@ -114,7 +114,7 @@ class NeighborList {
   // Outer list: pairs within d + skin + outer_used_ at its build, and that build's configuration.
   bool outer_valid_ = false;
   PairVec outer_pairs_;
-  std::vector<double> outer_dist2_;  // scratch: the pairs' squared distances at the current build
+  std::vector<double> outer_dist2_;  // the outer pairs' squared distances at the current build
   std::vector<std::uint8_t> keep_;
   std::vector<Vec3> outer_pos_, outer_axis_;
   Box outer_box_;
