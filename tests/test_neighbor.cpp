@@ -488,13 +488,69 @@ TEST(NeighborList, OuterListGivesTheSameListsAsFullBuilds) {
   EXPECT_EQ(outer.stats().builds, 12);
   EXPECT_EQ(outer.stats().grid_builds, 2);
   EXPECT_EQ(plain.stats().grid_builds, 12);
-  // A jump of one rod beyond margin / 2 forces the full build at once.
+  // A jump of one rod beyond margin / 2 updates the outer list at once: re-queried alone when
+  // the other rods are within margin / 4 of their reference, else by a full build.
   const std::int64_t before = outer.stats().grid_builds;
   outer.build(st);  // refilter (nothing moved)
   EXPECT_EQ(outer.stats().grid_builds, before);
   st.pos[0] += Vec3{0.61, 0, 0};
   outer.build(st);
-  EXPECT_EQ(outer.stats().grid_builds, before + 1);
+  EXPECT_EQ(outer.stats().grid_builds + outer.stats().partial_builds, before + 1);
+  EXPECT_TRUE(outer.pairs() == brute_force_pairs(st, 1.0 + skin));
+  const std::int64_t partial_before = outer.stats().partial_builds;
+  st.pos[1] += Vec3{0, 0.61, 0};
+  outer.build(st);  // rod 1 alone is far out now (the others were just re-centred or are at rest)
+  EXPECT_EQ(outer.stats().partial_builds, partial_before + 1);
+  EXPECT_EQ(outer.stats().requeried, 1);
+  EXPECT_TRUE(outer.pairs() == brute_force_pairs(st, 1.0 + skin));
+}
+
+// Partial updates of the outer list: when a few rods move fast and the rest barely at all (the
+// collapse of a column: one rod of 18432 past margin / 2 at each full build), the fast rods are
+// re-queried at their new poses instead of a full broad phase. Each build must still give
+// exactly the brute-force list within d + skin, and the pairs and distances (bitwise) of a list
+// without the outer one, with no full build after the first.
+TEST(NeighborList, OuterListPartialUpdatesGiveTheSameLists) {
+  const double skin = 0.4, L = 36, l = 10;
+  State st = random_rods(rods_for_phi(0.3, l, L * L * L), l, {L, L, L}, {true, true, true}, 41);
+  NeighborList outer(skin), plain(skin);
+  plain.set_outer_margin(0.0);
+  std::mt19937_64 rng(42);
+  const std::size_t n = st.size();
+  std::vector<Vec3> dir(n), perp(n);
+  std::vector<double> speed(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    dir[i] = random_unit(rng);
+    perp[i] = unit(cross(st.axis(i), random_unit(rng)));
+    speed[i] = i % 23 == 0 ? 0.15 : 0.004;  // 1 rod in 23 fast: 0.15 d per build, the rest 0.004
+  }
+  std::int64_t requeried = 0;
+  for (int step = 0; step < 30; ++step) {
+    outer.build(st);
+    plain.build(st);
+    SCOPED_TRACE(testing::Message() << "build " << step);
+    ASSERT_TRUE(outer.pairs() == plain.pairs());
+    ASSERT_TRUE(outer.pair_dist2() == plain.pair_dist2());
+    EXPECT_TRUE(outer.pairs() == brute_force_pairs(st, 1.0 + skin));
+    requeried += outer.stats().requeried;
+    for (std::size_t i = 0; i < n; ++i) {
+      st.pos[i] += speed[i] * dir[i];
+      st.quat[i] = normalized(quat_from_rotation_vector(0.1 * speed[i] * perp[i]) * st.quat[i]);
+    }
+  }
+  // A fast rod's tips move 0.15-0.2 d per build: past margin / 2 = 0.6 d after 3-4 builds, when
+  // the rods past margin / 4 (the fast ones) are re-queried; the slow ones moved at most
+  // 30 * 0.0045 = 0.14 d in all, so no full build is ever due.
+  EXPECT_EQ(outer.stats().grid_builds, 1);
+  EXPECT_GE(outer.stats().partial_builds, 6);
+  EXPECT_GT(requeried, 0);
+  EXPECT_LE(requeried, outer.stats().partial_builds * static_cast<std::int64_t>(n / 23 + 1));
+  // Many rods past margin / 4 at once (a quarter or more): a full build instead.
+  const std::int64_t full_before = outer.stats().grid_builds;
+  for (std::size_t i = 0; i < n; ++i) st.pos[i] += 0.35 * dir[i];
+  st.pos[0] += Vec3{0.3, 0, 0};
+  outer.build(st);
+  EXPECT_EQ(outer.stats().grid_builds, full_before + 1);
   EXPECT_TRUE(outer.pairs() == brute_force_pairs(st, 1.0 + skin));
 }
 

@@ -162,9 +162,11 @@ void NeighborList::build(const State& st) {
   std::int64_t n_candidates = 0;
   if (margin > 0.0) {
     std::int64_t grid_candidates = -1;
-    if (!outer_covers(st, margin)) {
+    const OuterCover cover = outer_cover(st, margin);
+    if (cover == OuterCover::kFull) {
       outer_valid_ = false;  // until the outer list is complete (the build may throw)
-      grid_candidates = grid_build(st, rc + margin, outer_pairs_, outer_dist2_);
+      grid_candidates = grid_build(box, l, st.pos.data(), ref_axis_.data(), rc + margin, nullptr,
+                                   outer_pairs_, outer_dist2_);
       outer_pos_.assign(st.pos.begin(), st.pos.end());
       outer_axis_ = ref_axis_;
       outer_box_ = box;
@@ -174,9 +176,13 @@ void NeighborList::build(const State& st) {
       outer_used_ = margin;
       outer_valid_ = true;
       ++stats_.grid_builds;
+    } else if (cover == OuterCover::kPartial) {
+      requery_outer(st, rc + margin);
+      ++stats_.partial_builds;
     }
-    // Every pair now closer than rc was closer than rc + margin at the outer build (each backbone
-    // point moved at most margin / 2 since): filter the outer pairs by their exact distance now.
+    // Every pair now closer than rc was closer than rc + margin in the outer list's reference
+    // configuration (each backbone point moved at most margin / 2 since its rod's reference):
+    // filter the outer pairs by their exact distance now.
     // Right after a full build the grid has just computed those distances (same function, same
     // arguments), so they are only recomputed at a refilter.
     const bool fresh = grid_candidates >= 0;
@@ -206,7 +212,7 @@ void NeighborList::build(const State& st) {
     n_candidates = fresh ? grid_candidates : static_cast<std::int64_t>(no);
   } else {
     outer_valid_ = false;
-    n_candidates = grid_build(st, rc, pairs_, pair_dist2_);
+    n_candidates = grid_build(box, l, st.pos.data(), ref_axis_.data(), rc, nullptr, pairs_, pair_dist2_);
     ++stats_.grid_builds;
   }
 
@@ -220,31 +226,77 @@ void NeighborList::build(const State& st) {
   stats_.last_build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-bool NeighborList::outer_covers(const State& st, double margin) const {
+NeighborList::OuterCover NeighborList::outer_cover(const State& st, double margin) {
   if (!outer_valid_ || outer_used_ != margin || outer_skin_ != skin_ || st.size() != outer_pos_.size())
-    return false;
+    return OuterCover::kFull;
   const Box& b = st.box;
-  if (!(b.lo == outer_box_.lo) || !(b.hi == outer_box_.hi) || b.periodic != outer_box_.periodic) return false;
-  if (st.shape.length != outer_length_ || st.shape.diameter != outer_diameter_) return false;
+  if (!(b.lo == outer_box_.lo) || !(b.hi == outer_box_.hi) || b.periodic != outer_box_.periodic)
+    return OuterCover::kFull;
+  if (st.shape.length != outer_length_ || st.shape.diameter != outer_diameter_) return OuterCover::kFull;
   const double h = 0.5 * st.shape.length;
   const long long N = static_cast<long long>(st.size());
-  bool moved = false;
-#pragma omp parallel for schedule(static) reduction(|| : moved) if (N > 4096)
+  requery_.resize(st.size());
+  long long movers = 0, requery = 0;
+#pragma omp parallel for schedule(static) reduction(+ : movers, requery) if (N > 4096)
   for (long long i = 0; i < N; ++i) {
     const double disp =
         backbone_displacement(b.minimum_image(st.pos[i] - outer_pos_[i]), ref_axis_[i] - outer_axis_[i], h);
     // Two rods' displacements must fit in the margin, with room for the rounding of the
-    // distances (far below 1e-9 d); not "<=": NaN also fails.
-    if (!(2.0 * disp + 1e-9 <= margin)) moved = true;
+    // distances (far below 1e-9 d); not "<=": NaN also fails. A rod past a quarter of the margin
+    // is re-queried once some rod is past half of it, so the next update is not due at once.
+    movers += !(2.0 * disp + 1e-9 <= margin);
+    const bool q = !(4.0 * disp + 1e-9 <= margin);
+    requery_[i] = q;
+    requery += q;
   }
-  return !moved;
+  stats_.requeried = 0;
+  if (movers == 0) return OuterCover::kCovers;
+  // Re-querying a rod scans as many points as a full build spends on it: past a quarter of the
+  // rods the full build is as cheap, and it also re-centres everything.
+  if (4 * requery > N) return OuterCover::kFull;
+  stats_.requeried = requery;
+  return OuterCover::kPartial;
 }
 
-std::int64_t NeighborList::grid_build(const State& st, double rc, PairVec& out_pairs,
+void NeighborList::requery_outer(const State& st, double rc_outer) {
+  // The outer list's invariant: a pair not in it is rc_outer or more apart in the reference
+  // configuration (outer_pos_, outer_axis_: each rod's pose when it was last queried). The rods
+  // marked in requery_ take their current pose as reference, and all their pairs are replaced by
+  // those now within rc_outer of it (found on a grid of every rod's reference pose). Rods not
+  // re-queried moved at most margin / 4 from their reference, the others not at all, so two
+  // rods together moved at most margin / 2: the list covers again, and the next update is due
+  // only when some rod has moved margin / 2.
+  const std::size_t n = st.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!requery_[i]) continue;
+    outer_pos_[i] = st.pos[i];
+    outer_axis_[i] = ref_axis_[i];
+  }
+  grid_build(st.box, st.shape.length, outer_pos_.data(), outer_axis_.data(), rc_outer, requery_.data(),
+             new_pairs_, new_dist2_);
+  // Merge: the old pairs of rods not re-queried (sorted) with the new pairs (sorted).
+  merged_.clear();
+  merged_.reserve(outer_pairs_.size() + new_pairs_.size());
+  std::size_t a = 0, c = 0;
+  const std::size_t na = outer_pairs_.size(), nc = new_pairs_.size();
+  while (a < na || c < nc) {
+    if (a < na && (requery_[outer_pairs_[a].first] || requery_[outer_pairs_[a].second])) {
+      ++a;
+      continue;
+    }
+    if (c >= nc || (a < na && outer_pairs_[a] < new_pairs_[c]))
+      merged_.push_back(outer_pairs_[a++]);
+    else
+      merged_.push_back(new_pairs_[c++]);
+  }
+  outer_pairs_.swap(merged_);
+  outer_dist2_.resize(outer_pairs_.size());  // recomputed by the refilter
+}
+
+std::int64_t NeighborList::grid_build(const Box& box, double l, const Vec3* pos, const Vec3* axis, double rc,
+                                      const std::uint8_t* query, PairVec& out_pairs,
                                       std::vector<double>& out_dist2) {
-  const Box& box = st.box;
-  const std::size_t n_rods = st.size();
-  const double l = st.shape.length;
+  const std::size_t n_rods = ref_axis_.size();
   const double h = 0.5 * l;
   const double rc2 = rc * rc;
 
@@ -269,8 +321,8 @@ std::int64_t NeighborList::grid_build(const State& st, double rc, PairVec& out_p
   pts_.resize(n_pts);
 #pragma omp parallel for schedule(static)
   for (int i = 0; i < N; ++i) {
-    const Vec3 c = st.pos[i];
-    const Vec3 u = ref_axis_[i];
+    const Vec3 c = pos[i];
+    const Vec3 u = axis[i];
     for (int m = 0; m < n_sub; ++m) {
       Vec3 p = c + (-h + (m + 0.5) * s) * u;
       for (int k = 0; k < 3; ++k)
@@ -347,9 +399,20 @@ std::int64_t NeighborList::grid_build(const State& st, double rc, PairVec& out_p
     for (int i = 0; i < N; ++i) order_[i] = keys[i].second;
   }
 
+  // The rods to query, in the spatial order: all of them, or those marked in `query`.
+  const std::int32_t* visit = order_.data();
+  int n_visit = N;
+  if (query != nullptr) {
+    qrods_.clear();
+    for (const std::int32_t i : order_)
+      if (query[i]) qrods_.push_back(i);
+    visit = qrods_.data();
+    n_visit = static_cast<int>(qrods_.size());
+  }
+
   // Narrow phase per rod, in blocks of the spatial order; each block lists its pairs rod by rod.
   constexpr int kBlock = 64;
-  const int n_blocks = (N + kBlock - 1) / kBlock;
+  const int n_blocks = (n_visit + kBlock - 1) / kBlock;
   if (static_cast<int>(block_pairs_.size()) < n_blocks) {
     block_pairs_.resize(n_blocks);
     block_dist2_.resize(n_blocks);
@@ -369,13 +432,15 @@ std::int64_t NeighborList::grid_build(const State& st, double rc, PairVec& out_p
       std::vector<double>& out_d2 = block_dist2_[b];
       out.clear();
       out_d2.clear();
-      const int k_end = std::min(N, (b + 1) * kBlock);
+      const int k_end = std::min(n_visit, (b + 1) * kBlock);
       for (int k = b * kBlock; k < k_end; ++k) {
-        const int i = order_[k];
-        const Vec3 ci = st.pos[i], ui = ref_axis_[i];
+        const int i = visit[k];
+        const Vec3 ci = pos[i], ui = axis[i];
+        // All rods: keep partners j > i (each pair once). Queried rods: every j != i.
+        const std::int32_t j_above = query != nullptr ? -1 : i;
         std::size_t n_cand = 0;
-        // Scan every cell next to one of rod i's sub-segments once, keeping the points of rods
-        // j > i that lie within `tube` of rod i's backbone.
+        // Scan every cell next to one of rod i's sub-segments once, keeping the points of the
+        // partners that lie within `tube` of rod i's backbone.
         for (int m = 0; m < n_sub; ++m) {
           const std::size_t p = static_cast<std::size_t>(i) * n_sub + m;
           const Point& a = pts_[p];
@@ -411,7 +476,8 @@ std::int64_t NeighborList::grid_build(const State& st, double rc, PairVec& out_p
                   ry -= t * ui.y;
                   rz -= t * ui.z;
                   buf[n_cand] = e->rod;
-                  n_cand += static_cast<std::size_t>((e->rod > i) & (rx * rx + ry * ry + rz * rz < tube2));
+                  n_cand += static_cast<std::size_t>((e->rod > j_above) & (e->rod != i) &
+                                                     (rx * rx + ry * ry + rz * rz < tube2));
                 }
               }
             }
@@ -423,16 +489,39 @@ std::int64_t NeighborList::grid_build(const State& st, double rc, PairVec& out_p
         const std::size_t before = out.size();
         for (auto it = cand.begin(); it != c_end; ++it) {
           const std::int32_t j = *it;
-          if (const double r2 = backbone_dist2(box, ci, ui, st.pos[j], ref_axis_[j], h); r2 < rc2) {
+          if (j < i) {  // queried rods only: the pair as (j, i), unless j's own query lists it
+            if (query[j]) continue;
+            if (const double r2 = backbone_dist2(box, pos[j], axis[j], ci, ui, h); r2 < rc2) {
+              out.emplace_back(j, i);
+              out_d2.push_back(r2);
+            }
+          } else if (const double r2 = backbone_dist2(box, ci, ui, pos[j], axis[j], h); r2 < rc2) {
             out.emplace_back(i, j);
             out_d2.push_back(r2);
           }
         }
-        pair_offset_[i + 1] = static_cast<std::int64_t>(out.size() - before);
+        if (query == nullptr) pair_offset_[i + 1] = static_cast<std::int64_t>(out.size() - before);
       }
     }
   }
 
+  stats_.n_sub = n_sub;
+  stats_.cells = g.n;
+  stats_.cell_size = cell_size;
+  if (query != nullptr) {  // the queried rods' pairs, few: sorted as a whole
+    sorted_.clear();
+    for (int b = 0; b < n_blocks; ++b)
+      for (std::size_t q = 0; q < block_pairs_[b].size(); ++q)
+        sorted_.push_back({block_pairs_[b][q], block_dist2_[b][q]});
+    std::sort(sorted_.begin(), sorted_.end());
+    out_pairs.resize(sorted_.size());
+    out_dist2.resize(sorted_.size());
+    for (std::size_t q = 0; q < sorted_.size(); ++q) {
+      out_pairs[q] = sorted_[q].first;
+      out_dist2[q] = sorted_[q].second;
+    }
+    return n_candidates;
+  }
   // Each rod's pairs are sorted by j and contiguous in its block: place them at the rod's offset.
   for (std::size_t i = 0; i < n_rods; ++i) pair_offset_[i + 1] += pair_offset_[i];
   const std::size_t n_pairs = static_cast<std::size_t>(pair_offset_[n_rods]);
@@ -452,9 +541,6 @@ std::int64_t NeighborList::grid_build(const State& st, double rc, PairVec& out_p
       }
     }
   }
-  stats_.n_sub = n_sub;
-  stats_.cells = g.n;
-  stats_.cell_size = cell_size;
   return n_candidates;
 }
 

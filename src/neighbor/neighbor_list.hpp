@@ -20,8 +20,10 @@ struct NeighborPoint {
 }  // namespace detail
 
 struct NeighborStats {
-  std::int64_t builds = 0;       ///< number of (re)builds so far
-  std::int64_t grid_builds = 0;  ///< of which full broad-phase builds (the others refilter the outer list)
+  std::int64_t builds = 0;          ///< number of (re)builds so far
+  std::int64_t grid_builds = 0;     ///< of which full broad-phase builds (the others refilter the outer list)
+  std::int64_t partial_builds = 0;  ///< builds that re-queried a few rods of the outer list, then refiltered
+  std::int64_t requeried = 0;       ///< rods re-queried at the last build (0 unless it was partial)
   double candidates_per_rod =
       0;                     ///< pairs tested exactly per rod at the last build (outer pairs when refiltered)
   double pairs_per_rod = 0;  ///< pairs kept (within d + skin) per rod at the last build
@@ -85,8 +87,10 @@ class NeighborList {
 
   /// Margin of the outer list [d]; 0 turns it off, < 0 (default) picks it from the rod shape
   /// (outer_margin_for). A build keeps, besides the list, an outer list of the pairs within
-  /// d + skin + margin from a full broad phase; later builds only refilter it by exact distance,
-  /// until some backbone has moved margin / 2 since the outer build. The pairs are the same
+  /// d + skin + margin from a full broad phase; later builds only refilter it by exact distance.
+  /// Once some backbone has moved margin / 2 from its reference pose, the rods past margin / 4
+  /// are re-queried alone (a partial update: in a collapse one rod in thousands triggers it),
+  /// or, when they are a quarter of all rods or more, a full build is made. The pairs are the same
   /// either way (the exact set within d + skin); only the cost differs. Periodic axes shorter
   /// than 2 (l + d + skin + margin) fall back to 0. Takes effect at the next build.
   void set_outer_margin(double margin) { outer_margin_ = margin; }
@@ -102,11 +106,18 @@ class NeighborList {
 
  private:
   using PairVec = std::vector<std::pair<std::int32_t, std::int32_t>>;
-  /// The broad and narrow phase: all pairs closer than rc, sorted, with their squared distances;
-  /// sets order_ and returns the number of distinct candidates tested exactly.
-  std::int64_t grid_build(const State& st, double rc, PairVec& out_pairs, std::vector<double>& out_dist2);
-  /// True when the outer list (margin) still holds every pair now within d + skin.
-  bool outer_covers(const State& st, double margin) const;
+  /// The broad and narrow phase for rods of length l with centres pos and axes axis (ref_axis_.size()
+  /// rods): all pairs closer than rc, sorted, with their squared distances; or, when query is not
+  /// null, only the pairs with at least one rod marked in query (1 = marked). Sets order_ and
+  /// returns the number of distinct candidates tested exactly.
+  std::int64_t grid_build(const Box& box, double l, const Vec3* pos, const Vec3* axis, double rc,
+                          const std::uint8_t* query, PairVec& out_pairs, std::vector<double>& out_dist2);
+  /// Whether the outer list (margin) still holds every pair now within d + skin (kCovers), does
+  /// once the rods marked in requery_ are re-queried (kPartial), or needs a full build.
+  enum class OuterCover { kCovers, kPartial, kFull };
+  OuterCover outer_cover(const State& st, double margin);
+  /// Re-query the rods marked in requery_ at their current poses (outer cutoff rc_outer).
+  void requery_outer(const State& st, double rc_outer);
 
   double skin_;
   double seg_len_ = 0;
@@ -116,7 +127,14 @@ class NeighborList {
   PairVec outer_pairs_;
   std::vector<double> outer_dist2_;  // the outer pairs' squared distances at the current build
   std::vector<std::uint8_t> keep_;
+  // Each rod's reference pose for the outer list: its pose at the full build or at its last
+  // re-query. A pair missing from the outer list is d + skin + margin or more apart in these poses.
   std::vector<Vec3> outer_pos_, outer_axis_;
+  std::vector<std::uint8_t> requery_;  // rods to re-query at a partial update
+  PairVec new_pairs_, merged_;
+  std::vector<double> new_dist2_;
+  std::vector<std::int32_t> qrods_;  // the re-queried rods in spatial order
+  std::vector<std::pair<std::pair<std::int32_t, std::int32_t>, double>> sorted_;
   Box outer_box_;
   double outer_length_ = 0, outer_diameter_ = 0, outer_skin_ = 0, outer_used_ = 0;
   bool built_ = false;
