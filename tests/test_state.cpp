@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "core/state.hpp"
+#include "physics/rigid_body.hpp"
 
 using namespace rodpile;
 
@@ -91,4 +92,37 @@ TEST(Quat, SmallAngleSeriesMatchLibm) {
     EXPECT_NEAR(v.z, axis.z, 1e-14) << a;
     EXPECT_NEAR(norm(q), 1.0, 4 * ulp) << a;
   }
+}
+
+// free_rotation skips the spin factor of a sphere (spin rate exactly 0). The shortcut must give
+// the general formula's quaternion, normalized(ql * q * qb) with qb = exp(0) = 1, exactly (== on
+// every component, which lets zeros differ in sign), also with angular momenta whose rotation takes
+// libm's branch; for a rod (spin rate != 0) the spin must still act.
+TEST(FreeRotation, SphereShortcutIsTheGeneralFormula) {
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  const RodShape s = RodShape::uniform(1.0, 0.0, 1.0);
+  const double inv_iperp = 1.0 / s.inertia_perp, spin = 1.0 / s.inertia_axial - 1.0 / s.inertia_perp;
+  ASSERT_EQ(spin, 0.0);
+  for (int k = 0; k < 20000; ++k) {
+    const Quat q = normalized(Quat{U(rng), U(rng), U(rng), U(rng)});
+    const double scale = k % 4 == 0 ? 10.0 : 0.1;  // half-angles beyond kSmallHalfAngle in a quarter
+    const Vec3 L = scale * Vec3{U(rng), U(rng), U(rng)};
+    const double dt = 0.01;
+    const Quat got = free_rotation(q, L, inv_iperp, spin, dt);
+    const Quat ql = quat_from_rotation_vector((dt * inv_iperp) * L);
+    const Quat qb = quat_from_rotation_vector(Vec3{0, 0, dt * spin * dot(L, axis_of(q))});
+    ASSERT_EQ(qb.w, 1.0);
+    const Quat want = normalized(ql * q * qb);
+    ASSERT_EQ(got.w, want.w) << k;
+    ASSERT_EQ(got.x, want.x) << k;
+    ASSERT_EQ(got.y, want.y) << k;
+    ASSERT_EQ(got.z, want.z) << k;
+  }
+  // A rod's spin about its own axis: the axis is unchanged by it, the quaternion is not.
+  const Quat q0 = normalized(Quat{0.9, 0.1, -0.3, 0.2});
+  const Vec3 u0 = axis_of(q0);
+  const Quat spun = free_rotation(q0, 0.5 * u0, 0.0, 2.0, 0.01);
+  EXPECT_NEAR(norm(axis_of(spun) - u0), 0.0, 1e-15);
+  EXPECT_GT(std::fabs(spun.w - q0.w) + std::fabs(spun.x - q0.x), 1e-4);
 }

@@ -160,8 +160,10 @@ class NeighborList {
 
 /// Largest displacement of any point of a backbone of half-length h whose centre moved by dx and
 /// whose axis changed by du [d]. |dx + s du| is convex in s, so over s in [-h, h] it peaks at a
-/// tip: this is exact, and up to ~1.4x tighter than the bound |dx| + h |du|. NaN in, NaN out.
+/// tip: this is exact, and up to ~1.4x tighter than the bound |dx| + h |du|. NaN in, NaN out,
+/// except that for h = 0 (a sphere: both "tips" are the centre) du does not enter.
 inline double backbone_displacement(const Vec3& dx, const Vec3& du, double h) {
+  if (h == 0.0) return norm(dx);  // the value of the general line, one square root instead of two
   const double a = norm(dx + h * du), b = norm(dx - h * du);
   return a < b ? b : a;
 }
