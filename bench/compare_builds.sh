@@ -2,22 +2,24 @@
 # A/B of two builds on the same cached packings, interleaved so that a change of machine load hits
 # both alike; prints the rate of each and the ratio B/A per case (median over the repeats).
 # Usage: bench/compare_builds.sh BUILD_A BUILD_B [--repeat R] [--steps S] [--threads T] [--cases "l0 l10 l40"]
-#                                [--wall] [--best]
+#                                [--wall] [--best] [--n N]
 # The rate is rod-steps per CPU second of the process (--wall: per wall second). With one thread
 # on a shared machine the CPU rate is the fair one; with threads use --wall on an idle machine.
 # --best takes the best (highest) rate of the repeats instead of the median: on a VM whose
 # neighbours slow it down at random, interference only ever lowers a rate.
+# --n picks the packing size (default 6144; 18432 for the tiled ones of run_bench.sh).
 # The packings come from BUILD_B/bench-cache (made by run_bench.sh) or $BENCH_CACHE; both builds need rodpile_bench.
 set -euo pipefail
 a="$1" b="$2"
 shift 2
-repeat=3 steps=300 threads=1 cases="l0 l10 l40" metric=cpu_s pick=median
+repeat=3 steps=300 threads=1 cases="l0 l10 l40" metric=cpu_s pick=median nrods=6144
 while [ $# -gt 0 ]; do
   case "$1" in
     --repeat) repeat="$2" ;;
     --steps) steps="$2" ;;
     --threads) threads="$2" ;;
     --cases) cases="$2" ;;
+    --n) nrods="$2" ;;
     --wall) metric=s; shift; continue ;;
     --best) pick=best; shift; continue ;;
     *) echo "compare_builds.sh: unknown option $1" >&2; exit 2 ;;
@@ -34,7 +36,7 @@ rate() {  # BUILD FILE -> rod-steps/s and checksum
 median() { sort -g | awk '{v[NR]=$1} END {print (NR % 2) ? v[(NR+1)/2] : (v[NR/2]+v[NR/2+1])/2}'; }
 best() { sort -g | tail -1; }
 for c in $cases; do
-  f="${BENCH_CACHE:-$b/bench-cache}/packing_${c}_N6144.dump"
+  f="${BENCH_CACHE:-$b/bench-cache}/packing_${c}_N${nrods}.dump"
   [ -f "$f" ] || { echo "compare_builds.sh: $f missing (run bench/run_bench.sh --build $b first)" >&2; exit 2; }
   ra=() rb=() ca="" cb=""
   for ((k = 0; k < repeat; ++k)); do

@@ -414,6 +414,13 @@ void Simulation::compute_forces(double dt_spring) {
       }
       batch.m = 0;
     };
+    // The flush writes a staged pair's results into its two gather entries, which lie among the
+    // entries of its two rods, the j-side one far from the pairs being evaluated: ask for both
+    // lines (for writing) when the pair is staged, up to a batch (64 pairs) ahead of the stores.
+    const auto prefetch_results = [&](std::int32_t q) {
+      __builtin_prefetch(&gout[epos[q].j], 1);
+      __builtin_prefetch(&gout[epos[q].i], 1);
+    };
     // Exact skip: backbone points moved at most disp since the build, so the distance is still
     // >= gap0 + d - disp_i - disp_j > d (the margin covers rounding). Same as evaluating it.
     const auto skipped = [&](std::int32_t q, const PairIdx p) {
@@ -442,6 +449,7 @@ void Simulation::compute_forces(double dt_spring) {
           const Vec3 dcom = mi(kin[p.i].x - kin[p.j].x);
           const bool far = pair::out_of_reach(dcom, h, d);
           batch.stage(q, kin[p.i], kin[p.j], dcom, pdat[q].xi);
+          prefetch_results(q);
           batch.m += !far;
           if (far & (pact[q] != 0)) open_pair(q);
           if (batch.full()) flush();
@@ -463,6 +471,7 @@ void Simulation::compute_forces(double dt_spring) {
             continue;
           }
           batch.push(q, a, b, dcom, pdat[q].xi);
+          prefetch_results(q);
           if (batch.full()) flush();
         }
       }
