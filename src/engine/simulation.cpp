@@ -329,6 +329,13 @@ void Simulation::compute_forces(double dt_spring) {
     bool moved = false;
 #pragma omp parallel for schedule(static) reduction(|| : moved) if (n > kParallelMin)
     for (std::size_t k = 0; k < n; ++k) {
+      if (k + 8 < n) {  // the state of the rod 8 ahead in the internal order (a random slot)
+        const std::size_t ia = static_cast<std::size_t>(perm[k + 8]);
+        __builtin_prefetch(&st_.pos[ia]);
+        __builtin_prefetch(&st_.quat[ia]);
+        __builtin_prefetch(&st_.vel[ia]);
+        __builtin_prefetch(&st_.angmom[ia]);
+      }
       kin[k] = rod_kin(st_, perm[k]);
       disp[k] = backbone_displacement(mi(kin[k].x - ref_x[k]), kin[k].u - ref_u[k], h);
       if (!(disp[k] <= limit)) moved = true;  // not "<=": NaN also rebuilds (and the build reports it)
