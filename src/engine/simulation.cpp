@@ -99,9 +99,9 @@ inline FloorEval eval_floor(const ContactParams& p, double radius, double zf, co
 }
 
 inline int floor_sites(const RodShape& s) { return s.length > 0.0 ? 2 : 1; }
-inline Vec3 cap_centre(const State& st, std::size_t i, int cap, const Vec3& u) {
-  const double h = st.shape.half_length();
-  return st.pos[i] + (cap == 0 ? -h : h) * u;
+/// Centre of end cap `cap` (0: at -h, 1: at +h) of a rod with centre x and axis u [d].
+inline Vec3 cap_centre(const Vec3& x, double h, int cap, const Vec3& u) {
+  return x + (cap == 0 ? -h : h) * u;
 }
 
 }  // namespace
@@ -502,8 +502,9 @@ void Simulation::compute_forces(double dt_spring) {
       if (floor_on) {
         const RodKin& r = kin[k];
         for (int c = 0; c < nsites; ++c) {
+          // The centre from the rod record: st_.pos[i]'s value, already at hand.
           FloorSlot& fs = floor_[2 * i + c];
-          const FloorEval e = eval_floor(fp, st_.shape.radius(), ff_.floor_z, r.x, cap_centre(st_, i, c, r.u),
+          const FloorEval e = eval_floor(fp, st_.shape.radius(), ff_.floor_z, r.x, cap_centre(r.x, h, c, r.u),
                                          r.v, r.w, fs.xi, dt_spring);
           if (!e.touching) {
             fs = FloorSlot{};
@@ -708,7 +709,8 @@ ContactList Simulation::contacts() const {
         if (!fs.active) continue;
         Vec3 xi = fs.xi;
         const FloorEval e = eval_floor(ff_.floor, st_.shape.radius(), ff_.floor_z, st_.pos[i],
-                                       cap_centre(st_, i, c, u), st_.vel[i], st_.omega(i), xi, 0.0);
+                                       cap_centre(st_.pos[i], st_.shape.half_length(), c, u), st_.vel[i],
+                                       st_.omega(i), xi, 0.0);
         if (!e.touching) continue;
         ContactRecord r;
         r.id_i = st_.id[i];
