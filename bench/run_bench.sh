@@ -2,12 +2,15 @@
 # Whole-run benchmark of rodpile, side by side with LAMMPS on the same states (docs/performance.md).
 #
 # Usage: bench/run_bench.sh [--quick] [--build DIR] [--cases "0 10 20 40"] [--sizes "6144 18432"]
-#                           [--threads "1 2"] [--no-lammps] [--repeat R]
+#                           [--threads "1 2"] [--no-lammps] [--repeat R] [--steps S] [--lammps-scale K]
 #   --quick     tiny packings and few steps (seconds): the CTest smoke test (label "bench")
 #   --build     build directory holding rodpile_bench (default: build); packings are cached as
 #               dumps under DIR/bench-cache/ (generated + minimised once)
 #   --repeat    run every rodpile case R times (timings on a shared machine are noisy)
 #   --lammps-only  only the LAMMPS comparison (with its paired rodpile runs)
+#   --steps     timed rodpile steps of every case (default: 400 for l = 0, 200 for l = 10, else 100)
+#   --lammps-scale  LAMMPS steps times K (default 1: 200 for spheres, 40 for l = 10, else 20);
+#               longer LAMMPS runs weigh its setup less (docs/performance.md used K = 5)
 # Needs: cmake --build DIR --target rodpile_bench; LAMMPS (Debian package lammps, binary lmp)
 # for the comparison (skipped with a note when absent).
 set -euo pipefail
@@ -20,6 +23,8 @@ sizes="6144 18432"
 threads="1 2"
 repeat=1
 lammps_only=0
+steps_all=""
+lscale=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --quick) quick=1 ;;
@@ -30,6 +35,8 @@ while [ $# -gt 0 ]; do
     --no-lammps) lammps=0 ;;
     --lammps-only) lammps_only=1 ;;
     --repeat) repeat="$2"; shift ;;
+    --steps) steps_all="$2"; shift ;;
+    --lammps-scale) lscale="$2"; shift ;;
     *) echo "run_bench.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -73,6 +80,7 @@ packing() {
 
 steps_of() {  # timed steps: a few seconds per case on one core
   [ "$quick" = 1 ] && { echo $steps; return; }
+  [ -n "$steps_all" ] && { echo "$steps_all"; return; }
   case "$1" in 0) echo 400 ;; 10) echo 200 ;; *) echo 100 ;; esac
 }
 
@@ -109,6 +117,7 @@ elif [ "$lammps" = 1 ]; then
       per=$(sed -n 's/.*spheres_per_rod=\([0-9]*\).*/\1/p' "$work/ld.txt")
       if [ "$quick" = 1 ]; then ls=$lsteps; else
         case "$s$l" in sphere*) ls=200 ;; body10|multisphere10) ls=40 ;; *) ls=20 ;; esac
+        ls=$((ls * lscale))
       fi
       case "$s" in
         sphere) in="$here/lammps/in.spheres"; extra=(-var gn 1.0 -var gt 1.0) ;;

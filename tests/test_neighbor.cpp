@@ -495,7 +495,8 @@ TEST(NeighborList, OuterListGivesTheSameListsAsFullBuilds) {
   EXPECT_EQ(outer.stats().grid_builds, before);
   st.pos[0] += Vec3{0.61, 0, 0};
   outer.build(st);
-  EXPECT_EQ(outer.stats().grid_builds + outer.stats().partial_builds, before + 1);
+  // After twelve builds of drift most rods are past margin / 4 from the last full build: a full one.
+  EXPECT_EQ(outer.stats().grid_builds, before + 1);
   EXPECT_TRUE(outer.pairs() == brute_force_pairs(st, 1.0 + skin));
   const std::int64_t partial_before = outer.stats().partial_builds;
   st.pos[1] += Vec3{0, 0.61, 0};
@@ -522,7 +523,7 @@ TEST(NeighborList, OuterListPartialUpdatesGiveTheSameLists) {
   for (std::size_t i = 0; i < n; ++i) {
     dir[i] = random_unit(rng);
     perp[i] = unit(cross(st.axis(i), random_unit(rng)));
-    speed[i] = i % 23 == 0 ? 0.15 : 0.004;  // 1 rod in 23 fast: 0.15 d per build, the rest 0.004
+    speed[i] = i % 23 == 0 ? 0.15 : 0.006;  // 1 rod in 23 fast: 0.15 d per build, the rest 0.006
   }
   std::int64_t requeried = 0;
   for (int step = 0; step < 30; ++step) {
@@ -538,20 +539,42 @@ TEST(NeighborList, OuterListPartialUpdatesGiveTheSameLists) {
       st.quat[i] = normalized(quat_from_rotation_vector(0.1 * speed[i] * perp[i]) * st.quat[i]);
     }
   }
-  // A fast rod's tips move 0.15-0.2 d per build: past margin / 2 = 0.6 d after 3-4 builds, when
-  // the rods past margin / 4 (the fast ones) are re-queried; the slow ones moved at most
-  // 30 * 0.0045 = 0.14 d in all, so no full build is ever due.
+  // A fast rod's tips move 0.15-0.225 d per build (its centre 0.15 d, its turn 0.015 rad times
+  // l / 2 = 5 d): past margin / 2 = 0.6 d after 3-4 builds, when the rods past margin / 4 (the
+  // fast ones) are re-queried. The slow ones move at most 0.009 d per build, 0.27 d < margin / 4
+  // in all: never re-queried, so no full build is due, and the list depends on their reference
+  // poses being kept apart from their current ones.
   EXPECT_EQ(outer.stats().grid_builds, 1);
   EXPECT_GE(outer.stats().partial_builds, 6);
   EXPECT_GT(requeried, 0);
   EXPECT_LE(requeried, outer.stats().partial_builds * static_cast<std::int64_t>(n / 23 + 1));
-  // Many rods past margin / 4 at once (a quarter or more): a full build instead.
+  // Every rod past margin / 4 and rod 0 past margin / 2 (0.35 + 0.3 d from any reference): more
+  // than a quarter to re-query, so a full build instead.
   const std::int64_t full_before = outer.stats().grid_builds;
   for (std::size_t i = 0; i < n; ++i) st.pos[i] += 0.35 * dir[i];
   st.pos[0] += Vec3{0.3, 0, 0};
   outer.build(st);
+  EXPECT_EQ(outer.stats().requeried, 0);
   EXPECT_EQ(outer.stats().grid_builds, full_before + 1);
   EXPECT_TRUE(outer.pairs() == brute_force_pairs(st, 1.0 + skin));
+}
+
+// A partial update that throws (here: a sub-segment length that needs more than 2^31 points)
+// must not leave an outer list that the next build trusts: the re-queried rods' references
+// have moved, their pairs not. The next build must be a full one and give the exact list.
+TEST(NeighborList, ThrowInPartialUpdateForcesFullBuild) {
+  const double skin = 0.4, L = 36, l = 10;
+  State st = random_rods(rods_for_phi(0.3, l, L * L * L), l, {L, L, L}, {true, true, true}, 43);
+  NeighborList nl(skin);
+  nl.build(st);
+  const std::int64_t full = nl.stats().grid_builds;
+  st.pos[0] += Vec3{3.0, 0, 0};  // rod 0 alone far out: a partial update is due
+  nl.set_segment_length(1e-5);   // 10^6 sub-segments per rod: the update throws
+  EXPECT_THROW(nl.build(st), std::invalid_argument);
+  nl.set_segment_length(0.0);
+  nl.build(st);
+  EXPECT_EQ(nl.stats().grid_builds, full + 1);
+  EXPECT_TRUE(nl.pairs() == brute_force_pairs(st, 1.0 + skin));
 }
 
 // Spheres and short rods keep no outer list (it would hold 6.5x the pairs for spheres), and a

@@ -133,6 +133,7 @@ inline double wrap_into(double x, double lo, double L) { return x - L * std::flo
 void NeighborList::build(const State& st) {
   const auto t0 = std::chrono::steady_clock::now();
   built_ = false;  // until this build completes (it may throw)
+  stats_.requeried = 0;
   const Box& box = st.box;
   check_box(st, skin_);
 
@@ -165,7 +166,7 @@ void NeighborList::build(const State& st) {
     const OuterCover cover = outer_cover(st, margin);
     if (cover == OuterCover::kFull) {
       outer_valid_ = false;  // until the outer list is complete (the build may throw)
-      grid_candidates = grid_build(box, l, st.pos.data(), ref_axis_.data(), rc + margin, nullptr,
+      grid_candidates = grid_build(box, l, n_rods, st.pos.data(), ref_axis_.data(), rc + margin, nullptr,
                                    outer_pairs_, outer_dist2_);
       outer_pos_.assign(st.pos.begin(), st.pos.end());
       outer_axis_ = ref_axis_;
@@ -177,7 +178,9 @@ void NeighborList::build(const State& st) {
       outer_valid_ = true;
       ++stats_.grid_builds;
     } else if (cover == OuterCover::kPartial) {
+      outer_valid_ = false;  // the re-queried rods' references move first; the update may throw
       requery_outer(st, rc + margin);
+      outer_valid_ = true;
       ++stats_.partial_builds;
     }
     // Every pair now closer than rc was closer than rc + margin in the outer list's reference
@@ -212,7 +215,8 @@ void NeighborList::build(const State& st) {
     n_candidates = fresh ? grid_candidates : static_cast<std::int64_t>(no);
   } else {
     outer_valid_ = false;
-    n_candidates = grid_build(box, l, st.pos.data(), ref_axis_.data(), rc, nullptr, pairs_, pair_dist2_);
+    n_candidates =
+        grid_build(box, l, n_rods, st.pos.data(), ref_axis_.data(), rc, nullptr, pairs_, pair_dist2_);
     ++stats_.grid_builds;
   }
 
@@ -249,10 +253,9 @@ NeighborList::OuterCover NeighborList::outer_cover(const State& st, double margi
     requery_[i] = q;
     requery += q;
   }
-  stats_.requeried = 0;
   if (movers == 0) return OuterCover::kCovers;
-  // Re-querying a rod scans as many points as a full build spends on it: past a quarter of the
-  // rods the full build is as cheap, and it also re-centres everything.
+  // Re-querying a rod scans as many points as a full build spends on it: beyond a quarter of the
+  // rods the full build is about as cheap, and it also re-centres everything.
   if (4 * requery > N) return OuterCover::kFull;
   stats_.requeried = requery;
   return OuterCover::kPartial;
@@ -272,7 +275,7 @@ void NeighborList::requery_outer(const State& st, double rc_outer) {
     outer_pos_[i] = st.pos[i];
     outer_axis_[i] = ref_axis_[i];
   }
-  grid_build(st.box, st.shape.length, outer_pos_.data(), outer_axis_.data(), rc_outer, requery_.data(),
+  grid_build(st.box, st.shape.length, n, outer_pos_.data(), outer_axis_.data(), rc_outer, requery_.data(),
              new_pairs_, new_dist2_);
   // Merge: the old pairs of rods not re-queried (sorted) with the new pairs (sorted).
   merged_.clear();
@@ -293,10 +296,10 @@ void NeighborList::requery_outer(const State& st, double rc_outer) {
   outer_dist2_.resize(outer_pairs_.size());  // recomputed by the refilter
 }
 
-std::int64_t NeighborList::grid_build(const Box& box, double l, const Vec3* pos, const Vec3* axis, double rc,
-                                      const std::uint8_t* query, PairVec& out_pairs,
-                                      std::vector<double>& out_dist2) {
-  const std::size_t n_rods = ref_axis_.size();
+std::int64_t NeighborList::grid_build(const Box& box, double l, std::size_t n, const Vec3* pos,
+                                      const Vec3* axis, double rc, const std::uint8_t* query,
+                                      PairVec& out_pairs, std::vector<double>& out_dist2) {
+  const std::size_t n_rods = n;
   const double h = 0.5 * l;
   const double rc2 = rc * rc;
 

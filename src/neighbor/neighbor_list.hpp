@@ -31,8 +31,8 @@ struct NeighborStats {
   // Both "per rod" figures count partners: 2 * (number of distinct pairs) / N.
   std::int64_t candidates = 0;        ///< distinct rod pairs tested exactly at the last build
   std::int64_t n_pairs = 0;           ///< pairs kept at the last build
-  int n_sub = 1;                      ///< sub-segments per backbone at the last full build
-  std::array<int, 3> cells{1, 1, 1};  ///< broad-phase grid at the last full build
+  int n_sub = 1;                      ///< sub-segments per backbone at the last full or partial build
+  std::array<int, 3> cells{1, 1, 1};  ///< broad-phase grid at the last full or partial build
   double cell_size = 0;               ///< smallest cell edge of that grid [d]
   double outer_margin = 0;            ///< outer-list margin used at the last build (0: none) [d]
 };
@@ -71,8 +71,8 @@ class NeighborList {
   /// Squared backbone distance of each listed pair at the build (aligned with pairs()) [d^2].
   const std::vector<double>& pair_dist2() const { return pair_dist2_; }
   /// The rods (state indices) in the Morton order of their centres' cells at the last full build
-  /// (a refilter of the outer list keeps it): a spatially coherent order for the engine's per-rod
-  /// data.
+  /// (of their outer reference poses at a partial one; a refilter keeps it): a spatially coherent
+  /// order for the engine's per-rod data.
   const std::vector<std::int32_t>& order() const { return order_; }
   const NeighborStats& stats() const { return stats_; }
   double skin() const { return skin_; }
@@ -90,7 +90,7 @@ class NeighborList {
   /// d + skin + margin from a full broad phase; later builds only refilter it by exact distance.
   /// Once some backbone has moved margin / 2 from its reference pose, the rods past margin / 4
   /// are re-queried alone (a partial update: in a collapse one rod in thousands triggers it),
-  /// or, when they are a quarter of all rods or more, a full build is made. The pairs are the same
+  /// or, when they are more than a quarter of all rods, a full build is made. The pairs are the same
   /// either way (the exact set within d + skin); only the cost differs. Periodic axes shorter
   /// than 2 (l + d + skin + margin) fall back to 0. Takes effect at the next build.
   void set_outer_margin(double margin) { outer_margin_ = margin; }
@@ -106,12 +106,13 @@ class NeighborList {
 
  private:
   using PairVec = std::vector<std::pair<std::int32_t, std::int32_t>>;
-  /// The broad and narrow phase for rods of length l with centres pos and axes axis (ref_axis_.size()
-  /// rods): all pairs closer than rc, sorted, with their squared distances; or, when query is not
-  /// null, only the pairs with at least one rod marked in query (1 = marked). Sets order_ and
-  /// returns the number of distinct candidates tested exactly.
-  std::int64_t grid_build(const Box& box, double l, const Vec3* pos, const Vec3* axis, double rc,
-                          const std::uint8_t* query, PairVec& out_pairs, std::vector<double>& out_dist2);
+  /// The broad and narrow phase for n rods of length l with centres pos and axes axis: all pairs closer than
+  /// rc, sorted, with their squared distances; or, when query is not null, only the pairs with at least one
+  /// rod marked in query (1 = marked). Sets order_ and returns the number of distinct candidates tested
+  /// exactly.
+  std::int64_t grid_build(const Box& box, double l, std::size_t n, const Vec3* pos, const Vec3* axis,
+                          double rc, const std::uint8_t* query, PairVec& out_pairs,
+                          std::vector<double>& out_dist2);
   /// Whether the outer list (margin) still holds every pair now within d + skin (kCovers), does
   /// once the rods marked in requery_ are re-queried (kPartial), or needs a full build.
   enum class OuterCover { kCovers, kPartial, kFull };
@@ -122,7 +123,8 @@ class NeighborList {
   double skin_;
   double seg_len_ = 0;
   double outer_margin_ = -1.0;
-  // Outer list: pairs within d + skin + outer_used_ at its build, and that build's configuration.
+  // Outer list: pairs within d + skin + outer_used_ in the reference poses below, and the box,
+  // shape and skin of its full build.
   bool outer_valid_ = false;
   PairVec outer_pairs_;
   std::vector<double> outer_dist2_;  // the outer pairs' squared distances at the current build
