@@ -18,6 +18,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstddef>
+#include <iterator>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -275,31 +276,21 @@ void NeighborList::requery_outer(const State& st, double rc_outer) {
     outer_pos_[i] = st.pos[i];
     outer_axis_[i] = ref_axis_[i];
   }
+  // The new pairs' distances are of reference poses, which the refilter does not use.
   grid_build(st.box, st.shape.length, n, outer_pos_.data(), outer_axis_.data(), rc_outer, requery_.data(),
              new_pairs_, new_dist2_);
-  // Merge: the old pairs of rods not re-queried (sorted) with the new pairs (sorted).
+  // Merge: the old pairs of rods not re-queried with the new pairs (both sorted, disjoint).
+  std::erase_if(outer_pairs_, [&](const auto& p) { return requery_[p.first] || requery_[p.second]; });
   merged_.clear();
-  merged_.reserve(outer_pairs_.size() + new_pairs_.size());
-  std::size_t a = 0, c = 0;
-  const std::size_t na = outer_pairs_.size(), nc = new_pairs_.size();
-  while (a < na || c < nc) {
-    if (a < na && (requery_[outer_pairs_[a].first] || requery_[outer_pairs_[a].second])) {
-      ++a;
-      continue;
-    }
-    if (c >= nc || (a < na && outer_pairs_[a] < new_pairs_[c]))
-      merged_.push_back(outer_pairs_[a++]);
-    else
-      merged_.push_back(new_pairs_[c++]);
-  }
+  std::merge(outer_pairs_.begin(), outer_pairs_.end(), new_pairs_.begin(), new_pairs_.end(),
+             std::back_inserter(merged_));
   outer_pairs_.swap(merged_);
   outer_dist2_.resize(outer_pairs_.size());  // recomputed by the refilter
 }
 
-std::int64_t NeighborList::grid_build(const Box& box, double l, std::size_t n, const Vec3* pos,
+std::int64_t NeighborList::grid_build(const Box& box, double l, std::size_t n_rods, const Vec3* pos,
                                       const Vec3* axis, double rc, const std::uint8_t* query,
                                       PairVec& out_pairs, std::vector<double>& out_dist2) {
-  const std::size_t n_rods = n;
   const double h = 0.5 * l;
   const double rc2 = rc * rc;
 
@@ -420,7 +411,7 @@ std::int64_t NeighborList::grid_build(const Box& box, double l, std::size_t n, c
     block_pairs_.resize(n_blocks);
     block_dist2_.resize(n_blocks);
   }
-  pair_offset_.assign(n_rods + 1, 0);
+  if (query == nullptr) pair_offset_.assign(n_rods + 1, 0);
   std::int64_t n_candidates = 0;
   const double Lx = box.length(0), Ly = box.length(1), Lz = box.length(2);
 

@@ -106,11 +106,11 @@ class NeighborList {
 
  private:
   using PairVec = std::vector<std::pair<std::int32_t, std::int32_t>>;
-  /// The broad and narrow phase for n rods of length l with centres pos and axes axis: all pairs closer than
-  /// rc, sorted, with their squared distances; or, when query is not null, only the pairs with at least one
-  /// rod marked in query (1 = marked). Sets order_ and returns the number of distinct candidates tested
+  /// The broad and narrow phase for n_rods rods of length l with centres pos and axes axis: all pairs closer
+  /// than rc, sorted, with their squared distances; or, when query is not null, only the pairs with at least
+  /// one rod marked in query (1 = marked). Sets order_ and returns the number of distinct candidates tested
   /// exactly.
-  std::int64_t grid_build(const Box& box, double l, std::size_t n, const Vec3* pos, const Vec3* axis,
+  std::int64_t grid_build(const Box& box, double l, std::size_t n_rods, const Vec3* pos, const Vec3* axis,
                           double rc, const std::uint8_t* query, PairVec& out_pairs,
                           std::vector<double>& out_dist2);
   /// Whether the outer list (margin) still holds every pair now within d + skin (kCovers), does
