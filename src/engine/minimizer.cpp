@@ -8,6 +8,9 @@ namespace rodpile {
 
 MinimizeResult Simulation::minimize(const MinimizeParams& p,
                                     const std::function<void(const MinimizeResult&)>& progress) {
+  // The loops below work on st_, force_ and torque_ (state order, so the sums keep their order):
+  // each evaluation reads st_ in and writes the forces out (sync_in, sync_out: O(N) each).
+  sync_out();
   const ForceField saved = ff_;
   ForceField fl;
   fl.pair = ff_.pair;
@@ -52,7 +55,12 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
     r.converged = r.max_overlap <= p.max_overlap && r.max_force <= p.force_tol && r.max_torque <= p.force_tol;
   };
 
-  compute_forces(0.0);
+  const auto evaluate = [&] {
+    in_stale_ = true;
+    compute_forces(0.0);
+    sync_out();
+  };
+  evaluate();
   measure();
   for (r.steps = 0; r.steps < p.max_steps && !r.converged; ++r.steps) {
     double P = 0, vv = 0, ff = 0;
@@ -91,12 +99,13 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
       st_.quat[i] = normalized(quat_from_rotation_vector(step_dt * w[i]) * st_.quat[i]);
     }
     wrap_positions();
-    compute_forces(0.0);
+    evaluate();
     measure();
     if (progress && r.steps % 1000 == 0) progress(r);
   }
 
   for (std::size_t i = 0; i < n; ++i) st_.vel[i] = st_.angmom[i] = Vec3{};
+  in_stale_ = true;
   for (auto& s : pl_.pdat) s.xi = Vec3{};
   ff_ = saved;
   opt_.check_overlap = saved_check;

@@ -188,12 +188,15 @@ void Simulation::validate() const {
 
 void Simulation::set_force_field(const ForceField& ff) {
   if (ff == ff_) return;  // keeps the saved forces of a restored checkpoint valid
+  sync_out();  // validate() reads st_
   ff_ = ff;
   validate();
   forces_valid_ = false;
 }
 
 void Simulation::invalidate() {
+  sync_out();
+  in_stale_ = true;
   nbr_.invalidate();
   forces_valid_ = false;
   if (floor_.size() != 2 * st_.size()) floor_.assign(2 * st_.size(), FloorSlot{});
@@ -206,13 +209,71 @@ void Simulation::wrap_positions() {
   for (std::size_t i = 0; i < st_.size(); ++i) wrap_rod(st_, i);
 }
 
+void Simulation::sync_out() const {
+  if (!out_stale_) return;
+  const std::size_t n = in_.size();
+  const std::int32_t* const perm = pl_.perm.data();
+#pragma omp parallel for schedule(static) if (n > kParallelMin)
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t i = static_cast<std::size_t>(perm[k]);
+    st_.pos[i] = in_.pos[k];
+    st_.quat[i] = in_.quat[k];
+    st_.vel[i] = in_.vel[k];
+    st_.angmom[i] = in_.angmom[k];
+    st_.image[i] = in_.image[k];
+    force_[i] = fk_[k];
+    torque_[i] = tk_[k];
+  }
+  out_stale_ = false;
+}
+
+void Simulation::sync_in() {
+  if (!in_stale_) return;
+  const std::size_t n = st_.size();
+  if (pl_.perm.size() != n) {  // no layout for this many rods yet: identity until the next relayout
+    pl_.perm.resize(n);
+    pl_.rank.resize(n);
+    for (std::size_t k = 0; k < n; ++k) pl_.perm[k] = pl_.rank[k] = static_cast<std::int32_t>(k);
+    pl_.pij.clear();  // histories of another rod count cannot be carried over
+    pl_.pact.clear();
+    pl_.pdat.clear();
+    layout_build_ = -1;
+  }
+  in_.box = st_.box;
+  in_.shape = st_.shape;
+  in_.pos.resize(n);
+  in_.quat.resize(n);
+  in_.vel.resize(n);
+  in_.angmom.resize(n);
+  in_.image.resize(n);
+  fk_.resize(n);
+  tk_.resize(n);
+  force_.resize(n);
+  torque_.resize(n);
+  const std::int32_t* const perm = pl_.perm.data();
+#pragma omp parallel for schedule(static) if (n > kParallelMin)
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t i = static_cast<std::size_t>(perm[k]);
+    in_.pos[k] = st_.pos[i];
+    in_.quat[k] = st_.quat[i];
+    in_.vel[k] = st_.vel[i];
+    in_.angmom[k] = st_.angmom[i];
+    in_.image[k] = st_.image[i];
+    fk_[k] = force_[i];
+    tk_[k] = torque_[i];
+  }
+  in_stale_ = false;
+}
+
 void Simulation::ensure_neighbors() {
+  sync_out();  // the list reads st_
   // Re-lay the pairs only after a new list build (or when none was laid out for this list yet).
   if (!nbr_.update(st_) && nbr_.stats().builds == layout_build_) return;
   relayout();
 }
 
 void Simulation::relayout() {
+  sync_out();  // in_ follows the new internal order: written out in the old one, read back in the new
   layout_build_ = nbr_.stats().builds;
   const auto& pairs = nbr_.pairs();  // state indices, i < j, sorted by (i, j)
   const std::size_t np = pairs.size();
@@ -302,13 +363,16 @@ void Simulation::relayout() {
   // Gather entries: zero except for pairs in contact (those carried over are rewritten or zeroed
   // by the next pair loop, since the skip never passes over a touching pair).
   assign_with_slack(gout_, pl_.csr.size(), GatherEntry{});
+  in_stale_ = true;
+  sync_in();
 }
 
-void Simulation::compute_forces(double dt_spring) {
+std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step) {
   StageLap timer;
   // Only a missing or stale reference (first call, new box or shape, restored backup) takes the
   // list's full update here; otherwise its displacement test is fused into the rod-record pass.
   if (!nbr_.reference_valid(st_) || nbr_.stats().builds != layout_build_) ensure_neighbors();
+  sync_in();
   timer.lap(perf::kNeighbor);
   const std::size_t n = st_.size();
   std::vector<RodKin>& kin_vec = tl_kin;
@@ -322,31 +386,33 @@ void Simulation::compute_forces(double dt_spring) {
   // points since the build: the list's rebuild test (NeighborList::needs_rebuild, same formula)
   // and the pair skip below both use it.
   const double limit = nbr_.rebuild_limit();
-  const auto gather_rods = [&] {
-    const std::int32_t* const perm = pl_.perm.data();
+  const auto gather_rods = [&](const Integrate* drift) {
     const Vec3* const ref_x = ref_x_.data();
     const Vec3* const ref_u = ref_u_.data();
     bool moved = false;
 #pragma omp parallel for schedule(static) reduction(|| : moved) if (n > kParallelMin)
     for (std::size_t k = 0; k < n; ++k) {
-      if (k + 8 < n) {  // the state of the rod 8 ahead in the internal order (a random slot)
-        const std::size_t ia = static_cast<std::size_t>(perm[k + 8]);
-        __builtin_prefetch(&st_.pos[ia]);
-        __builtin_prefetch(&st_.quat[ia]);
-        __builtin_prefetch(&st_.vel[ia]);
-        __builtin_prefetch(&st_.angmom[ia]);
+      if (drift != nullptr) {  // the opening kick and the drift of rod k, then its record
+        const Integrate& g = *drift;
+        in_.vel[k] += (g.hdt * g.inv_m) * fk_[k];
+        in_.angmom[k] += g.hdt * tk_[k];
+        in_.pos[k] += g.dt * in_.vel[k];
+        in_.quat[k] = free_rotation(in_.quat[k], in_.angmom[k], g.inv_iperp, g.spin_rate, g.dt);
+        wrap_rod(in_, k);
       }
-      kin[k] = rod_kin(st_, perm[k]);
+      kin[k] = rod_kin(in_, k);
       disp[k] = backbone_displacement(mi(kin[k].x - ref_x[k]), kin[k].u - ref_u[k], h);
       if (!(disp[k] <= limit)) moved = true;  // not "<=": NaN also rebuilds (and the build reports it)
     }
     return moved;
   };
-  if (gather_rods()) {
+  if (step != nullptr) out_stale_ = true;
+  if (gather_rods(step)) {
     timer.lap(perf::kPairs);
+    sync_out();
     nbr_.build(st_);
     relayout();
-    gather_rods();
+    gather_rods(nullptr);  // already moved: the records only, in the new order
     timer.lap(perf::kNeighbor);
   }
 
@@ -364,6 +430,7 @@ void Simulation::compute_forces(double dt_spring) {
   const ContactParams fp = ff_.floor;
   const Vec3 weight = st_.shape.mass * ff_.gravity;
   double worst = 0;
+  std::int64_t bad = std::numeric_limits<std::int64_t>::max();
 
   // Pairs in blocks of kBlock; within a block the listed pairs that survive the two cheap rejects
   // go to a PairBatch and are evaluated four at a time. Each thread takes one contiguous range of
@@ -489,7 +556,7 @@ void Simulation::compute_forces(double dt_spring) {
 #pragma omp master
     timer.lap(perf::kPairs);
 
-#pragma omp for schedule(static)
+#pragma omp for schedule(static) reduction(min : bad)
     for (std::size_t k = 0; k < n; ++k) {
       const std::size_t i = static_cast<std::size_t>(perm[k]);
       Vec3 f = weight, t{};
@@ -517,13 +584,21 @@ void Simulation::compute_forces(double dt_spring) {
           t += e.t;
         }
       }
-      force_[i] = f;
-      torque_[i] = t;
+      fk_[k] = f;
+      tk_[k] = t;
+      if (step != nullptr) {  // the closing kick, and the test for non-finite values
+        in_.vel[k] += (step->hdt * step->inv_m) * f;
+        in_.angmom[k] += step->hdt * t;
+        if (!isfinite(in_.pos[k]) || !isfinite(in_.vel[k]) || !isfinite(in_.angmom[k]) || !isfinite(f))
+          bad = std::min(bad, static_cast<std::int64_t>(i));
+      }
     }
   }
+  out_stale_ = true;
   max_overlap_ = worst;
   timer.lap(perf::kGather);
   forces_valid_ = true;
+  return bad == std::numeric_limits<std::int64_t>::max() ? -1 : bad;
 }
 
 void Simulation::recompute_forces() {
@@ -582,6 +657,8 @@ void Simulation::restore_backup(const std::string& why) {
     floor_ = backup_.floor;
     force_ = backup_.force;
     torque_ = backup_.torque;
+    out_stale_ = false;
+    in_stale_ = true;
     nbr_.invalidate();  // the next step rebuilds and re-matches the restored springs
     msg += " The state was reset to the last good backup at step " + std::to_string(st_.step) + ".";
   }
@@ -590,15 +667,15 @@ void Simulation::restore_backup(const std::string& why) {
 
 void Simulation::run(std::int64_t nsteps) {
   if (!forces_valid_) compute_forces(0.0);
-  const std::size_t n = st_.size();
+  sync_in();
   const double dt = opt_.dt;
   const double hdt = 0.5 * dt;
-  const double inv_m = 1.0 / st_.shape.mass;
-  const double inv_iperp = 1.0 / st_.shape.inertia_perp;
-  const double spin_rate = 1.0 / st_.shape.inertia_axial - 1.0 / st_.shape.inertia_perp;
+  const Integrate integrate{dt, hdt, 1.0 / st_.shape.mass, 1.0 / st_.shape.inertia_perp,
+                            1.0 / st_.shape.inertia_axial - 1.0 / st_.shape.inertia_perp};
   for (std::int64_t s = 0; s < nsteps; ++s) {
     StageLap timer;
     if (opt_.backup_interval > 0 && st_.step % opt_.backup_interval == 0) {
+      sync_out();
       backup_.st = st_;
       backup_.pl.copy_from(pl_);
       backup_.floor = floor_;
@@ -607,30 +684,13 @@ void Simulation::run(std::int64_t nsteps) {
       backup_.valid = true;
     }
     timer.lap(perf::kBackup);
-#pragma omp parallel for schedule(static) if (n > kParallelMin)
-    for (std::size_t i = 0; i < n; ++i) {
-      st_.vel[i] += (hdt * inv_m) * force_[i];
-      st_.angmom[i] += hdt * torque_[i];
-      st_.pos[i] += dt * st_.vel[i];
-      st_.quat[i] = free_rotation(st_.quat[i], st_.angmom[i], inv_iperp, spin_rate, dt);
-      wrap_rod(st_, i);
-    }
-    timer.lap(perf::kKickDrift);
-    compute_forces(dt);
+    // Kick, drift, forces, kick: each rod's halves in the passes that visit it anyway, in the
+    // internal order (the same bits in any order). Timed as the force loop's stages.
+    const std::int64_t bad = compute_forces(dt, &integrate);
     timer = StageLap{};
-    // Closing kick, fused with the test for non-finite values (first bad rod by index).
-    std::int64_t bad = std::numeric_limits<std::int64_t>::max();
-#pragma omp parallel for schedule(static) reduction(min : bad) if (n > kParallelMin)
-    for (std::size_t i = 0; i < n; ++i) {
-      st_.vel[i] += (hdt * inv_m) * force_[i];
-      st_.angmom[i] += hdt * torque_[i];
-      if (!isfinite(st_.pos[i]) || !isfinite(st_.vel[i]) || !isfinite(st_.angmom[i]) || !isfinite(force_[i]))
-        bad = std::min(bad, static_cast<std::int64_t>(i));
-    }
     st_.step += 1;
     st_.time += dt;
-    timer.lap(perf::kKick);
-    check_health(bad == std::numeric_limits<std::int64_t>::max() ? -1 : bad);
+    check_health(bad);
     timer.lap(perf::kHealth);
   }
 }
@@ -638,6 +698,8 @@ void Simulation::run(std::int64_t nsteps) {
 void Simulation::open_axis(int k) {
   if (k < 0 || k > 2) throw InputError("open_axis: axis must be 0, 1 or 2");
   if (!st_.box.periodic[k]) return;
+  sync_out();
+  in_stale_ = true;
   st_.box.periodic[k] = false;
   for (std::size_t i = 0; i < st_.size(); ++i) st_.image[i][k] = 0;  // the wrapped column is the reference
   nbr_.invalidate();
@@ -647,6 +709,7 @@ void Simulation::open_axis(int k) {
 }
 
 Thermo Simulation::thermo() const {
+  sync_out();
   Thermo t;
   t.step = st_.step;
   t.time = st_.time;
@@ -675,6 +738,7 @@ Thermo Simulation::thermo() const {
 }
 
 ContactList Simulation::contacts() const {
+  sync_out();
   ContactList out;
   visit_pairs_in_order([&](std::int32_t q) {
     if (!pl_.pact[q]) return;
@@ -733,6 +797,7 @@ ContactList Simulation::contacts() const {
 }
 
 CheckpointData Simulation::checkpoint() const {
+  sync_out();
   CheckpointData c;
   c.state = st_;
   c.force = force_;
@@ -748,6 +813,8 @@ CheckpointData Simulation::checkpoint() const {
 }
 
 void Simulation::restore(const CheckpointData& c) {
+  out_stale_ = false;  // everything in_ held is replaced
+  in_stale_ = true;
   st_ = c.state;
   validate();
   if (c.force.size() != st_.size() || c.torque.size() != st_.size())
@@ -789,8 +856,10 @@ void Simulation::restore(const CheckpointData& c) {
   const auto f = force_;
   const auto t = torque_;
   recompute_forces();
+  sync_out();
   force_ = f;
   torque_ = t;
+  in_stale_ = true;  // the saved forces go back into fk_, tk_
   forces_valid_ = true;
 }
 

@@ -98,9 +98,17 @@ class Simulation {
   void run(std::int64_t n);
   void step() { run(1); }
 
-  const State& state() const { return st_; }
-  /// Mutable access; call invalidate() after changing positions or the box.
-  State& mutable_state() { return st_; }
+  const State& state() const {
+    sync_out();
+    return st_;
+  }
+  /// Mutable access; call invalidate() after changing positions or the box. The engine reads
+  /// the state back before its next step (the reference is good until then).
+  State& mutable_state() {
+    sync_out();
+    in_stale_ = true;
+    return st_;
+  }
   void invalidate();
 
   const ForceField& force_field() const { return ff_; }
@@ -112,9 +120,15 @@ class Simulation {
   /// the rods keep their wrapped positions, so the column stays in one piece).
   void open_axis(int k);
 
-  /// Forces and torques of the last evaluation.
-  const std::vector<Vec3>& forces() const { return force_; }
-  const std::vector<Vec3>& torques() const { return torque_; }
+  /// Forces and torques of the last evaluation (state order).
+  const std::vector<Vec3>& forces() const {
+    sync_out();
+    return force_;
+  }
+  const std::vector<Vec3>& torques() const {
+    sync_out();
+    return torque_;
+  }
 
   Thermo thermo() const;
   /// Contacts at the current state (forces re-evaluated with the stored springs, not advanced).
@@ -163,7 +177,15 @@ class Simulation {
   void validate() const;
   void ensure_neighbors();
   void relayout();  // lay the pair arrays out for the list just built
-  void compute_forces(double dt_spring);
+  /// One velocity-Verlet step's per-rod halves (see run()).
+  struct Integrate {
+    double dt, hdt, inv_m, inv_iperp, spin_rate;
+  };
+  /// Forces at the current state, springs advanced by dt_spring. With step, also the step's
+  /// opening kick and drift (fused into the rod-record pass, before the forces) and its closing
+  /// kick (fused into the gather); returns the first rod (state index) whose position, velocity,
+  /// angular momentum or force is then not finite, or -1.
+  std::int64_t compute_forces(double dt_spring, const Integrate* step = nullptr);
   void wrap_positions();
   void check_health(std::int64_t bad_rod);
   /// Calls f(q) for every listed pair q in (state index i, state index j) order, the order of the
@@ -176,8 +198,15 @@ class Simulation {
         if ((pl_.csr[e] & 1) == 0) f(pl_.csr[e] >> 1);
   }
   void restore_backup(const std::string& why);
+  /// Bring st_, force_ and torque_ (state order) up to date with in_, fk_ and tk_.
+  void sync_out() const;
+  /// Read st_, force_ and torque_ back into the internal order after a caller changed them.
+  void sync_in();
 
-  State st_;
+  // st_ is the state in the callers' order (rod i is slot i, as loaded), force_ and torque_
+  // with it. During a run the engine works on its own copy in the internal order below, and
+  // st_ is a view of it brought up to date on demand (sync_out), hence mutable.
+  mutable State st_;
   ForceField ff_;
   EngineOptions opt_;
   NeighborList nbr_;
@@ -215,7 +244,17 @@ class Simulation {
     std::vector<std::uint8_t> pact;
     std::vector<PairData> pdat;
   } lay_;
-  std::vector<Vec3> force_, torque_;
+  mutable std::vector<Vec3> force_, torque_;
+  // The dynamic state in the internal order: in_.pos[k] is rod pl_.perm[k]'s centre, fk_[k] its
+  // force. Every per-rod pass of a step (kicks, drift, rod records, gather) then streams through
+  // the same order as the force loop's rod data, and with a static schedule each thread keeps
+  // the same rods in every pass (before, the kicks ran in state order and the rod-record pass and
+  // the gather read and wrote random state slots, half of them in the other core's cache).
+  // Only pos, quat, vel, angmom, image, box and shape of in_ are used.
+  State in_;
+  std::vector<Vec3> fk_, tk_;
+  mutable bool out_stale_ = false;  // in_ is ahead of st_ (sync_out copies)
+  bool in_stale_ = true;            // st_ is ahead of in_ (sync_in copies); never both
   bool forces_valid_ = false;
 
   struct Backup {
