@@ -11,9 +11,11 @@
 //      not depend on the storage order for its speed)
 //       the periodic packing repeated K x K x K (or X x Y x Z) times (same density and local
 //       structure), with fresh velocities: N = 18432 and the N = 1e3 ... 1e6 scaling series.
-//   rodpile_bench run --in FILE --steps S [--threads T] [--warmup W] [--label TEXT]
+//   rodpile_bench run --in FILE --steps S [--threads T] [--warmup W] [--label TEXT] [--pile 1]
 //       W untimed steps, then S timed steps of Simulation::run with the paper's contact law
 //       (no gravity, no floor: fully periodic); prints one "RESULT key=value ..." line.
+//       --pile 1: the settle stage's forces instead (z open, the paper's floor under the lowest
+//       rod, gravity 1e-3 d/tau^2, mu = 0.1), for a pile such as a settle or collapse dump.
 //   rodpile_bench lammps-data --in FILE --style sphere|body|multisphere --out FILE
 //       the same state as a LAMMPS data file for bench/lammps/in.*.
 #include <omp.h>
@@ -158,7 +160,17 @@ int cmd_run(const Args& a) {
   opt.max_overlap = 0.95;  // the packings keep some FIRE residue (see docs/performance.md)
   const auto steps = static_cast<std::int64_t>(num(a, "steps", 100));
   const auto warm = static_cast<std::int64_t>(num(a, "warmup", 5));
-  Simulation sim(st, ForceField{}, opt);
+  ForceField ff;
+  State st0 = st;
+  if (num(a, "pile", 0) != 0) {  // as the settle stage (protocol/runner.cpp) sets it up
+    st0.box.periodic[2] = false;
+    for (auto& im : st0.image) im[2] = 0;
+    ff.floor_enabled = true;
+    ff.floor_z = lowest_surface_z(st0);
+    ff.gravity = {0, 0, -1e-3};
+    opt.max_overlap = 0.99;
+  }
+  Simulation sim(st0, ff, opt);
   sim.run(warm);
   const double c0 = static_cast<double>(sim.thermo().contacts);
   const std::int64_t b0 = sim.neighbors().stats().builds;

@@ -188,7 +188,7 @@ void Simulation::validate() const {
 
 void Simulation::set_force_field(const ForceField& ff) {
   if (ff == ff_) return;  // keeps the saved forces of a restored checkpoint valid
-  sync_out();  // validate() reads st_
+  sync_out();             // validate() reads st_
   ff_ = ff;
   validate();
   forces_valid_ = false;
@@ -288,9 +288,20 @@ void Simulation::relayout() {
   });
   // New internal order, and the pairs sorted by (smaller, larger) internal index: bucketed by the
   // smaller, each bucket sorted by the larger.
+  lay_.old_rank.swap(pl_.rank);
   pl_.perm = nbr_.order();
   pl_.rank.assign(n, 0);
   for (std::size_t k = 0; k < n; ++k) pl_.rank[pl_.perm[k]] = static_cast<std::int32_t>(k);
+  // The floor slots follow their rods into the new order (without an old order they are all empty).
+  if (lay_.old_rank.size() == n && floor_.size() == 2 * n) {
+    lay_.floor.resize(2 * n);
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::size_t ko = static_cast<std::size_t>(lay_.old_rank[pl_.perm[k]]);
+      lay_.floor[2 * k] = floor_[2 * ko];
+      lay_.floor[2 * k + 1] = floor_[2 * ko + 1];
+    }
+    floor_.swap(lay_.floor);
+  }
   // Scratch kept between rebuilds (no page faults on fresh allocations at every rebuild).
   std::vector<std::int32_t>& start = lay_.start;
   std::vector<std::int32_t>& at = lay_.at;  // pair (index into pairs) at each slot position
@@ -570,7 +581,7 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
         const RodKin& r = kin[k];
         for (int c = 0; c < nsites; ++c) {
           // The centre from the rod record: st_.pos[i]'s value, already at hand.
-          FloorSlot& fs = floor_[2 * i + c];
+          FloorSlot& fs = floor_[2 * k + c];
           const FloorEval e = eval_floor(fp, st_.shape.radius(), ff_.floor_z, r.x, cap_centre(r.x, h, c, r.u),
                                          r.v, r.w, fs.xi, dt_spring);
           if (!e.touching) {
@@ -724,11 +735,13 @@ Thermo Simulation::thermo() const {
     t.max_overlap = std::max(t.max_overlap, s.overlap);
     t.elastic += contact_energy(ff_.pair, s.overlap, s.xi);
   });
-  for (const FloorSlot& f : floor_) {
-    if (!f.active) continue;
-    ++t.floor_contacts;
-    t.elastic += contact_energy(ff_.floor, f.overlap, f.xi);
-  }
+  for (std::size_t i = 0; i < st_.size(); ++i)  // in state order: the sum does not depend on the layout
+    for (int cap = 0; cap < 2; ++cap) {
+      const FloorSlot& f = floor_[2 * static_cast<std::size_t>(pl_.rank[i]) + cap];
+      if (!f.active) continue;
+      ++t.floor_contacts;
+      t.elastic += contact_energy(ff_.floor, f.overlap, f.xi);
+    }
   t.sliding_fraction = t.contacts > 0 ? static_cast<double>(sliding) / static_cast<double>(t.contacts) : 0.0;
   for (std::size_t i = 0; i < st_.size(); ++i) {
     t.max_speed = std::max(t.max_speed, norm(st_.vel[i]));
@@ -769,7 +782,7 @@ ContactList Simulation::contacts() const {
     for (std::size_t i = 0; i < st_.size(); ++i) {
       const Vec3 u = st_.axis(i);
       for (int c = 0; c < nsites; ++c) {
-        const FloorSlot& fs = floor_[2 * i + c];
+        const FloorSlot& fs = floor_[2 * static_cast<std::size_t>(pl_.rank[i]) + c];
         if (!fs.active) continue;
         Vec3 xi = fs.xi;
         const FloorEval e = eval_floor(ff_.floor, st_.shape.radius(), ff_.floor_z, st_.pos[i],
@@ -807,8 +820,11 @@ CheckpointData Simulation::checkpoint() const {
       c.pair_history.push_back(
           {st_.id[pl_.perm[pl_.pij[q].i]], st_.id[pl_.perm[pl_.pij[q].j]], pl_.pdat[q].xi});
   });
-  for (std::size_t k = 0; k < floor_.size(); ++k)
-    if (floor_[k].active) c.floor_history.push_back({st_.id[k / 2], static_cast<int>(k % 2), floor_[k].xi});
+  for (std::size_t i = 0; i < st_.size(); ++i)
+    for (int cap = 0; cap < 2; ++cap) {
+      const FloorSlot& fs = floor_[2 * static_cast<std::size_t>(pl_.rank[i]) + cap];
+      if (fs.active) c.floor_history.push_back({st_.id[i], cap, fs.xi});
+    }
   return c;
 }
 
@@ -849,8 +865,9 @@ void Simulation::restore(const CheckpointData& c) {
   for (const FloorHistory& h : c.floor_history) {
     auto a = index.find(h.id);
     if (a == index.end() || h.cap < 0 || h.cap > 1) throw InputError("checkpoint floor contact is invalid");
-    floor_[2 * a->second + h.cap].xi = h.xi;
-    floor_[2 * a->second + h.cap].active = true;
+    FloorSlot& fs = floor_[2 * static_cast<std::size_t>(pl_.rank[a->second]) + h.cap];
+    fs.xi = h.xi;
+    fs.active = true;
   }
   // Refresh overlap/active bookkeeping without touching springs or the saved forces.
   const auto f = force_;

@@ -223,7 +223,8 @@ class Simulation {
     std::vector<std::int32_t> csr;         //   by the partner's state index (fixed summation order)
     void copy_from(const PairLists& o);    // = o, keeping capacity (see core/reserve.hpp)
   } pl_;
-  std::vector<FloorSlot> floor_;    // 2 per rod (caps at -l/2, +l/2); one used for spheres
+  std::vector<FloorSlot> floor_;    // 2 per rod (caps at -l/2, +l/2; one used for spheres), internal order:
+                                    // rod k's at 2k, 2k + 1 (rod i's at 2 pl_.rank[i] + cap)
   double max_overlap_ = 0;          // largest overlap of the last evaluation [d]
   std::int64_t layout_build_ = -1;  // the list build the pair arrays were laid out for
   // Pair skipping: gap0_[q] is pair q's backbone distance minus d at the last list build, ref_x_ and
@@ -243,6 +244,8 @@ class Simulation {
     std::vector<PairIdx> pij;
     std::vector<std::uint8_t> pact;
     std::vector<PairData> pdat;
+    std::vector<std::int32_t> old_rank;
+    std::vector<FloorSlot> floor;
   } lay_;
   mutable std::vector<Vec3> force_, torque_;
   // The dynamic state in the internal order: in_.pos[k] is rod pl_.perm[k]'s centre, fk_[k] its
