@@ -8,6 +8,7 @@
 #include <set>
 
 #include "engine/simulation.hpp"
+#include "protocol/generate.hpp"
 
 using namespace rodpile;
 
@@ -362,6 +363,51 @@ TEST(Dynamics, RebuildsAndInternalOrderDoNotChangeResults) {
   EXPECT_EQ(t1.contacts, t2.contacts);
   EXPECT_EQ(t1.elastic, t2.elastic);
   expect_same_contacts(s1.contacts(), s2.contacts());
+}
+
+// The same with the paper's floor under a loaded pile: the floor springs live in the internal
+// order too and must follow their rods through every reordering (a fine and a coarse skin, 1 and 2
+// threads), and through a checkpoint and restore half-way: the same trajectory, floor contacts,
+// caps and springs, bit for bit. Gravity is tilted so that the floor springs carry load.
+TEST(Dynamics, FloorSpringsFollowTheirRodsThroughRelayoutsAndRestores) {
+  State pile = squeezed_packing(17, 0.97);
+  pile.box.periodic[2] = false;
+  for (auto& im : pile.image) im[2] = 0;
+  for (auto& v : pile.vel) v = Vec3{0.02, -0.01, 0.0} + 0.5 * v;
+  ForceField ff;
+  ff.pair.mu = 0.5;
+  ff.floor_enabled = true;
+  ff.floor_z = lowest_surface_z(pile) + 0.8;  // the bottom layer rests in the floor
+  ff.gravity = {2e-4, -1e-4, -1e-3};
+  EngineOptions fine, coarse;
+  fine.threads = 1;
+  fine.skin = 0.02;
+  coarse.threads = 2;
+  coarse.skin = 1.0;
+  Simulation s1(pile, ff, fine), s2(pile, ff, coarse);
+  s1.run(400);
+  s2.run(200);
+  Simulation s3(pile, ff, coarse);  // s2's state at step 200, restored into a fresh engine
+  s3.restore(s2.checkpoint());
+  s2.run(200);
+  s3.run(200);
+  ASSERT_GT(s1.neighbors().stats().builds, 5 * s2.neighbors().stats().builds)
+      << "the skins must differ in effect";
+  const ContactList c1 = s1.contacts();
+  int floor_contacts = 0;
+  for (const ContactRecord& c : c1) floor_contacts += c.id_j < 0 ? 1 : 0;
+  EXPECT_GE(floor_contacts, 8);
+  for (const Simulation* s : {&s2, &s3}) {
+    for (std::size_t i = 0; i < pile.size(); ++i) {
+      ASSERT_EQ(s1.state().pos[i], s->state().pos[i]) << i;
+      ASSERT_EQ(s1.state().angmom[i], s->state().angmom[i]) << i;
+    }
+    EXPECT_EQ(s1.thermo().floor_contacts, s->thermo().floor_contacts);
+    EXPECT_EQ(s1.thermo().elastic, s->thermo().elastic);
+    const ContactList c = s->contacts();
+    expect_same_contacts(c1, c);
+    for (std::size_t k = 0; k < c.size() && k < c1.size(); ++k) EXPECT_EQ(c1[k].cap, c[k].cap) << k;
+  }
 }
 
 // The gather: the force the engine applies to each rod is the sum of its contacts' forces, as

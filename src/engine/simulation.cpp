@@ -237,6 +237,7 @@ void Simulation::sync_in() {
     pl_.pij.clear();  // histories of another rod count cannot be carried over
     pl_.pact.clear();
     pl_.pdat.clear();
+    floor_.assign(2 * n, FloorSlot{});
     layout_build_ = -1;
   }
   in_.box = st_.box;

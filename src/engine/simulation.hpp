@@ -103,7 +103,9 @@ class Simulation {
     return st_;
   }
   /// Mutable access; call invalidate() after changing positions or the box. The engine reads
-  /// the state back before its next step (the reference is good until then).
+  /// the state back before its next step. Fetch the reference again after any run(),
+  /// recompute_forces(), minimize() or restore(): writes through an old one are lost. (The const
+  /// accessors bring a cached view up to date: not for concurrent use from several threads.)
   State& mutable_state() {
     sync_out();
     in_stale_ = true;
