@@ -98,6 +98,15 @@ inline FloorEval eval_floor(const ContactParams& p, double radius, double zf, co
   return e;
 }
 
+/// Rod a of `to` takes the dynamic state of rod b of `from` (what the engine's internal copy holds).
+inline void copy_dynamics(State& to, std::size_t a, const State& from, std::size_t b) {
+  to.pos[a] = from.pos[b];
+  to.quat[a] = from.quat[b];
+  to.vel[a] = from.vel[b];
+  to.angmom[a] = from.angmom[b];
+  to.image[a] = from.image[b];
+}
+
 inline int floor_sites(const RodShape& s) { return s.length > 0.0 ? 2 : 1; }
 /// Centre of end cap `cap` (0: at -h, 1: at +h) of a rod with centre x and axis u [d].
 inline Vec3 cap_centre(const Vec3& x, double h, int cap, const Vec3& u) {
@@ -216,11 +225,7 @@ void Simulation::sync_out() const {
 #pragma omp parallel for schedule(static) if (n > kParallelMin)
   for (std::size_t k = 0; k < n; ++k) {
     const std::size_t i = static_cast<std::size_t>(perm[k]);
-    st_.pos[i] = in_.pos[k];
-    st_.quat[i] = in_.quat[k];
-    st_.vel[i] = in_.vel[k];
-    st_.angmom[i] = in_.angmom[k];
-    st_.image[i] = in_.image[k];
+    copy_dynamics(st_, i, in_, k);
     force_[i] = fk_[k];
     torque_[i] = tk_[k];
   }
@@ -255,11 +260,7 @@ void Simulation::sync_in() {
 #pragma omp parallel for schedule(static) if (n > kParallelMin)
   for (std::size_t k = 0; k < n; ++k) {
     const std::size_t i = static_cast<std::size_t>(perm[k]);
-    in_.pos[k] = st_.pos[i];
-    in_.quat[k] = st_.quat[i];
-    in_.vel[k] = st_.vel[i];
-    in_.angmom[k] = st_.angmom[i];
-    in_.image[k] = st_.image[i];
+    copy_dynamics(in_, k, st_, i);
     fk_[k] = force_[i];
     tk_[k] = torque_[i];
   }
