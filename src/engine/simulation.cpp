@@ -582,7 +582,7 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
       if (floor_on) {
         const RodKin& r = kin[k];
         for (int c = 0; c < nsites; ++c) {
-          // The centre from the rod record: st_.pos[i]'s value, already at hand.
+          // The centre from the rod record: in_.pos[k]'s value, already at hand.
           FloorSlot& fs = floor_[2 * k + c];
           const FloorEval e = eval_floor(fp, st_.shape.radius(), ff_.floor_z, r.x, cap_centre(r.x, h, c, r.u),
                                          r.v, r.w, fs.xi, dt_spring);
@@ -739,7 +739,7 @@ Thermo Simulation::thermo() const {
   });
   for (std::size_t i = 0; i < st_.size(); ++i)  // in state order: the sum does not depend on the layout
     for (int cap = 0; cap < 2; ++cap) {
-      const FloorSlot& f = floor_[2 * static_cast<std::size_t>(pl_.rank[i]) + cap];
+      const FloorSlot& f = floor_slot(i, cap);
       if (!f.active) continue;
       ++t.floor_contacts;
       t.elastic += contact_energy(ff_.floor, f.overlap, f.xi);
@@ -784,7 +784,7 @@ ContactList Simulation::contacts() const {
     for (std::size_t i = 0; i < st_.size(); ++i) {
       const Vec3 u = st_.axis(i);
       for (int c = 0; c < nsites; ++c) {
-        const FloorSlot& fs = floor_[2 * static_cast<std::size_t>(pl_.rank[i]) + c];
+        const FloorSlot& fs = floor_slot(i, c);
         if (!fs.active) continue;
         Vec3 xi = fs.xi;
         const FloorEval e = eval_floor(ff_.floor, st_.shape.radius(), ff_.floor_z, st_.pos[i],
@@ -824,7 +824,7 @@ CheckpointData Simulation::checkpoint() const {
   });
   for (std::size_t i = 0; i < st_.size(); ++i)
     for (int cap = 0; cap < 2; ++cap) {
-      const FloorSlot& fs = floor_[2 * static_cast<std::size_t>(pl_.rank[i]) + cap];
+      const FloorSlot& fs = floor_slot(i, cap);
       if (fs.active) c.floor_history.push_back({st_.id[i], cap, fs.xi});
     }
   return c;
@@ -867,7 +867,7 @@ void Simulation::restore(const CheckpointData& c) {
   for (const FloorHistory& h : c.floor_history) {
     auto a = index.find(h.id);
     if (a == index.end() || h.cap < 0 || h.cap > 1) throw InputError("checkpoint floor contact is invalid");
-    FloorSlot& fs = floor_[2 * static_cast<std::size_t>(pl_.rank[a->second]) + h.cap];
+    FloorSlot& fs = floor_slot(static_cast<std::size_t>(a->second), h.cap);
     fs.xi = h.xi;
     fs.active = true;
   }

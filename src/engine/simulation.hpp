@@ -200,6 +200,13 @@ class Simulation {
         if ((pl_.csr[e] & 1) == 0) f(pl_.csr[e] >> 1);
   }
   void restore_backup(const std::string& why);
+  /// Floor slot of end cap `cap` of rod i (state index).
+  const FloorSlot& floor_slot(std::size_t i, int cap) const {
+    return floor_[2 * static_cast<std::size_t>(pl_.rank[i]) + static_cast<std::size_t>(cap)];
+  }
+  FloorSlot& floor_slot(std::size_t i, int cap) {
+    return floor_[2 * static_cast<std::size_t>(pl_.rank[i]) + static_cast<std::size_t>(cap)];
+  }
   /// Bring st_, force_ and torque_ (state order) up to date with in_, fk_ and tk_.
   void sync_out() const;
   /// Read st_, force_ and torque_ back into the internal order after a caller changed them.

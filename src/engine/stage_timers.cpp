@@ -15,8 +15,7 @@ const StageTimes& stage_times() { return g_times; }
 void reset_stage_times() { g_times = StageTimes{}; }
 
 const char* stage_name(int stage) {
-  static const char* const names[kNumStages] = {"kick_drift", "neighbor", "pairs", "gather_floor",
-                                                "kick",       "health",   "backup"};
+  static const char* const names[kNumStages] = {"neighbor", "pairs", "gather_floor", "health", "backup"};
   return stage >= 0 && stage < kNumStages ? names[stage] : "?";
 }
 

@@ -4,7 +4,9 @@
 // Not meant for concurrent Simulations in different threads (the totals would mix).
 namespace rodpile::perf {
 
-enum Stage { kKickDrift, kNeighbor, kPairs, kGather, kKick, kHealth, kBackup, kNumStages };
+// kPairs includes the rod pass (kick, drift, rod records), kGather the closing kick: they are
+// fused into those passes (Simulation::compute_forces).
+enum Stage { kNeighbor, kPairs, kGather, kHealth, kBackup, kNumStages };
 
 struct StageTimes {
   double seconds[kNumStages] = {};
