@@ -11,11 +11,12 @@
 //      not depend on the storage order for its speed)
 //       the periodic packing repeated K x K x K (or X x Y x Z) times (same density and local
 //       structure), with fresh velocities: N = 18432 and the N = 1e3 ... 1e6 scaling series.
-//   rodpile_bench run --in FILE --steps S [--threads T] [--warmup W] [--label TEXT] [--pile 1]
+//   rodpile_bench run --in FILE --steps S [--threads T] [--warmup W] [--label TEXT] [--pile 1] [--dt DT]
 //       W untimed steps, then S timed steps of Simulation::run with the paper's contact law
 //       (no gravity, no floor: fully periodic); prints one "RESULT key=value ..." line.
 //       --pile 1: the settle stage's forces instead (z open, the paper's floor under the lowest
 //       rod, gravity 1e-3 d/tau^2, mu = 0.1), for a pile such as a settle or collapse dump.
+//       --dt: the time step [tau] (default 0.01).
 //   rodpile_bench lammps-data --in FILE --style sphere|body|multisphere --out FILE
 //       the same state as a LAMMPS data file for bench/lammps/in.*.
 #include <omp.h>
@@ -157,6 +158,7 @@ int cmd_run(const Args& a) {
   EngineOptions opt;
   opt.threads = static_cast<int>(num(a, "threads", 1));
   opt.skin = num(a, "skin", opt.skin);
+  opt.dt = num(a, "dt", opt.dt);
   opt.max_overlap = 0.95;  // the packings keep some FIRE residue (see docs/performance.md)
   const auto steps = static_cast<std::int64_t>(num(a, "steps", 100));
   const auto warm = static_cast<std::int64_t>(num(a, "warmup", 5));
