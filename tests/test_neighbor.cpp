@@ -534,6 +534,11 @@ TEST(NeighborList, OuterListPartialUpdatesGiveTheSameLists) {
     ASSERT_TRUE(outer.pair_dist2() == plain.pair_dist2());
     EXPECT_TRUE(outer.pairs() == brute_force_pairs(st, 1.0 + skin));
     requeried += outer.stats().requeried;
+    // The refilters pass over pairs by their distance bounds (none at the full build), and the
+    // list above is still exact.
+    if (step > 0) {
+      EXPECT_GT(outer.stats().bound_skipped, 0);
+    }
     for (std::size_t i = 0; i < n; ++i) {
       st.pos[i] += speed[i] * dir[i];
       st.quat[i] = normalized(quat_from_rotation_vector(0.1 * speed[i] * perp[i]) * st.quat[i]);

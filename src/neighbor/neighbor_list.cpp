@@ -33,6 +33,10 @@ namespace {
 
 using PairVec = std::vector<std::pair<std::int32_t, std::int32_t>>;
 
+/// Room for the rounding of a distance bound [d]: bounds and distances are O(100) d with errors
+/// of O(1e-13) d.
+constexpr double kBoundMargin = 1e-9;
+
 /// Squared backbone-backbone distance of rods i and j (minimum image on periodic axes). The
 /// single definition shared by the list and the brute-force oracle, so both agree bit for bit.
 inline double backbone_dist2(const Box& box, const Vec3& ci, const Vec3& ui, const Vec3& cj, const Vec3& uj,
@@ -133,8 +137,12 @@ inline double wrap_into(double x, double lo, double L) { return x - L * std::flo
 
 void NeighborList::build(const State& st) {
   const auto t0 = std::chrono::steady_clock::now();
+  // The outer pairs' distance bounds carry over only from a completed build with an outer list.
+  const bool bounds_carry = built_ && outer_valid_ && outer_lb_.size() == outer_pairs_.size() &&
+                            ref_pos_.size() == st.size() && ref_axis_.size() == st.size();
   built_ = false;  // until this build completes (it may throw)
   stats_.requeried = 0;
+  stats_.bound_skipped = 0;
   const Box& box = st.box;
   check_box(st, skin_);
 
@@ -145,12 +153,17 @@ void NeighborList::build(const State& st) {
   const double h = 0.5 * l;
   const double rc = d + skin_;
 
-  // Reference configuration for needs_rebuild, and the axes used below.
+  // Reference configuration for needs_rebuild, and the axes used below; with the bounds, each
+  // rod's displacement from the previous reference first.
   ref_axis_.resize(n_rods);
+  if (bounds_carry) move_.resize(n_rods);
   for (int i = 0; i < N; ++i) {
     if (!isfinite(st.pos[i]))
       throw std::invalid_argument("NeighborList: rod " + std::to_string(i) + " has a non-finite position");
-    ref_axis_[i] = st.axis(i);
+    const Vec3 u = st.axis(i);
+    if (bounds_carry)
+      move_[i] = backbone_displacement(box.minimum_image(st.pos[i] - ref_pos_[i]), u - ref_axis_[i], h);
+    ref_axis_[i] = u;
   }
   ref_pos_.assign(st.pos.begin(), st.pos.end());
   ref_box_ = box;
@@ -189,17 +202,34 @@ void NeighborList::build(const State& st) {
     // filter the outer pairs by their exact distance now.
     // Right after a full build the grid has just computed those distances (same function, same
     // arguments), so they are only recomputed at a refilter.
+    // A carried bound less both rods' displacements is still a bound: a pair whose bound is
+    // beyond rc (with room for the rounding of the distances) is not in the list, as its exact
+    // distance would say; the list and its distances are the same either way.
     const bool fresh = grid_candidates >= 0;
+    const bool use_bounds = !fresh && bounds_carry;
     const std::size_t no = outer_pairs_.size();
     keep_.resize(no);
+    outer_lb_.resize(no);
     const double rc2 = rc * rc;
+    const double* const move = move_.data();
     const long long NO = static_cast<long long>(no);
-#pragma omp parallel for schedule(static) if (NO > 4096)
+    long long skipped = 0;
+#pragma omp parallel for schedule(static) reduction(+ : skipped) if (NO > 4096)
     for (long long q = 0; q < NO; ++q) {
       if (!fresh) {
         const auto [i, j] = outer_pairs_[q];
+        if (use_bounds) {
+          const double lb = outer_lb_[q] - move[i] - move[j];
+          if (lb > rc + kBoundMargin) {
+            outer_lb_[q] = lb;
+            keep_[q] = 0;
+            ++skipped;
+            continue;
+          }
+        }
         outer_dist2_[q] = backbone_dist2(box, st.pos[i], ref_axis_[i], st.pos[j], ref_axis_[j], h);
       }
+      outer_lb_[q] = std::sqrt(outer_dist2_[q]);
       keep_[q] = outer_dist2_[q] < rc2;
     }
     std::size_t n_keep = 0;
@@ -212,8 +242,10 @@ void NeighborList::build(const State& st) {
       pairs_[m] = outer_pairs_[q];
       pair_dist2_[m++] = outer_dist2_[q];
     }
-    // Tested exactly at this build: the grid's candidates at a full build, else the outer pairs.
-    n_candidates = fresh ? grid_candidates : static_cast<std::int64_t>(no);
+    // Tested exactly at this build: the grid's candidates at a full build, else the outer pairs
+    // that their bounds did not settle.
+    n_candidates = fresh ? grid_candidates : static_cast<std::int64_t>(no) - skipped;
+    stats_.bound_skipped = skipped;
   } else {
     outer_valid_ = false;
     n_candidates =
@@ -279,12 +311,26 @@ void NeighborList::requery_outer(const State& st, double rc_outer) {
   // The new pairs' distances are of reference poses, which the refilter does not use.
   grid_build(st.box, st.shape.length, n, outer_pos_.data(), outer_axis_.data(), rc_outer, requery_.data(),
              new_pairs_, new_dist2_);
-  // Merge: the old pairs of rods not re-queried with the new pairs (both sorted, disjoint).
-  std::erase_if(outer_pairs_, [&](const auto& p) { return requery_[p.first] || requery_[p.second]; });
+  // Merge: the old pairs of rods not re-queried, with their distance bounds, and the new pairs
+  // (both sorted, disjoint), whose bound -inf makes the refilter compute them.
+  const bool bounds = outer_lb_.size() == outer_pairs_.size();
   merged_.clear();
-  std::merge(outer_pairs_.begin(), outer_pairs_.end(), new_pairs_.begin(), new_pairs_.end(),
-             std::back_inserter(merged_));
+  merged_lb_.clear();
+  std::size_t b = 0;
+  const auto take_new = [&] {
+    merged_.push_back(new_pairs_[b++]);
+    merged_lb_.push_back(-std::numeric_limits<double>::infinity());
+  };
+  for (std::size_t q = 0; q < outer_pairs_.size(); ++q) {
+    const auto& p = outer_pairs_[q];
+    if (requery_[p.first] || requery_[p.second]) continue;
+    while (b < new_pairs_.size() && new_pairs_[b] < p) take_new();
+    merged_.push_back(p);
+    merged_lb_.push_back(bounds ? outer_lb_[q] : -std::numeric_limits<double>::infinity());
+  }
+  while (b < new_pairs_.size()) take_new();
   outer_pairs_.swap(merged_);
+  outer_lb_.swap(merged_lb_);
   outer_dist2_.resize(outer_pairs_.size());  // recomputed by the refilter
 }
 

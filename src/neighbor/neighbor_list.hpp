@@ -31,6 +31,7 @@ struct NeighborStats {
   // Both "per rod" figures count partners: 2 * (number of distinct pairs) / N.
   std::int64_t candidates = 0;        ///< distinct rod pairs tested exactly at the last build
   std::int64_t n_pairs = 0;           ///< pairs kept at the last build
+  std::int64_t bound_skipped = 0;     ///< outer pairs the last refilter passed over by their bound
   int n_sub = 1;                      ///< sub-segments per backbone at the last full or partial build
   std::array<int, 3> cells{1, 1, 1};  ///< broad-phase grid at the last full or partial build
   double cell_size = 0;               ///< smallest cell edge of that grid [d]
@@ -128,6 +129,14 @@ class NeighborList {
   bool outer_valid_ = false;
   PairVec outer_pairs_;
   std::vector<double> outer_dist2_;  // the outer pairs' squared distances at the current build
+  // A lower bound of each outer pair's backbone distance in the last build's poses (ref_pos_,
+  // ref_axis_) [d]: exact where the refilter computed it, else the previous bound less the two
+  // rods' backbone displacements between the builds. A pair whose bound stays beyond d + skin
+  // cannot be in the list and is not recomputed: in a pile where a few rods fly, most outer
+  // pairs are far from the cutoff and their rods hardly move.
+  std::vector<double> outer_lb_;
+  std::vector<double> move_;  // each rod's backbone displacement since the previous build [d]
+  std::vector<double> merged_lb_;
   std::vector<std::uint8_t> keep_;
   // Each rod's reference pose for the outer list: its pose at the full build or at its last
   // re-query. A pair missing from the outer list is d + skin + margin or more apart in these poses.
