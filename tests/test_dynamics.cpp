@@ -1,6 +1,7 @@
 // Whole-engine tests of issue 2 against analytic results (laws, conservation, floor, inputs).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <numbers>
@@ -408,6 +409,57 @@ TEST(Dynamics, FloorSpringsFollowTheirRodsThroughRelayoutsAndRestores) {
     expect_same_contacts(c1, c);
     for (std::size_t k = 0; k < c.size() && k < c1.size(); ++k) EXPECT_EQ(c1[k].cap, c[k].cap) << k;
   }
+}
+
+// The per-pair rebuild test (NeighborList::covers_moved): while three rods cross a loose pile of
+// l = 10 rods (outer list on) at 0.15 d/tau, far past skin/2 between rebuilds, the list is kept
+// only as long as no unlisted pair can touch. At every step the O(N^2) oracle's pairs closer than
+// d (touching) must all be listed, for skin 0.4 d and for 0.02 d (a rebuild every few steps);
+// the deferral must have happened; and the two trajectories must be bitwise the same.
+TEST(Dynamics, FastRodsDeferRebuildsWithoutMissingAContact) {
+  EngineOptions o;
+  o.threads = 1;
+  o.dt = 0.02;
+  // Box 26 >= 2 (l + d + skin + margin) = 25.2: the outer list (margin 3 skin) is on.
+  Simulation relax(random_periodic(120, 10.0, 26.0, 5), ForceField{}, o);
+  MinimizeParams mp;
+  mp.max_steps = 300;
+  relax.minimize(mp);
+  State st = relax.state();
+  for (auto& v : st.vel) v = 0.02 * v;
+  for (auto& w : st.angmom) w = Vec3{};
+  st.vel[0] = {0.15, 0.05, 0.0};
+  st.vel[1] = {0.0, -0.15, 0.05};
+  st.vel[2] = {0.05, 0.0, 0.15};
+  ForceField ff;
+  ff.pair.mu = 0.3;
+  EngineOptions fine = o;
+  fine.skin = 0.02;
+  Simulation a(st, ff, o), b(st, ff, fine);
+  const double d = st.shape.diameter;
+  int touching = 0;
+  for (int s = 0; s < 1500; ++s) {
+    for (Simulation* sim : {&a, &b}) {
+      sim->run(1);
+      const auto& listed = sim->neighbors().pairs();
+      for (const auto& pr : brute_force_pairs(sim->state(), d)) {
+        ++touching;
+        ASSERT_TRUE(std::binary_search(listed.begin(), listed.end(), pr))
+            << "skin " << sim->neighbors().skin() << ", step " << s << ": touching pair (" << pr.first << ", "
+            << pr.second << ") not listed";
+      }
+    }
+  }
+  const NeighborStats& ns = a.neighbors().stats();
+  EXPECT_GT(ns.outer_margin, 0.0);
+  EXPECT_GT(touching, 3000);
+  EXPECT_GT(ns.deferred, 300) << "the fast rods must have been past skin/2 for most steps";
+  EXPECT_GE(ns.builds, 4) << "the fast rods must also have met new partners (rebuilds)";
+  for (std::size_t i = 0; i < st.size(); ++i) {
+    ASSERT_EQ(a.state().pos[i], b.state().pos[i]) << i;
+    ASSERT_EQ(a.state().angmom[i], b.state().angmom[i]) << i;
+  }
+  expect_same_contacts(a.contacts(), b.contacts());
 }
 
 // The gather: the force the engine applies to each rod is the sum of its contacts' forces, as

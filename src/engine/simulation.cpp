@@ -420,7 +420,9 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
     return moved;
   };
   if (step != nullptr) out_stale_ = true;
-  if (gather_rods(step)) {
+  // Some rod past skin/2 calls for a rebuild by the list's own rule; the exact per-pair test
+  // defers it while only a few rods moved that far and none came near an unlisted partner.
+  if (gather_rods(step) && !nbr_.covers_moved(n, disp, pl_.perm.data(), pl_.rank.data())) {
     timer.lap(perf::kPairs);
     sync_out();
     nbr_.build(st_);

@@ -190,6 +190,7 @@ void NeighborList::build(const State& st) {
       outer_skin_ = skin_;
       outer_used_ = margin;
       outer_valid_ = true;
+      ob_.assign(n_rods, 0.0);
       ++stats_.grid_builds;
     } else if (cover == OuterCover::kPartial) {
       outer_valid_ = false;  // the re-queried rods' references move first; the update may throw
@@ -273,11 +274,13 @@ NeighborList::OuterCover NeighborList::outer_cover(const State& st, double margi
   const double h = 0.5 * st.shape.length;
   const long long N = static_cast<long long>(st.size());
   requery_.resize(st.size());
+  ob_.resize(st.size());
   long long movers = 0, requery = 0;
 #pragma omp parallel for schedule(static) reduction(+ : movers, requery) if (N > 4096)
   for (long long i = 0; i < N; ++i) {
     const double disp =
         backbone_displacement(b.minimum_image(st.pos[i] - outer_pos_[i]), ref_axis_[i] - outer_axis_[i], h);
+    ob_[i] = disp;
     // Two rods' displacements must fit in the margin, with room for the rounding of the
     // distances (far below 1e-9 d); not "<=": NaN also fails. A rod past a quarter of the margin
     // is re-queried once some rod is past half of it, so the next update is not due at once.
@@ -305,6 +308,7 @@ void NeighborList::requery_outer(const State& st, double rc_outer) {
   const std::size_t n = st.size();
   for (std::size_t i = 0; i < n; ++i) {
     if (!requery_[i]) continue;
+    ob_[i] = 0.0;
     outer_pos_[i] = st.pos[i];
     outer_axis_[i] = ref_axis_[i];
   }
@@ -582,6 +586,69 @@ std::int64_t NeighborList::grid_build(const Box& box, double l, std::size_t n_ro
     }
   }
   return n_candidates;
+}
+
+bool NeighborList::covers_moved(std::size_t n, const double* disp, const std::int32_t* perm,
+                                const std::int32_t* rank) {
+  if (!built_ || n != ref_pos_.size() || n == 0) return false;
+  const double limit = rebuild_limit();
+  const bool outer = outer_valid_ && ob_.size() == n && keep_.size() == outer_pairs_.size();
+  // e = movement since the outer reference (ob, 0 without an outer list) plus since the build: a
+  // pair beyond the outer list was rc + margin apart in the outer references (without one: not
+  // listed, so rc apart at the build) and is now at least that less e_i + e_j apart. The two
+  // largest e bound every such pair.
+  double e1 = 0, e2 = 0;
+  fast_k_.clear();
+  for (std::size_t k = 0; k < n; ++k) {
+    const double dk = disp[k];
+    if (!(dk <= limit)) {
+      if (std::isnan(dk)) return false;
+      fast_k_.push_back(static_cast<std::int32_t>(k));
+    }
+    const double e = outer ? ob_[static_cast<std::size_t>(perm[k])] + dk : dk;
+    if (e > e2) {
+      e2 = e > e1 ? e1 : e;
+      e1 = e > e1 ? e : e1;
+    }
+  }
+  if (fast_k_.empty()) return true;
+  if (8 * fast_k_.size() > n) return false;  // a rebuild is about as cheap, and the bounds stay loose
+  const double room = skin_ + (outer ? outer_used_ : 0.0);
+  if (!(e1 + e2 + kBoundMargin <= room)) return false;
+  if (!outer) return true;  // every pair off the list is of the kind above
+  // The outer pairs off the list, per rod, with their distance bounds at this build (>= rc).
+  if (fast_build_ != stats_.builds) {
+    fast_off_.assign(n + 1, 0);
+    const std::size_t no = outer_pairs_.size();
+    for (std::size_t q = 0; q < no; ++q)
+      if (!keep_[q]) {
+        ++fast_off_[outer_pairs_[q].first + 1];
+        ++fast_off_[outer_pairs_[q].second + 1];
+      }
+    for (std::size_t i = 0; i < n; ++i) fast_off_[i + 1] += fast_off_[i];
+    resize_with_slack(fast_j_, static_cast<std::size_t>(fast_off_[n]));
+    resize_with_slack(fast_lb_, static_cast<std::size_t>(fast_off_[n]));
+    fill_.assign(fast_off_.begin(), fast_off_.end() - 1);
+    for (std::size_t q = 0; q < no; ++q) {
+      if (keep_[q]) continue;
+      const auto [i, j] = outer_pairs_[q];
+      fast_j_[fill_[i]] = j;
+      fast_lb_[fill_[i]++] = outer_lb_[q];
+      fast_j_[fill_[j]] = i;
+      fast_lb_[fill_[j]++] = outer_lb_[q];
+    }
+    fast_build_ = stats_.builds;
+  }
+  // Each such pair of a rod past skin/2 (the others moved skin/2 at most, so their pairs stay
+  // covered by lb >= d + skin): its bound at the build less both movements must stay beyond d.
+  const double d = ref_diameter_;
+  for (const std::int32_t k : fast_k_) {
+    const std::int32_t i = perm[k];
+    for (std::int32_t e = fast_off_[i]; e < fast_off_[i + 1]; ++e)
+      if (!(fast_lb_[e] - disp[k] - disp[rank[fast_j_[e]]] > d + kBoundMargin)) return false;
+  }
+  ++stats_.deferred;
+  return true;
 }
 
 bool NeighborList::reference_valid(const State& st) const {

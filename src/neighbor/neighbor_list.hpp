@@ -29,10 +29,11 @@ struct NeighborStats {
   double pairs_per_rod = 0;  ///< pairs kept (within d + skin) per rod at the last build
   double last_build_seconds = 0;
   // Both "per rod" figures count partners: 2 * (number of distinct pairs) / N.
-  std::int64_t candidates = 0;        ///< distinct rod pairs tested exactly at the last build
-  std::int64_t n_pairs = 0;           ///< pairs kept at the last build
-  std::int64_t bound_skipped = 0;     ///< outer pairs the last refilter passed over by their bound
-  int n_sub = 1;                      ///< sub-segments per backbone at the last full or partial build
+  std::int64_t candidates = 0;     ///< distinct rod pairs tested exactly at the last build
+  std::int64_t n_pairs = 0;        ///< pairs kept at the last build
+  std::int64_t bound_skipped = 0;  ///< outer pairs the last refilter passed over by their bound
+  std::int64_t deferred = 0;  ///< steps some rod was past skin/2 but covers_moved kept the list (all builds)
+  int n_sub = 1;              ///< sub-segments per backbone at the last full or partial build
   std::array<int, 3> cells{1, 1, 1};  ///< broad-phase grid at the last full or partial build
   double cell_size = 0;               ///< smallest cell edge of that grid [d]
   double outer_margin = 0;            ///< outer-list margin used at the last build (0: none) [d]
@@ -40,7 +41,8 @@ struct NeighborStats {
 
 class NeighborList {
  public:
-  /// skin: extra distance beyond contact [d]; rebuild once any rod tip moved more than skin/2.
+  /// skin: extra distance beyond contact [d]; rebuild once any rod tip moved more than skin/2
+  /// (update(); the engine defers that with covers_moved while only a few rods did).
   explicit NeighborList(double skin = 0.4) : skin_(skin) {}
 
   /// Rebuild from scratch. Pairs (i, j) with i < j, sorted, whose backbone distance < d + skin.
@@ -52,6 +54,15 @@ class NeighborList {
   /// The O(1) part of needs_rebuild: a list was built for this box, rod shape and rod count. The
   /// engine then tests the displacements itself, in a pass it makes anyway (see Simulation).
   bool reference_valid(const State& st) const;
+  /// The exact test that the skin/2 rule bounds, for when a few rods are past it (in a collapse,
+  /// rods sliding off the pile; the others barely move). True when no pair outside the list can
+  /// be closer than d now, given each rod's backbone displacement since the build: disp[k] for
+  /// rod perm[k] (state index; rank is perm's inverse, n rods) [d]. Pairs of two rods within
+  /// skin/2 are covered as before; the unlisted outer pairs of a rod past it are checked
+  /// one by one against their distance bounds at the build, and the pairs beyond the outer list
+  /// through the two largest movements since the outer references. False (rebuild) for NaN, for
+  /// more than an eighth of the rods past skin/2, or when the list was not built for n rods.
+  bool covers_moved(std::size_t n, const double* disp, const std::int32_t* perm, const std::int32_t* rank);
   /// Rebuild if needed; returns true when it rebuilt.
   bool update(const State& st) {
     if (!built_ || needs_rebuild(st)) {
@@ -136,6 +147,13 @@ class NeighborList {
   // pairs are far from the cutoff and their rods hardly move.
   std::vector<double> outer_lb_;
   std::vector<double> move_;  // each rod's backbone displacement since the previous build [d]
+  // Each rod's backbone displacement from its outer reference to this build's pose [d] (covers_moved).
+  std::vector<double> ob_;
+  // The outer pairs not in the list, per rod (state index): partner and distance bound at this build,
+  // built by covers_moved when first needed after a build (fast_build_: for which build).
+  std::vector<std::int32_t> fast_off_, fast_j_, fill_, fast_k_;
+  std::vector<double> fast_lb_;
+  std::int64_t fast_build_ = -1;
   std::vector<double> merged_lb_;
   std::vector<std::uint8_t> keep_;
   // Each rod's reference pose for the outer list: its pose at the full build or at its last
