@@ -178,6 +178,7 @@ int cmd_run(const Args& a) {
   const std::int64_t b0 = sim.neighbors().stats().builds;
   const std::int64_t g0 = sim.neighbors().stats().grid_builds;
   const std::int64_t pb0 = sim.neighbors().stats().partial_builds;
+  const std::int64_t d0 = sim.neighbors().stats().deferred;
   perf::reset_stage_times();
   perf::enable_stage_timers(true);
   // CPU time of the whole process next to the wall time: on a machine shared with other jobs the
@@ -216,15 +217,15 @@ int cmd_run(const Args& a) {
       "RESULT label=%s l=%g N=%zu threads=%d steps=%lld wall_s=%.4f cpu_s=%.4f rod_steps_per_s=%.4g "
       "rod_steps_per_cpu_s=%.4g contacts_per_s=%.4g "
       "contacts_per_rod=%.3f pairs_per_rod=%.2f candidates_per_rod=%.2f builds=%lld grid_builds=%lld "
-      "partial_builds=%lld bytes_per_rod=%.0f "
+      "partial_builds=%lld deferred=%lld bytes_per_rod=%.0f "
       "max_overlap=%.3g checksum=%016llx isa=%s",
       a.count("label") ? a.at("label").c_str() : "-", st.shape.length, st.size(), omp_get_max_threads(),
       static_cast<long long>(steps), wall, cpu, n * static_cast<double>(steps) / wall,
       n * static_cast<double>(steps) / cpu, contacts * static_cast<double>(steps) / wall, 2.0 * contacts / n,
       ns.pairs_per_rod, ns.candidates_per_rod, static_cast<long long>(ns.builds - b0),
       static_cast<long long>(ns.grid_builds - g0), static_cast<long long>(ns.partial_builds - pb0),
-      (rss1 - rss0) / n, th.max_overlap, static_cast<unsigned long long>(hash),
-      pair::batch_isa_name(pair::batch_isa()));
+      static_cast<long long>(ns.deferred - d0), (rss1 - rss0) / n, th.max_overlap,
+      static_cast<unsigned long long>(hash), pair::batch_isa_name(pair::batch_isa()));
   const perf::StageTimes& t = perf::stage_times();
   for (int s = 0; s < perf::kNumStages; ++s)
     std::printf(" t_%s=%.1f%%", perf::stage_name(s), 100.0 * t.seconds[s] / wall);

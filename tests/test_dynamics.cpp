@@ -415,7 +415,9 @@ TEST(Dynamics, FloorSpringsFollowTheirRodsThroughRelayoutsAndRestores) {
 // l = 10 rods (outer list on) at 0.15 d/tau, far past skin/2 between rebuilds, the list is kept
 // only as long as no unlisted pair can touch. At every step the O(N^2) oracle's pairs closer than
 // d (touching) must all be listed, for skin 0.4 d and for 0.02 d (a rebuild every few steps);
-// the deferral must have happened; and the two trajectories must be bitwise the same.
+// the fast rods must have met new partners, the deferral must have happened and both checks
+// (A: an unlisted partner near, B: the room beyond the outer list) must have refused it at
+// times; and the two trajectories must be bitwise the same.
 TEST(Dynamics, FastRodsDeferRebuildsWithoutMissingAContact) {
   EngineOptions o;
   o.threads = 1;
@@ -438,12 +440,16 @@ TEST(Dynamics, FastRodsDeferRebuildsWithoutMissingAContact) {
   Simulation a(st, ff, o), b(st, ff, fine);
   const double d = st.shape.diameter;
   int touching = 0;
+  // Contacts of the three fast rods that did not exist at the start: partners met on the way.
+  const auto initial = brute_force_pairs(st, d);
+  std::set<std::pair<std::int32_t, std::int32_t>> met;
   for (int s = 0; s < 1500; ++s) {
     for (Simulation* sim : {&a, &b}) {
       sim->run(1);
       const auto& listed = sim->neighbors().pairs();
       for (const auto& pr : brute_force_pairs(sim->state(), d)) {
         ++touching;
+        if (pr.first <= 2 && !std::binary_search(initial.begin(), initial.end(), pr)) met.insert(pr);
         ASSERT_TRUE(std::binary_search(listed.begin(), listed.end(), pr))
             << "skin " << sim->neighbors().skin() << ", step " << s << ": touching pair (" << pr.first << ", "
             << pr.second << ") not listed";
@@ -453,8 +459,10 @@ TEST(Dynamics, FastRodsDeferRebuildsWithoutMissingAContact) {
   const NeighborStats& ns = a.neighbors().stats();
   EXPECT_GT(ns.outer_margin, 0.0);
   EXPECT_GT(touching, 3000);
+  EXPECT_GE(met.size(), 5u) << "the fast rods must meet new partners";
   EXPECT_GT(ns.deferred, 300) << "the fast rods must have been past skin/2 for most steps";
-  EXPECT_GE(ns.builds, 4) << "the fast rods must also have met new partners (rebuilds)";
+  EXPECT_GE(ns.refused_near, 2) << "check A (an unlisted partner close) must have forced rebuilds";
+  EXPECT_GE(b.neighbors().stats().refused_far, 2) << "check B (the room of the outer list) too";
   for (std::size_t i = 0; i < st.size(); ++i) {
     ASSERT_EQ(a.state().pos[i], b.state().pos[i]) << i;
     ASSERT_EQ(a.state().angmom[i], b.state().angmom[i]) << i;

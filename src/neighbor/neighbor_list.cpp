@@ -614,8 +614,14 @@ bool NeighborList::covers_moved(std::size_t n, const double* disp, const std::in
   if (fast_k_.empty()) return true;
   if (8 * fast_k_.size() > n) return false;  // a rebuild is about as cheap, and the bounds stay loose
   const double room = skin_ + (outer ? outer_used_ : 0.0);
-  if (!(e1 + e2 + kBoundMargin <= room)) return false;
-  if (!outer) return true;  // every pair off the list is of the kind above
+  if (!(e1 + e2 + kBoundMargin <= room)) {
+    ++stats_.refused_far;
+    return false;
+  }
+  if (!outer) {  // every pair off the list is of the kind above
+    ++stats_.deferred;
+    return true;
+  }
   // The outer pairs off the list, per rod, with their distance bounds at this build (>= rc).
   if (fast_build_ != stats_.builds) {
     fast_off_.assign(n + 1, 0);
@@ -645,7 +651,10 @@ bool NeighborList::covers_moved(std::size_t n, const double* disp, const std::in
   for (const std::int32_t k : fast_k_) {
     const std::int32_t i = perm[k];
     for (std::int32_t e = fast_off_[i]; e < fast_off_[i + 1]; ++e)
-      if (!(fast_lb_[e] - disp[k] - disp[rank[fast_j_[e]]] > d + kBoundMargin)) return false;
+      if (!(fast_lb_[e] - disp[k] - disp[rank[fast_j_[e]]] > d + kBoundMargin)) {
+        ++stats_.refused_near;
+        return false;
+      }
   }
   ++stats_.deferred;
   return true;

@@ -33,7 +33,10 @@ struct NeighborStats {
   std::int64_t n_pairs = 0;        ///< pairs kept at the last build
   std::int64_t bound_skipped = 0;  ///< outer pairs the last refilter passed over by their bound
   std::int64_t deferred = 0;  ///< steps some rod was past skin/2 but covers_moved kept the list (all builds)
-  int n_sub = 1;              ///< sub-segments per backbone at the last full or partial build
+  std::int64_t refused_near = 0;  ///< covers_moved refusals: a rod past skin/2 near an unlisted outer partner
+  std::int64_t refused_far = 0;   ///< covers_moved refusals: the two largest movements too large for the
+                                  ///< pairs beyond the outer list (or, without one, for the skin)
+  int n_sub = 1;                  ///< sub-segments per backbone at the last full or partial build
   std::array<int, 3> cells{1, 1, 1};  ///< broad-phase grid at the last full or partial build
   double cell_size = 0;               ///< smallest cell edge of that grid [d]
   double outer_margin = 0;            ///< outer-list margin used at the last build (0: none) [d]
