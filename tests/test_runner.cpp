@@ -63,6 +63,23 @@ TEST(Runner, ResumeIsBitwiseIdentical) {
   EXPECT_EQ(slurp(a.out_dir + "/collapse_nout.csv"), slurp(b.out_dir + "/collapse_nout.csv"));
   EXPECT_EQ(slurp(a.out_dir + "/traj/frame.000000004000.dump"),
             slurp(b.out_dir + "/traj/frame.000000004000.dump"));
+  // The wall-clock column counts on across the resumes (each process adds to the checkpointed
+  // time), and the collapse stage's wall_s spans at least its rows in thermo.csv, though two
+  // processes ran it (0.002 s: the column's 1 ms rounding).
+  std::istringstream in(slurp(b.out_dir + "/thermo.csv"));
+  std::string line;
+  std::getline(in, line);  // header
+  double prev = -1, first_collapse = -1, last = -1;
+  while (std::getline(in, line)) {
+    const double w = std::stod(line.substr(line.rfind(',') + 1));
+    EXPECT_GE(w, prev) << line;
+    prev = last = w;
+    if (first_collapse < 0 && line.find(",collapse,") != std::string::npos) first_collapse = w;
+  }
+  const nlohmann::json sb = nlohmann::json::parse(slurp(b.out_dir + "/summary.json"));
+  ASSERT_EQ(sb["stages"][2]["name"], "collapse");
+  EXPECT_GE(sb["stages"][2]["wall_s"].get<double>(), last - first_collapse - 0.002);
+  EXPECT_GE(sb["wall_s"].get<double>(), last - 0.002);
 }
 
 TEST(Runner, RefusesToOverwriteACheckpointedRun) {

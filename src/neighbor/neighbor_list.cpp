@@ -191,11 +191,13 @@ void NeighborList::build(const State& st) {
       outer_used_ = margin;
       outer_valid_ = true;
       ob_.assign(n_rods, 0.0);
+      ++outer_version_;
       ++stats_.grid_builds;
     } else if (cover == OuterCover::kPartial) {
       outer_valid_ = false;  // the re-queried rods' references move first; the update may throw
       requery_outer(st, rc + margin);
       outer_valid_ = true;
+      ++outer_version_;
       ++stats_.partial_builds;
     }
     // Every pair now closer than rc was closer than rc + margin in the outer list's reference
@@ -622,39 +624,43 @@ bool NeighborList::covers_moved(std::size_t n, const double* disp, const std::in
     ++stats_.deferred;
     return true;
   }
-  // The outer pairs off the list, per rod, with their distance bounds at this build (>= rc).
-  if (fast_build_ != stats_.builds) {
-    fast_off_.assign(n + 1, 0);
-    const std::size_t no = outer_pairs_.size();
+  // Rod i's outer pairs: the run of the sorted outer list whose first rod is i, and those whose
+  // second rod is i, indexed by second_off_/second_q_. That index changes only with the outer
+  // pairs (a full build or a re-query), not at a refilter, so it is rebuilt only then.
+  const std::size_t no = outer_pairs_.size();
+  if (second_version_ != outer_version_ || second_off_.size() != n + 1) {
+    second_off_.assign(n + 1, 0);
+    for (std::size_t q = 0; q < no; ++q) ++second_off_[outer_pairs_[q].second + 1];
+    for (std::size_t i = 0; i < n; ++i) second_off_[i + 1] += second_off_[i];
+    resize_with_slack(second_q_, no);
+    fill_.assign(second_off_.begin(), second_off_.end() - 1);
     for (std::size_t q = 0; q < no; ++q)
-      if (!keep_[q]) {
-        ++fast_off_[outer_pairs_[q].first + 1];
-        ++fast_off_[outer_pairs_[q].second + 1];
-      }
-    for (std::size_t i = 0; i < n; ++i) fast_off_[i + 1] += fast_off_[i];
-    resize_with_slack(fast_j_, static_cast<std::size_t>(fast_off_[n]));
-    resize_with_slack(fast_lb_, static_cast<std::size_t>(fast_off_[n]));
-    fill_.assign(fast_off_.begin(), fast_off_.end() - 1);
-    for (std::size_t q = 0; q < no; ++q) {
-      if (keep_[q]) continue;
-      const auto [i, j] = outer_pairs_[q];
-      fast_j_[fill_[i]] = j;
-      fast_lb_[fill_[i]++] = outer_lb_[q];
-      fast_j_[fill_[j]] = i;
-      fast_lb_[fill_[j]++] = outer_lb_[q];
-    }
-    fast_build_ = stats_.builds;
+      second_q_[fill_[outer_pairs_[q].second]++] = static_cast<std::int32_t>(q);
+    second_version_ = outer_version_;
   }
-  // Each such pair of a rod past skin/2 (the others moved skin/2 at most, so their pairs stay
-  // covered by lb >= d + skin): its bound at the build less both movements must stay beyond d.
+  // Each unlisted outer pair of a rod past skin/2 (the others moved skin/2 at most, so their
+  // pairs stay covered by lb >= d + skin): its bound at the build (>= rc) less both movements
+  // must stay beyond d.
   const double d = ref_diameter_;
+  const auto near = [&](std::size_t q, double dk, std::int32_t j) {
+    return !keep_[q] && !(outer_lb_[q] - dk - disp[rank[j]] > d + kBoundMargin);
+  };
   for (const std::int32_t k : fast_k_) {
     const std::int32_t i = perm[k];
-    for (std::int32_t e = fast_off_[i]; e < fast_off_[i + 1]; ++e)
-      if (!(fast_lb_[e] - disp[k] - disp[rank[fast_j_[e]]] > d + kBoundMargin)) {
-        ++stats_.refused_near;
-        return false;
-      }
+    const double dk = disp[k];
+    bool hit = false;
+    const auto first =
+        std::lower_bound(outer_pairs_.begin(), outer_pairs_.end(), std::make_pair(i, std::int32_t{-1}));
+    for (auto it = first; !hit && it != outer_pairs_.end() && it->first == i; ++it)
+      hit = near(static_cast<std::size_t>(it - outer_pairs_.begin()), dk, it->second);
+    for (std::int32_t e = second_off_[i]; !hit && e < second_off_[i + 1]; ++e) {
+      const auto q = static_cast<std::size_t>(second_q_[e]);
+      hit = near(q, dk, outer_pairs_[q].first);
+    }
+    if (hit) {
+      ++stats_.refused_near;
+      return false;
+    }
   }
   ++stats_.deferred;
   return true;

@@ -152,11 +152,11 @@ class NeighborList {
   std::vector<double> move_;  // each rod's backbone displacement since the previous build [d]
   // Each rod's backbone displacement from its outer reference to this build's pose [d] (covers_moved).
   std::vector<double> ob_;
-  // The outer pairs not in the list, per rod (state index): partner and distance bound at this build,
-  // built by covers_moved when first needed after a build (fast_build_: for which build).
-  std::vector<std::int32_t> fast_off_, fast_j_, fill_, fast_k_;
-  std::vector<double> fast_lb_;
-  std::int64_t fast_build_ = -1;
+  // covers_moved's scratch: the rods past skin/2 (internal order), and the outer pairs (indices)
+  // by their second rod, built when first needed for a new outer list (outer_version_ counts the
+  // changes of outer_pairs_: full builds and re-queries; a refilter keeps the pairs).
+  std::vector<std::int32_t> fast_k_, second_off_, second_q_, fill_;
+  std::int64_t outer_version_ = 0, second_version_ = -1;
   std::vector<double> merged_lb_;
   std::vector<std::uint8_t> keep_;
   // Each rod's reference pose for the outer list: its pose at the full build or at its last

@@ -153,6 +153,7 @@ class Runner {
     stage_index_ = c.stage_index;
     stage_step_ = c.stage_step;
     scalars_ = c.scalars;
+    run_wall_prior_ = scalars_.count("run_wall_s") ? scalars_.at("run_wall_s") : 0.0;
     std::ifstream in(opt_.out_dir + "/summary.json");
     if (!in) throw std::runtime_error("cannot resume: " + opt_.out_dir + "/summary.json is missing");
     summary_ = json::parse(in);
@@ -223,7 +224,10 @@ class Runner {
     install_signal_handlers();
     while (stage_index_ < static_cast<int>(cfg_.run.stages.size())) {
       const std::string name = stage_name();
-      const double w0 = wall_now();
+      // Wall time of the stage over every process that ran part of it (a resumed stage adds
+      // the checkpointed time of the earlier ones, and its own start-up: reading the checkpoint).
+      stage_wall_prior_ = resumed_ && scalars_.count("stage_wall_s") ? scalars_.at("stage_wall_s") : 0.0;
+      stage_w0_ = resumed_ ? wall_start_ : wall_now();
       json res;
       try {
         res = run_stage(name);
@@ -231,6 +235,7 @@ class Runner {
         json fail{{"name", name}, {"status", "failed"}, {"error", e.what()}};
         summary_["stages"].push_back(fail);
         summary_["status"] = "failed";
+        summary_["wall_s"] = run_wall();
         write_summary();
         if (sim_) write_dump(opt_.out_dir + "/last_good.dump", sim_->state());
         log(std::string("error: ") + e.what());
@@ -238,7 +243,7 @@ class Runner {
       }
       res["name"] = name;
       res["status"] = "done";
-      res["wall_s"] = res.value("wall_s", 0.0) + (wall_now() - w0);
+      res["wall_s"] = res.value("wall_s", 0.0) + stage_wall();
       res["steps"] = stage_step_;
       res["end_time"] = sim_->state().time;
       summary_["stages"].push_back(res);
@@ -250,10 +255,13 @@ class Runner {
       ++stage_index_;
       stage_step_ = 0;
       resumed_ = false;
+      stage_wall_prior_ = 0.0;  // the next stage's clock starts here
+      stage_w0_ = wall_now();
       write_checkpoint_now();
       write_summary();
     }
     summary_["status"] = "done";
+    summary_["wall_s"] = run_wall();
     summary_["N"] = sim_ ? sim_->state().size() : 0;
     write_summary();
     if (sim_)
@@ -271,6 +279,8 @@ class Runner {
     c.stage_index = stage_index_;
     c.stage_step = stage_step_;
     c.scalars = scalars_;
+    c.scalars["stage_wall_s"] = stage_wall();
+    c.scalars["run_wall_s"] = run_wall();
     c.rng_state = {cfg_.run.seed};
     write_checkpoint(ckpt_path(), c);
     last_ckpt_wall_ = wall_now();
@@ -489,7 +499,7 @@ class Runner {
     std::snprintf(b, sizeof b, "%lld,%.10g,%s,%.10g,%.10g,%.10g,%lld,%lld,%.6g,%.6g,%.6g,%.3f\n",
                   static_cast<long long>(t.step), t.time, name.c_str(), t.ke_trans, t.ke_rot, t.elastic,
                   static_cast<long long>(t.contacts), static_cast<long long>(t.floor_contacts),
-                  t.sliding_fraction, t.max_overlap, t.max_speed, wall_now() - wall_start_);
+                  t.sliding_fraction, t.max_overlap, t.max_speed, run_wall());
     f << b;
   }
 
@@ -584,6 +594,11 @@ class Runner {
   std::int64_t last_frame_step_ = -1;
   double last_ckpt_wall_ = wall_now();
   double wall_start_ = wall_now();
+  // Wall seconds [s] of the earlier processes of a resumed run (checkpoint scalar run_wall_s) and
+  // of the current stage (stage_wall_s), so that thermo.csv and summary.json count the whole run.
+  double run_wall_prior_ = 0.0, stage_wall_prior_ = 0.0, stage_w0_ = wall_now();
+  double run_wall() const { return run_wall_prior_ + (wall_now() - wall_start_); }
+  double stage_wall() const { return stage_wall_prior_ + (wall_now() - stage_w0_); }
 };
 
 }  // namespace
