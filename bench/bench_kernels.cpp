@@ -127,8 +127,9 @@ void BM_PairScalar(benchmark::State& state) {
 }
 BENCHMARK(BM_PairScalar)->Arg(0)->Arg(10)->Arg(40);
 
-/// The same contacts through the four-lane kernel, 64 per batch (staging included); second
-/// argument 0 = baseline (SSE2), 1 = AVX2.
+/// The same contacts through the four-lane kernel, 64 per batch (staging, record loads and the
+/// stores into the pair records and gather entries included); second argument 0 = baseline
+/// (SSE2), 1 = AVX2.
 void BM_PairBatch(benchmark::State& state) {
   const double l = static_cast<double>(state.range(0));
   const pair::BatchIsa isa = state.range(1) ? pair::BatchIsa::kAvx2 : pair::BatchIsa::kBaseline;
@@ -139,14 +140,29 @@ void BM_PairBatch(benchmark::State& state) {
   ContactPairs c(l);
   const ContactParams p;
   const int n = static_cast<int>(c.a.size());
+  // Pair k of rods 2k, 2k + 1 with gather entries 2k, 2k + 1; dt = 0, so the springs stay.
+  std::vector<pair::RodKin> kin;
+  std::vector<pair::PairData> pdat;
+  std::vector<std::uint8_t> pact(static_cast<std::size_t>(n), pair::kInContact);
+  std::vector<pair::PairIdx> epos;
+  for (int k = 0; k < n; ++k) {
+    kin.push_back(c.a[k]);
+    kin.push_back(c.b[k]);
+    pdat.push_back({c.xi[k], 0.0});
+    epos.push_back({2 * k, 2 * k + 1});
+  }
+  std::vector<pair::GatherEntry> gout(2 * static_cast<std::size_t>(n));
+  const pair::PairArrays arrays{kin.data(), pdat.data(), pact.data(), epos.data(), gout.data()};
+  Box open;
+  open.periodic = {false, false, false};
+  const pair::MinImage mi(open);
   pair::PairBatch batch;
   int k = 0;
   for (auto _ : state) {
-    batch.m = 0;
     for (int j = 0; j < pair::PairBatch::kCap; ++j, k = k + 1 == n ? 0 : k + 1)
-      batch.push(k, c.a[k], c.b[k], c.a[k].x - c.b[k].x, c.xi[k]);
-    pair::eval_pair_batch(batch, p, 0.5 * l, 1.0, 0.0, isa);
-    benchmark::DoNotOptimize(batch.f[0][0]);
+      batch.push(k, 2 * k, 2 * k + 1);
+    pair::eval_pair_batch(batch, arrays, mi, p, 0.5 * l, 1.0, 0.0, isa);
+    benchmark::DoNotOptimize(gout[0].f.x);
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * pair::PairBatch::kCap);

@@ -5,6 +5,7 @@
 // for every instruction set the kernel is built for. Tolerance: none (bitwise, so -0 != +0).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -39,20 +40,26 @@ Vec3 random_unit(std::mt19937_64& rng) {
   }
 }
 
-/// Random pairs with centres within reach (|dcom| < 2h + d), random motion and springs: zero
-/// springs, small ones, ones long enough to hit the Coulomb caps, ones along the future normal.
-std::vector<Case> random_cases(double h, int count, std::uint64_t seed) {
+/// Random pairs, most with centres within reach (|dcom| < 2h + d), some beyond it (the kernel's
+/// own reject), with random motion and springs: zero springs, small ones, ones long enough to hit
+/// the Coulomb caps, ones along the future normal. With a periodic box, rod j is moved by a
+/// random number of box lengths (the kernel's minimum image must bring it back).
+std::vector<Case> random_cases(double h, int count, std::uint64_t seed, const Box& box) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  std::uniform_int_distribution<int> shift(-2, 2);
   const double reach = 2.0 * h + 1.0;
   std::vector<Case> out;
   while (static_cast<int>(out.size()) < count) {
     Case c;
     c.a.x = {50 * uni(rng), 50 * uni(rng), 50 * uni(rng)};
     Vec3 off{uni(rng), uni(rng), uni(rng)};
-    // Most pairs near contact: rods closer than reach, spheres within 1.2 d.
-    off = off * (h == 0.0 ? 1.2 / std::sqrt(3.0) : reach / std::sqrt(3.0));
+    // Most pairs near contact: rods closer than reach, spheres within 1.2 d; one in eight beyond.
+    const double scale = out.size() % 8 == 7 ? 1.6 * reach : (h == 0.0 ? 1.2 : reach);
+    off = off * (scale / std::sqrt(3.0));
     c.b.x = c.a.x - off;
+    for (int k = 0; k < 3; ++k)
+      if (box.periodic[k]) c.b.x[k] += shift(rng) * box.length(k);
     c.a.u = random_unit(rng);
     c.b.u = random_unit(rng);
     c.a.v = 0.1 * Vec3{uni(rng), uni(rng), uni(rng)};
@@ -73,7 +80,6 @@ std::vector<Case> random_cases(double h, int count, std::uint64_t seed) {
         c.xi = 0.1 * random_unit(rng);
         break;
     }
-    if (norm2(off) >= reach * reach) continue;  // the caller's cheap reject
     out.push_back(c);
   }
   return out;
@@ -83,47 +89,99 @@ struct Tally {
   int touching = 0, apart = 0, sliding = 0, special = 0;
 };
 
-/// Runs the cases through the kernel in batches of `chunk` lanes (a last partial batch pads) and
-/// compares each lane with the scalar reference.
-Tally check(const std::vector<Case>& cases, double h, const ContactParams& p, double dt, BatchIsa isa,
-            int chunk) {
-  Tally t;
-  PairBatch b;
-  std::size_t next = 0;
-  while (next < cases.size()) {
-    b.m = 0;
-    const std::size_t first = next;
-    while (b.m < chunk && next < cases.size()) {
-      const Case& c = cases[next];
-      b.push(static_cast<std::int32_t>(next), c.a, c.b, c.a.x - c.b.x, c.xi);
-      ++next;
+bool same(const Vec3& a, const Vec3& b) { return same(a, b.x, b.y, b.z); }
+
+/// The engine's arrays for the cases: case c is pair c of rods 2c and 2c + 1; its gather entries
+/// are scattered (pair c owns entries perm[2c], perm[2c + 1] of a shuffled set). Every second pair
+/// starts in contact, so that pairs found apart must be opened; all gather entries start at a
+/// sentinel, so that a missing or stray store shows.
+struct Arrays {
+  std::vector<RodKin> kin;
+  std::vector<PairData> pdat;
+  std::vector<std::uint8_t> pact;
+  std::vector<PairIdx> epos;
+  std::vector<GatherEntry> gout;
+  explicit Arrays(const std::vector<Case>& cases) {
+    const std::size_t n = cases.size();
+    std::vector<std::int32_t> perm(2 * n);
+    for (std::size_t e = 0; e < 2 * n; ++e) perm[e] = static_cast<std::int32_t>(e);
+    std::shuffle(perm.begin(), perm.end(), std::mt19937_64(5));
+    for (std::size_t c = 0; c < n; ++c) {
+      kin.push_back(cases[c].a);
+      kin.push_back(cases[c].b);
+      pdat.push_back({cases[c].xi, 0.25});
+      pact.push_back(c % 2 == 0 ? kInContact : 0);
+      epos.push_back({perm[2 * c], perm[2 * c + 1]});
     }
-    eval_pair_batch(b, p, h, 1.0, dt, isa);
-    for (int k = 0; k < b.m; ++k) {
-      const Case& c = cases[first + k];
-      EXPECT_EQ(b.q[k], static_cast<std::int32_t>(first + k));
-      Vec3 xi = c.xi;
-      const PairEval e = eval_pair(c.a, c.b, c.a.x - c.b.x, h, 1.0, p, xi, dt);
-      if (b.special[k]) {
-        ++t.special;
-        continue;
-      }
-      EXPECT_EQ(b.touching[k] != 0, e.touching) << "lane " << k << " of case " << first + k;
-      if (!e.touching) {
-        ++t.apart;
-        continue;
-      }
-      ++t.touching;
-      t.sliding += e.cf.sliding;
-      EXPECT_EQ(bits(b.overlap[k]), bits(e.overlap)) << "case " << first + k;
-      EXPECT_EQ(b.sliding[k] != 0, e.cf.sliding) << "case " << first + k;
-      EXPECT_TRUE(same(e.f, b.f[0][k], b.f[1][k], b.f[2][k])) << "force, case " << first + k;
-      EXPECT_TRUE(same(e.ti, b.ti[0][k], b.ti[1][k], b.ti[2][k])) << "torque on i, case " << first + k;
-      EXPECT_TRUE(same(e.tj, b.tj[0][k], b.tj[1][k], b.tj[2][k])) << "torque on j, case " << first + k;
-      EXPECT_TRUE(same(xi, b.xi[0][k], b.xi[1][k], b.xi[2][k])) << "spring, case " << first + k;
-    }
+    gout.assign(2 * n, GatherEntry{{7, 7, 7}, {7, 7, 7}});
   }
+  PairArrays view() { return {kin.data(), pdat.data(), pact.data(), epos.data(), gout.data()}; }
+};
+
+/// Runs the cases through the kernel in batches of `chunk` lanes (a last partial batch pads) and
+/// compares what it wrote for each pair with the scalar reference and the stores it implies.
+Tally check(const std::vector<Case>& cases, double h, const ContactParams& p, double dt, BatchIsa isa,
+            int chunk, const Box& box) {
+  Tally t;
+  const MinImage mi(box);
+  Arrays arr(cases);
+  const PairArrays view = arr.view();
+  PairBatch b;
+  for (std::size_t next = 0; next < cases.size();) {
+    while (b.m < chunk && next < cases.size()) {
+      const auto q = static_cast<std::int32_t>(next++);
+      b.push(q, 2 * q, 2 * q + 1);
+    }
+    eval_pair_batch(b, view, mi, p, h, 1.0, dt, isa);
+    EXPECT_EQ(b.m, 0);
+  }
+  t.special = static_cast<int>(b.scalar);
+  double worst = 0;
+  for (std::size_t c = 0; c < cases.size(); ++c) {
+    Vec3 xi = cases[c].xi;
+    const PairEval e = eval_pair(cases[c].a, cases[c].b, h, 1.0, mi, p, xi, dt);
+    const PairData& pd = arr.pdat[c];
+    const GatherEntry& gi = arr.gout[arr.epos[c].i];
+    const GatherEntry& gj = arr.gout[arr.epos[c].j];
+    if (!e.touching) {
+      ++t.apart;
+      if (c % 2 == 0) {  // was in contact: opened
+        EXPECT_TRUE(same(pd.xi, Vec3{}) && pd.overlap == 0.0 && arr.pact[c] == 0) << "case " << c;
+        EXPECT_TRUE(same(gi.f, Vec3{}) && same(gi.t, Vec3{}) && same(gj.f, Vec3{}) && same(gj.t, Vec3{}))
+            << "case " << c;
+      } else {  // was apart: untouched
+        EXPECT_TRUE(same(pd.xi, cases[c].xi) && pd.overlap == 0.25 && arr.pact[c] == 0) << "case " << c;
+        EXPECT_TRUE(same(gi.f, Vec3{7, 7, 7}) && same(gj.t, Vec3{7, 7, 7})) << "case " << c;
+      }
+      continue;
+    }
+    ++t.touching;
+    t.sliding += e.cf.sliding;
+    worst = std::max(worst, e.overlap);
+    EXPECT_EQ(bits(pd.overlap), bits(e.overlap)) << "case " << c;
+    EXPECT_EQ(arr.pact[c], e.cf.sliding ? kInContact | kSliding : kInContact) << "case " << c;
+    EXPECT_TRUE(same(pd.xi, xi)) << "spring, case " << c;
+    EXPECT_TRUE(same(gi.f, e.f)) << "force on i, case " << c;
+    EXPECT_TRUE(same(gi.t, e.ti)) << "torque on i, case " << c;
+    EXPECT_TRUE(same(gj.f, -e.f)) << "force on j, case " << c;
+    EXPECT_TRUE(same(gj.t, e.tj)) << "torque on j, case " << c;
+  }
+  EXPECT_EQ(bits(b.worst), bits(worst));
   return t;
+}
+
+/// An open box, and one periodic in x and y (lengths 90 and 110 d: above 2(l + d + skin) for
+/// h <= 20) and open in z.
+std::vector<Box> boxes() {
+  Box open;
+  open.lo = {-1000, -1000, -1000};
+  open.hi = {1000, 1000, 1000};
+  open.periodic = {false, false, false};
+  Box periodic = open;
+  periodic.lo = {-45, -55, -1000};
+  periodic.hi = {45, 55, 1000};
+  periodic.periodic = {true, true, false};
+  return {open, periodic};
 }
 
 std::vector<BatchIsa> isas() {
@@ -141,24 +199,24 @@ TEST(PairBatch, RandomPairsGiveTheScalarBits) {
   noclip.mu = 0.5;
   noclip.cn = 2.0;
   for (const double h : {0.0, 0.5, 5.0, 20.0}) {
-    const std::vector<Case> cases = random_cases(h, 6000, 17 + static_cast<std::uint64_t>(h));
-    for (const BatchIsa isa : isas()) {
-      for (const ContactParams& p : {clip, noclip}) {
-        for (const double dt : {0.01, 0.0}) {
-          // 64 lanes per batch, and 37 so that every batch ends in a padded group.
-          for (const int chunk : {PairBatch::kCap, 37}) {
-            SCOPED_TRACE(testing::Message() << "h = " << h << ", isa " << batch_isa_name(isa) << ", clip "
-                                            << p.clip_normal << ", dt " << dt << ", chunk " << chunk);
-            const Tally t = check(cases, h, p, dt, isa, chunk);
-            // The sample must exercise both outcomes and the Coulomb cap.
-            EXPECT_GT(t.touching, 150);
-            EXPECT_GT(t.sliding, 50);
-            if (h > 0.0) {
-              EXPECT_GT(t.apart, 100);
-            } else {
-              EXPECT_EQ(t.apart, 0);  // spheres: centres closer than d always touch
+    for (const Box& box : boxes()) {
+      const std::vector<Case> cases = random_cases(h, 6000, 17 + static_cast<std::uint64_t>(h), box);
+      for (const BatchIsa isa : isas()) {
+        for (const ContactParams& p : {clip, noclip}) {
+          for (const double dt : {0.01, 0.0}) {
+            // 64 lanes per batch, and 37 so that every batch ends in a padded group.
+            for (const int chunk : {PairBatch::kCap, 37}) {
+              SCOPED_TRACE(testing::Message() << "h = " << h << ", periodic " << box.periodic[0] << ", isa "
+                                              << batch_isa_name(isa) << ", clip " << p.clip_normal << ", dt "
+                                              << dt << ", chunk " << chunk);
+              const Tally t = check(cases, h, p, dt, isa, chunk, box);
+              // The sample must exercise both outcomes (one case in eight is out of reach) and
+              // the Coulomb cap.
+              EXPECT_GT(t.touching, 100);
+              EXPECT_GT(t.sliding, 30);
+              EXPECT_GT(t.apart, 300);
+              EXPECT_EQ(t.special, 0);  // random axes are never within 1e-6 rad of parallel
             }
-            EXPECT_EQ(t.special, 0);  // random axes are never within 1e-6 rad of parallel
           }
         }
       }
@@ -193,13 +251,14 @@ TEST(PairBatch, ParallelAndCrossingLanesGoToTheScalarPath) {
       {rod({0, 0, 0}, ex), rod({0.5, 0.1, 0.9}, ey), {}},
   };
   ContactParams p;
+  const Box box = boxes()[0];
   for (const BatchIsa isa : isas()) {
     SCOPED_TRACE(batch_isa_name(isa));
-    PairBatch b;
-    for (const Case& c : special_cases) b.push(0, c.a, c.b, c.a.x - c.b.x, c.xi);
-    eval_pair_batch(b, p, h, 1.0, 0.01, isa);
-    for (int k = 0; k < b.m; ++k) EXPECT_NE(b.special[k], 0) << "case " << k;
-    const Tally t = check(kernel_cases, h, p, 0.01, isa, PairBatch::kCap);
+    // Every special lane goes to eval_pair (counted) and stores what it gives.
+    const Tally s = check(special_cases, h, p, 0.01, isa, PairBatch::kCap, box);
+    EXPECT_EQ(s.special, 4);
+    EXPECT_EQ(s.touching, 4);
+    const Tally t = check(kernel_cases, h, p, 0.01, isa, PairBatch::kCap, box);
     EXPECT_EQ(t.special, 0);
     EXPECT_EQ(t.touching, 3);
   }

@@ -1,6 +1,10 @@
 #include "engine/pair_batch.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
+#include <cstring>
+#include <limits>
 #include <string_view>
 
 #include "core/simd.hpp"
@@ -33,15 +37,66 @@ using simd::m64x4;
 using simd::select;
 using simd::splat;
 using simd::V3;
-constexpr int kCap = PairBatch::kCap;
 
-RODPILE_ALWAYS_INLINE V3 ld(const double (&a)[3][kCap], int k) {
-  return {simd::load(a[0] + k), simd::load(a[1] + k), simd::load(a[2] + k)};
+/// Row r of a 4 x 4 block of doubles becomes column r: c[k][l] = r[l][k]. Unpacks within the
+/// 128-bit halves, then swaps halves (unpcklpd/unpckhpd and vperm2f128 on AVX2).
+RODPILE_ALWAYS_INLINE void transpose(const f64x4 (&r)[4], f64x4 (&c)[4]) {
+  const f64x4 t0 = __builtin_shuffle(r[0], r[1], m64x4{0, 4, 2, 6});
+  const f64x4 t1 = __builtin_shuffle(r[0], r[1], m64x4{1, 5, 3, 7});
+  const f64x4 t2 = __builtin_shuffle(r[2], r[3], m64x4{0, 4, 2, 6});
+  const f64x4 t3 = __builtin_shuffle(r[2], r[3], m64x4{1, 5, 3, 7});
+  c[0] = __builtin_shuffle(t0, t2, m64x4{0, 1, 4, 5});
+  c[1] = __builtin_shuffle(t1, t3, m64x4{0, 1, 4, 5});
+  c[2] = __builtin_shuffle(t0, t2, m64x4{2, 3, 6, 7});
+  c[3] = __builtin_shuffle(t1, t3, m64x4{2, 3, 6, 7});
 }
-RODPILE_ALWAYS_INLINE void st(double (&a)[3][kCap], int k, const V3& v) {
-  simd::store(a[0] + k, v.x);
-  simd::store(a[1] + k, v.y);
-  simd::store(a[2] + k, v.z);
+
+/// The records of four rods, as lanes: three aligned row loads per rod, three transposes.
+struct Recs {
+  V3 x, u, v, w;
+};
+RODPILE_ALWAYS_INLINE Recs load_recs(const RodKin* kin, const std::int32_t* idx) {
+  f64x4 c[3][4];
+  for (int row = 0; row < 3; ++row) {
+    f64x4 r[4];
+    for (int l = 0; l < 4; ++l) r[l] = simd::load(&kin[idx[l]].x.x + 4 * row);
+    transpose(r, c[row]);
+  }
+  return {{c[0][0], c[0][1], c[0][2]},
+          {c[0][3], c[1][0], c[1][1]},
+          {c[1][2], c[1][3], c[2][0]},
+          {c[2][1], c[2][2], c[2][3]}};
+}
+
+/// std::copysign lane by lane: the magnitude of x, the sign of s.
+RODPILE_ALWAYS_INLINE f64x4 copysign(f64x4 x, f64x4 s) {
+  m64x4 bx, bs;
+  std::memcpy(&bx, &x, sizeof bx);
+  std::memcpy(&bs, &s, sizeof bs);
+  const std::int64_t sign = std::numeric_limits<std::int64_t>::min();
+  bx = (bx & ~sign) | (bs & sign);
+  std::memcpy(&x, &bx, sizeof x);
+  return x;
+}
+
+/// nearest_int (core/box.hpp) lane by lane, the same operations in the same order; lanes beyond
+/// 2^51 (or NaN) take std::nearbyint as there.
+RODPILE_ALWAYS_INLINE f64x4 nearest_int(f64x4 x) {
+  const f64x4 magic = splat(6755399441055744.0);
+  f64x4 r = copysign((x + magic) - magic, x);
+  const m64x4 big = ~(simd::fabs(x) < splat(2251799813685248.0));
+  if ((big[0] | big[1] | big[2] | big[3]) != 0) [[unlikely]]
+    for (int l = 0; l < 4; ++l)
+      if (big[l]) r[l] = std::nearbyint(x[l]);
+  return r;
+}
+
+/// MinImage::operator() lane by lane.
+RODPILE_ALWAYS_INLINE V3 min_image(const MinImage& mi, V3 d) {
+  if (mi.p[0]) d.x = d.x - splat(mi.len[0]) * nearest_int(d.x * splat(mi.inv[0]));
+  if (mi.p[1]) d.y = d.y - splat(mi.len[1]) * nearest_int(d.y * splat(mi.inv[1]));
+  if (mi.p[2]) d.z = d.z - splat(mi.len[2]) * nearest_int(d.z * splat(mi.inv[2]));
+  return d;
 }
 
 /// detail::clamp_to, lane by lane: x < -h ? -h : (x > h ? h : x).
@@ -49,13 +104,37 @@ RODPILE_ALWAYS_INLINE f64x4 clamp_to(f64x4 x, f64x4 h, f64x4 minus_h) {
   return select(x < minus_h, minus_h, select(x > h, h, x));
 }
 
-/// Lanes k .. k+3. Each line is the scalar line of closest_points, eval_pair, contact_force or
-/// project_history it copies, with its branches turned into selects (both sides computed, the
-/// scalar code's side kept); NaN compares the same way in both.
+/// The scalar path for one lane: eval_pair and the stores it implies.
+void scalar_lane(PairBatch& b, int k, const PairArrays& a, const MinImage& mi, const ContactParams& p,
+                 double h, double d, double dt) {
+  const std::int32_t q = b.q[k];
+  ++b.scalar;
+  PairData& pd = a.pdat[q];
+  const PairEval e = eval_pair(a.kin[b.i[k]], a.kin[b.j[k]], h, d, mi, p, pd.xi, dt);
+  if (!e.touching) {
+    open_pair(a, q);
+    return;
+  }
+  pd.overlap = e.overlap;
+  a.pact[q] = e.cf.sliding ? kInContact | kSliding : kInContact;
+  a.gout[a.epos[q].i] = {e.f, e.ti};
+  a.gout[a.epos[q].j] = {-e.f, e.tj};
+  b.worst = std::max(b.worst, e.overlap);
+}
+
+/// Lanes k .. k+3 (those below b.m are stored). Each line is the scalar line of MinImage,
+/// out_of_reach, closest_points, eval_pair, contact_force or project_history it copies, with
+/// its branches turned into selects (both sides computed, the scalar code's side kept); NaN
+/// compares the same way in both.
 template <bool kSphere>
-RODPILE_ALWAYS_INLINE void lanes(PairBatch& b, int k, const ContactParams& p, double h, double d, double dt) {
+RODPILE_ALWAYS_INLINE void lanes(PairBatch& b, int k, const PairArrays& a, const MinImage& mi,
+                                 const ContactParams& p, double h, double d, double dt) {
   const f64x4 zero = splat(0.0);
-  const V3 dcom = ld(b.dcom, k), ax = ld(b.ax, k), au = ld(b.au, k);
+  const Recs ri = load_recs(a.kin, b.i + k), rj = load_recs(a.kin, b.j + k);
+  const V3 ax = ri.x, au = ri.u;
+  const V3 dcom = min_image(mi, ax - rj.x);
+  const double reach = 2.0 * h + d;
+  const m64x4 far = norm2(dcom) >= splat(reach * reach);  // out_of_reach
   const V3 cj = ax - dcom;
   V3 r;
   f64x4 s1;
@@ -65,14 +144,14 @@ RODPILE_ALWAYS_INLINE void lanes(PairBatch& b, int k, const ContactParams& p, do
     s1 = zero;
   } else {
     // closest_points(ax, au, h, cj, bu, h)
-    const V3 u2 = ld(b.bu, k);
+    const V3 u2 = rj.u;
     const V3 dd = cj - ax;
     const f64x4 c = dot(au, u2), e1 = dot(dd, au), e2 = dot(dd, u2);
     const f64x4 sigma = select(c >= zero, splat(1.0), splat(-1.0));
     const V3 n = cross(au, u2 - sigma * au);
     const f64x4 nn = norm2(n);
-    // Near-parallel (and non-skew, nn <= 1e-300) lanes: the scalar blend.
-    special = nn < splat(kParallelBlendSin * kParallelBlendSin);
+    // Near-parallel (and non-skew, nn <= 1e-300) lanes within reach: the scalar blend.
+    special = ~far & (nn < splat(kParallelBlendSin * kParallelBlendSin));
     const f64x4 hv = splat(h), mh = splat(-h);
     f64x4 s = clamp_to(dot(cross(dd, u2), n) / nn, hv, mh);
     f64x4 t = c * s - e2;
@@ -83,7 +162,7 @@ RODPILE_ALWAYS_INLINE void lanes(PairBatch& b, int k, const ContactParams& p, do
     r = s * au - t * u2 - dd;
   }
   const f64x4 dist2 = norm2(r);
-  const m64x4 touching = ~(dist2 >= splat(d * d));  // as `if (dist2 >= d * d) return`: NaN touches
+  const m64x4 touching = ~far & ~(dist2 >= splat(d * d));  // as `if (dist2 >= d * d) return`: NaN touches
   const f64x4 dist = simd::sqrt(dist2);
   special |= touching & ~(dist > splat(kCrossingDist));  // crossing backbones: crossing_normal
   const V3 n = r / dist;
@@ -92,15 +171,21 @@ RODPILE_ALWAYS_INLINE void lanes(PairBatch& b, int k, const ContactParams& p, do
   const V3 point = pi - (splat(0.5 * d) - splat(0.5) * overlap) * n;
   const V3 ai = point - ax;
   const V3 aj = point - cj;
-  const V3 aw = ld(b.aw, k), bw = ld(b.bw, k);
-  const V3 vrel = (ld(b.av, k) + cross(aw, ai)) - (ld(b.bv, k) + cross(bw, aj));
+  const V3 aw = ri.w, bw = rj.w;
+  const V3 vrel = (ri.v + cross(aw, ai)) - (rj.v + cross(bw, aj));
   // contact_force(p, n, overlap, vrel, xi, dt)
   const f64x4 vn = dot(vrel, n);
   const V3 vt = vrel - vn * n;
   f64x4 fn_mag = splat(p.kn) * overlap - splat(p.cn) * vn;
   if (p.clip_normal) fn_mag = select(fn_mag < zero, zero, fn_mag);
   const V3 fn = fn_mag * n;
-  V3 xi = ld(b.xi, k);
+  V3 xi;
+  {  // the springs: row loads of the four pair records, transposed (the fourth column is the overlap)
+    f64x4 rows[4], cols[4];
+    for (int l = 0; l < 4; ++l) rows[l] = simd::load(&a.pdat[b.q[k + l]].xi.x);
+    transpose(rows, cols);
+    xi = {cols[0], cols[1], cols[2]};
+  }
   {  // project_history(xi, n)
     const f64x4 x2 = norm2(xi);
     const V3 pr = xi - dot(xi, n) * n;
@@ -119,38 +204,60 @@ RODPILE_ALWAYS_INLINE void lanes(PairBatch& b, int k, const ContactParams& p, do
   ft = select(slide2, (cap / simd::sqrt(ft2)) * ft, ft);
   const V3 f = fn + ft;
   const V3 roll = splat(-p.gamma) * (aw - bw);
-  st(b.xi, k, select(touching, xi, ld(b.xi, k)));
-  st(b.f, k, f);
-  st(b.ti, k, cross(ai, f) + roll);
-  st(b.tj, k, -cross(aj, f) - roll);
-  simd::store(b.overlap + k, overlap);
-  simd::store(b.touching + k, touching);
-  simd::store(b.special + k, special);
-  simd::store(b.sliding + k, slide1 | slide2);
+  const V3 ti = cross(ai, f) + roll;
+  const V3 tj = -cross(aj, f) - roll;
+  const m64x4 sliding = slide1 | slide2;
+  // The stores, transposed: per lane one 32-byte pair record {xi, overlap} and two gather entries
+  // of 32 + 16 bytes ({f, t.x} and {t.y, t.z}).
+  f64x4 rec[4], gi[4], gj[4];
+  transpose({xi.x, xi.y, xi.z, overlap}, rec);
+  transpose({f.x, f.y, f.z, ti.x}, gi);
+  transpose({-f.x, -f.y, -f.z, tj.x}, gj);
+  const f64x4 ti_lo = __builtin_shuffle(ti.y, ti.z, m64x4{0, 4, 1, 5});  // y0 z0 y1 z1
+  const f64x4 ti_hi = __builtin_shuffle(ti.y, ti.z, m64x4{2, 6, 3, 7});  // y2 z2 y3 z3
+  const f64x4 tj_lo = __builtin_shuffle(tj.y, tj.z, m64x4{0, 4, 1, 5});
+  const f64x4 tj_hi = __builtin_shuffle(tj.y, tj.z, m64x4{2, 6, 3, 7});
+  const int lanes_here = std::min(simd::kLanes, b.m - k);
+  for (int l = 0; l < lanes_here; ++l) {
+    if (special[l]) [[unlikely]] {
+      scalar_lane(b, k + l, a, mi, p, h, d, dt);
+      continue;
+    }
+    const std::int32_t q = b.q[k + l];
+    if (!touching[l]) {
+      open_pair(a, q);
+      continue;
+    }
+    simd::store(&a.pdat[q].xi.x, rec[l]);
+    a.pact[q] = sliding[l] ? kInContact | kSliding : kInContact;
+    double* const ei = &a.gout[a.epos[q].i].f.x;
+    double* const ej = &a.gout[a.epos[q].j].f.x;
+    simd::store(ei, gi[l]);
+    simd::store(ej, gj[l]);
+    const f64x4& ti_yz = l < 2 ? ti_lo : ti_hi;
+    const f64x4& tj_yz = l < 2 ? tj_lo : tj_hi;
+    std::memcpy(ei + 4, reinterpret_cast<const double*>(&ti_yz) + 2 * (l & 1), 2 * sizeof(double));
+    std::memcpy(ej + 4, reinterpret_cast<const double*>(&tj_yz) + 2 * (l & 1), 2 * sizeof(double));
+    b.worst = std::max(b.worst, overlap[l]);
+  }
 }
 
 /// The whole batch: padding, then the groups of four. Inlined into each instruction-set variant.
-RODPILE_ALWAYS_INLINE void run_batch(PairBatch& b, const ContactParams& p, double h, double d, double dt) {
-  // Pad the last group with copies of lane 0 (finite values; their results are not read).
+RODPILE_ALWAYS_INLINE void run_batch(PairBatch& b, const PairArrays& a, const MinImage& mi,
+                                     const ContactParams& p, double h, double d, double dt) {
+  // Pad the last group with copies of lane 0 (their results are computed but not stored).
   const int end = (b.m + simd::kLanes - 1) / simd::kLanes * simd::kLanes;
   for (int k = b.m; k < end; ++k) {
-    for (int c = 0; c < 3; ++c) {
-      b.ax[c][k] = b.ax[c][0];
-      b.au[c][k] = b.au[c][0];
-      b.av[c][k] = b.av[c][0];
-      b.aw[c][k] = b.aw[c][0];
-      b.bu[c][k] = b.bu[c][0];
-      b.bv[c][k] = b.bv[c][0];
-      b.bw[c][k] = b.bw[c][0];
-      b.dcom[c][k] = b.dcom[c][0];
-      b.xi[c][k] = b.xi[c][0];
-    }
+    b.q[k] = b.q[0];
+    b.i[k] = b.i[0];
+    b.j[k] = b.j[0];
   }
   if (h == 0.0) {
-    for (int k = 0; k < end; k += simd::kLanes) lanes<true>(b, k, p, h, d, dt);
+    for (int k = 0; k < end; k += simd::kLanes) lanes<true>(b, k, a, mi, p, h, d, dt);
   } else {
-    for (int k = 0; k < end; k += simd::kLanes) lanes<false>(b, k, p, h, d, dt);
+    for (int k = 0; k < end; k += simd::kLanes) lanes<false>(b, k, a, mi, p, h, d, dt);
   }
+  b.m = 0;
 }
 
 #if defined(__GNUC__) && defined(__x86_64__)
@@ -158,14 +265,15 @@ RODPILE_ALWAYS_INLINE void run_batch(PairBatch& b, const ContactParams& p, doubl
 // AVX2 without FMA: target("avx2") adds no FMA to the default build, and the whole project is
 // compiled with -ffp-contract=off (CMakeLists.txt), so nothing is contracted even where the
 // command line enables FMA (RODPILE_NATIVE): the bits stay the scalar code's.
-__attribute__((target("avx2"))) void batch_avx2(PairBatch& b, const ContactParams& p, double h, double d,
-                                                double dt) {
-  run_batch(b, p, h, d, dt);
+__attribute__((target("avx2"))) void batch_avx2(PairBatch& b, const PairArrays& a, const MinImage& mi,
+                                                const ContactParams& p, double h, double d, double dt) {
+  run_batch(b, a, mi, p, h, d, dt);
 }
 #endif
 
-void batch_baseline(PairBatch& b, const ContactParams& p, double h, double d, double dt) {
-  run_batch(b, p, h, d, dt);
+void batch_baseline(PairBatch& b, const PairArrays& a, const MinImage& mi, const ContactParams& p, double h,
+                    double d, double dt) {
+  run_batch(b, a, mi, p, h, d, dt);
 }
 
 BatchIsa detect_isa() {
@@ -191,15 +299,16 @@ BatchIsa batch_isa() {
 
 const char* batch_isa_name(BatchIsa isa) { return isa == BatchIsa::kAvx2 ? "avx2" : "baseline"; }
 
-void eval_pair_batch(PairBatch& b, const ContactParams& p, double h, double d, double dt, BatchIsa isa) {
+void eval_pair_batch(PairBatch& b, const PairArrays& a, const MinImage& mi, const ContactParams& p, double h,
+                     double d, double dt, BatchIsa isa) {
 #if defined(RODPILE_HAVE_AVX2_VARIANT)
   if (isa == BatchIsa::kAvx2) {
-    batch_avx2(b, p, h, d, dt);
+    batch_avx2(b, a, mi, p, h, d, dt);
     return;
   }
 #endif
   (void)isa;
-  batch_baseline(b, p, h, d, dt);
+  batch_baseline(b, a, mi, p, h, d, dt);
 }
 
 }  // namespace rodpile::pair

@@ -1,57 +1,77 @@
 #pragma once
-// The pair loop's contacts, four at a time. The loop (Simulation::compute_forces) fills a
-// PairBatch with the listed pairs that survive its cheap rejects, eval_pair_batch computes
-// geometry and law for four pairs per instruction, and the loop stores the results. Every lane
-// gives the same bits as the scalar pair::eval_pair (tests/test_pair_batch.cpp); lanes the
-// kernel does not handle (near-parallel axes, crossing backbones) are marked `special` and the
-// loop evaluates them with eval_pair instead.
+// The pair loop's contacts, four at a time. The loop (Simulation::compute_forces) stages the
+// listed pairs that survive its cheap rejects in a PairBatch (three indices per pair), and
+// eval_pair_batch does the rest for four pairs per instruction: it loads both rods' records
+// (vector loads and 4 x 4 transposes), computes geometry and law, and writes each result into
+// the engine's arrays (the spring and overlap record, the state flags, the pair's two gather
+// entries) with transposed vector stores. Every lane gives the same bits as the scalar
+// pair::eval_pair (tests/test_pair_batch.cpp); lanes the vector code does not handle
+// (near-parallel axes, crossing backbones) are evaluated with eval_pair itself.
 #include <cstdint>
 
 #include "engine/pair_eval.hpp"
 
 namespace rodpile::pair {
 
-/// Structure-of-arrays staging area for up to kCap pairs. Inputs are the two rods' records and
-/// their minimum-image separation; outputs are valid for lanes with touching && !special.
+/// A listed rod pair by internal index. i is the rod with the smaller state index, so a pair is
+/// evaluated in the same orientation whatever the internal order.
+struct PairIdx {
+  std::int32_t i = 0, j = 0;
+};
+
+/// Spring and overlap of a listed pair: one aligned 32-byte record, read and written only while
+/// the pair is in contact (zero otherwise).
+struct alignas(32) PairData {
+  Vec3 xi;             ///< tangential spring [d]
+  double overlap = 0;  ///< > 0 while in contact [d]
+};
+static_assert(sizeof(PairData) == 32);
+
+/// Bits of a pair's state byte (PairArrays::pact): in contact, and at the Coulomb cap.
+inline constexpr std::uint8_t kInContact = 1, kSliding = 2;
+
+/// One pair's force and torque on one of its rods (the gather sums a rod's entries).
+struct GatherEntry {
+  Vec3 f, t;  ///< [k_n d], [k_n d^2]
+};
+static_assert(sizeof(GatherEntry) == 48);
+
+/// The engine's arrays that the kernel reads and writes, all in the internal order.
+struct PairArrays {
+  const RodKin* kin = nullptr;    ///< rod records (32-byte aligned)
+  PairData* pdat = nullptr;       ///< per pair: spring and overlap
+  std::uint8_t* pact = nullptr;   ///< per pair: kInContact | kSliding, 0 while apart
+  const PairIdx* epos = nullptr;  ///< per pair: the positions of its two gather entries in gout
+  GatherEntry* gout = nullptr;    ///< gather entries; those of pairs not in contact hold zeros
+};
+
+/// What a pair that does not touch leaves behind: a zero spring, no flags, zero gather entries.
+inline void open_pair(const PairArrays& a, std::int32_t q) {
+  if (!a.pact[q]) return;
+  a.pdat[q] = PairData{};
+  a.pact[q] = 0;
+  a.gout[a.epos[q].i] = a.gout[a.epos[q].j] = GatherEntry{};
+}
+
+/// Up to kCap staged pairs: pair index and its two rods' internal indices per lane.
 struct PairBatch {
-  static constexpr int kCap = 64;  ///< lanes per flush, a multiple of simd::kLanes (~20 kB in all)
+  static constexpr int kCap = 64;  ///< lanes per flush, a multiple of simd::kLanes
   int m = 0;                       ///< lanes filled
-  std::int32_t q[kCap];            ///< the caller's pair index of each lane
-  // Inputs: centre, axis, velocity, angular velocity of i; axis, velocity, angular velocity of j;
-  // dcom = mi(x_i - x_j); the spring xi (advanced in place for touching lanes).
-  alignas(32) double ax[3][kCap], au[3][kCap], av[3][kCap], aw[3][kCap];
-  alignas(32) double bu[3][kCap], bv[3][kCap], bw[3][kCap], dcom[3][kCap];
-  alignas(32) double xi[3][kCap];
-  // Outputs: the force on i, the torques on i and j, the overlap, and per-lane flags (-1 / 0).
-  alignas(32) double f[3][kCap], ti[3][kCap], tj[3][kCap], overlap[kCap];
-  alignas(32) std::int64_t touching[kCap], special[kCap], sliding[kCap];
+  std::int32_t q[kCap], i[kCap], j[kCap];
+  double worst = 0;         ///< largest overlap of the contacts written so far [d] (the caller resets)
+  std::int64_t scalar = 0;  ///< lanes evaluated by the scalar eval_pair (near-parallel, crossing)
 
   bool full() const { return m == kCap; }
-  /// Append one pair (a, b its rods' records).
-  void push(std::int32_t pair, const RodKin& a, const RodKin& b, const Vec3& dc, const Vec3& spring) {
-    stage(pair, a, b, dc, spring);
-    ++m;
-  }
   /// Write lane m without taking it: the caller adds 1 to m to keep it (branch-free compaction).
   /// Needs m < kCap.
-  void stage(std::int32_t pair, const RodKin& a, const RodKin& b, const Vec3& dc, const Vec3& spring) {
+  void stage(std::int32_t pair, std::int32_t rod_i, std::int32_t rod_j) {
     q[m] = pair;
-    put(ax, a.x);
-    put(au, a.u);
-    put(av, a.v);
-    put(aw, a.w);
-    put(bu, b.u);
-    put(bv, b.v);
-    put(bw, b.w);
-    put(dcom, dc);
-    put(xi, spring);
+    i[m] = rod_i;
+    j[m] = rod_j;
   }
-
- private:
-  void put(double (&arr)[3][kCap], const Vec3& v) {
-    arr[0][m] = v.x;
-    arr[1][m] = v.y;
-    arr[2][m] = v.z;
+  void push(std::int32_t pair, std::int32_t rod_i, std::int32_t rod_j) {
+    stage(pair, rod_i, rod_j);
+    ++m;
   }
 };
 
@@ -63,10 +83,13 @@ bool batch_isa_available(BatchIsa isa);
 BatchIsa batch_isa();
 const char* batch_isa_name(BatchIsa isa);
 
-/// Geometry and law of lanes [0, b.m) (the last group of four padded internally): per lane the
-/// same as eval_pair(a, b, dcom, h, d, p, xi, dt) of pair_eval.hpp, for pairs whose centres are
-/// closer than l + d (the caller's cheap reject). isa must be available.
-void eval_pair_batch(PairBatch& b, const ContactParams& p, double h, double d, double dt,
-                     BatchIsa isa = batch_isa());
+/// Lanes [0, b.m), each pair q = b.q[k] of rods b.i[k], b.j[k] exactly as
+///   e = eval_pair(kin[i], kin[j], h, d, mi, p, pdat[q].xi, dt);
+///   touching: pdat[q] = {spring, overlap}, pact[q] = kInContact | (sliding ? kSliding : 0),
+///             gout[epos[q].i] = {f, ti}, gout[epos[q].j] = {-f, tj};
+///   otherwise open_pair(a, q).
+/// Sets b.m to 0 and raises b.worst to the largest overlap written. isa must be available.
+void eval_pair_batch(PairBatch& b, const PairArrays& a, const MinImage& mi, const ContactParams& p, double h,
+                     double d, double dt, BatchIsa isa = batch_isa());
 
 }  // namespace rodpile::pair

@@ -35,9 +35,12 @@ struct PairEval {
 /// What the pair loop needs of one rod, gathered once per force evaluation into one contiguous
 /// record (one or two cache lines per rod instead of four arrays, and the axis and angular
 /// velocity are computed once per rod instead of once per pair).
-struct RodKin {
+/// Aligned to 32 bytes and 12 doubles long, so the four-lane kernel loads it as three aligned
+/// 256-bit rows (x.x x.y x.z u.x | u.y u.z v.x v.y | v.z w.x w.y w.z).
+struct alignas(32) RodKin {
   Vec3 x, u, v, w;  // centre [d], axis, velocity [d/tau], angular velocity [1/tau]
 };
+static_assert(sizeof(RodKin) == 96);
 
 inline RodKin rod_kin(const State& st, std::size_t i) {
   const Vec3 u = st.axis(i);

@@ -338,7 +338,7 @@ void Simulation::relayout() {
     while (o < open.size() && (open[o].a < a || (open[o].a == a && open[o].b < b))) ++o;
     if (o < open.size() && open[o].a == a && open[o].b == b) {
       pdat[slot_of[p]] = pl_.pdat[open[o].q];
-      pact[slot_of[p]] = 1;
+      pact[slot_of[p]] = pl_.pact[open[o].q];
     }
   }
   pl_.pij.swap(pij);
@@ -457,53 +457,16 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
   const std::int64_t nblocks = (ns + kBlock - 1) / kBlock;
   const pair::BatchIsa isa = pair::batch_isa();
 
+  const pair::PairArrays arrays{kin, pdat, pact, epos, gout};
+
   // One parallel region for the pair loop and the per-rod gather.
 #pragma omp parallel if (n > kParallelMin)
   {
     pair::PairBatch batch;
-    double my_worst = 0;
-    const auto open_pair = [&](std::int32_t q) {  // not in contact: a closed pair has a zero spring
-      if (!pact[q]) return;
-      pdat[q] = PairData{};
-      pact[q] = 0;
-      gout[epos[q].i] = gout[epos[q].j] = GatherEntry{};
-    };
-    // Results straight into both rods' gather entries (-f: f - x and f + (-x) are the same sum).
-    const auto store = [&](std::int32_t q, const Vec3& f, const Vec3& ti, const Vec3& tj, double overlap,
-                           bool sliding) {
-      pact[q] = 1;
-      pdat[q].sliding = sliding;
-      pdat[q].overlap = overlap;
-      gout[epos[q].i] = {f, ti};
-      gout[epos[q].j] = {-f, tj};
-      my_worst = std::max(my_worst, overlap);
-    };
     const auto flush = [&] {
-      if (batch.m == 0) return;
-      pair::eval_pair_batch(batch, pp, h, d, dt_spring, isa);
-      for (int k = 0; k < batch.m; ++k) {
-        const std::int32_t q = batch.q[k];
-        if (batch.special[k]) [[unlikely]] {  // near-parallel or crossing: the scalar path
-          const PairIdx p = pij[q];
-          const PairEval e = eval_pair(kin[p.i], kin[p.j], h, d, mi, pp, pdat[q].xi, dt_spring);
-          if (e.touching)
-            store(q, e.f, e.ti, e.tj, e.overlap, e.cf.sliding);
-          else
-            open_pair(q);
-          continue;
-        }
-        if (!batch.touching[k]) {
-          open_pair(q);
-          continue;
-        }
-        pdat[q].xi = {batch.xi[0][k], batch.xi[1][k], batch.xi[2][k]};
-        store(q, {batch.f[0][k], batch.f[1][k], batch.f[2][k]},
-              {batch.ti[0][k], batch.ti[1][k], batch.ti[2][k]},
-              {batch.tj[0][k], batch.tj[1][k], batch.tj[2][k]}, batch.overlap[k], batch.sliding[k] != 0);
-      }
-      batch.m = 0;
+      if (batch.m > 0) pair::eval_pair_batch(batch, arrays, mi, pp, h, d, dt_spring, isa);
     };
-    // The flush writes a staged pair's results into its two gather entries, which lie among the
+    // The kernel writes a staged pair's results into its two gather entries, which lie among the
     // entries of its two rods, the j-side one far from the pairs being evaluated: ask for both
     // lines (for writing) when the pair is staged, up to a batch (64 pairs) ahead of the stores.
     const auto prefetch_results = [&](std::int32_t q) {
@@ -530,42 +493,36 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
           const bool skip = skipped(q, pij[q]);
           cand[nc] = q;
           nc += !skip;
-          if (skip & (pact[q] != 0)) open_pair(q);
+          if (skip & (pact[q] != 0)) pair::open_pair(arrays, q);
         }
         for (int c = 0; c < nc; ++c) {
           const std::int32_t q = cand[c];
           const PairIdx p = pij[q];
-          const Vec3 dcom = mi(kin[p.i].x - kin[p.j].x);
-          const bool far = pair::out_of_reach(dcom, h, d);
-          batch.stage(q, kin[p.i], kin[p.j], dcom, pdat[q].xi);
+          const bool far = pair::out_of_reach(mi(kin[p.i].x - kin[p.j].x), h, d);
+          batch.stage(q, p.i, p.j);
           prefetch_results(q);
           batch.m += !far;
-          if (far & (pact[q] != 0)) open_pair(q);
+          if (far & (pact[q] != 0)) pair::open_pair(arrays, q);
           if (batch.full()) flush();
         }
       } else {
+        // Rods: the kernel applies the reach test itself (it almost never rejects a rod pair).
         for (std::int32_t q = q0; q < q1; ++q) {
           const PairIdx p = pij[q];
           if (skipped(q, p)) {
-            open_pair(q);
+            pair::open_pair(arrays, q);
             continue;
           }
-          // The spring (zero while closed) is read only for pairs within reach, so a listed pair
-          // that cannot touch costs its indices, its flag and the two rod records.
-          const RodKin& a = kin[p.i];
-          const RodKin& b = kin[p.j];
-          const Vec3 dcom = mi(a.x - b.x);
-          if (pair::out_of_reach(dcom, h, d)) {
-            open_pair(q);
-            continue;
-          }
-          batch.push(q, a, b, dcom, pdat[q].xi);
+          batch.push(q, p.i, p.j);
           prefetch_results(q);
+          __builtin_prefetch(&kin[p.j]);  // the partner's record, which the kernel reads
+          __builtin_prefetch(reinterpret_cast<const char*>(&kin[p.j]) + 64);
           if (batch.full()) flush();
         }
       }
       flush();
     }
+    const double my_worst = batch.worst;
 #pragma omp critical(rodpile_worst_overlap)
     worst = std::max(worst, my_worst);  // max: the same whatever the order
 #pragma omp master
@@ -735,7 +692,7 @@ Thermo Simulation::thermo() const {
     if (!pl_.pact[q]) return;
     const PairData& s = pl_.pdat[q];
     ++t.contacts;
-    if (s.sliding) ++sliding;
+    if (pl_.pact[q] & pair::kSliding) ++sliding;
     t.max_overlap = std::max(t.max_overlap, s.overlap);
     t.elastic += contact_energy(ff_.pair, s.overlap, s.xi);
   });
@@ -775,7 +732,7 @@ ContactList Simulation::contacts() const {
     r.fn = e.cf.fn;
     r.ft = e.cf.ft;
     r.xi = s.xi;
-    r.sliding = s.sliding;
+    r.sliding = (pl_.pact[q] & pair::kSliding) != 0;
     const double h = st_.shape.half_length();
     r.end_i = at_backbone_end(e.si, h);
     r.end_j = at_backbone_end(e.sj, h);
@@ -864,7 +821,7 @@ void Simulation::restore(const CheckpointData& c) {
     auto it = slot_of.find(key(i, j));
     if (it == slot_of.end()) throw InputError("checkpoint contact between rods not in contact");
     pl_.pdat[it->second].xi = h.xi;
-    pl_.pact[it->second] = 1;
+    pl_.pact[it->second] = pair::kInContact;
   }
   for (const FloorHistory& h : c.floor_history) {
     auto a = index.find(h.id);

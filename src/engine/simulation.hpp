@@ -11,6 +11,7 @@
 #include "core/checkpoint_data.hpp"
 #include "core/contact_record.hpp"
 #include "core/state.hpp"
+#include "engine/pair_batch.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "physics/contact_law.hpp"
 
@@ -153,22 +154,11 @@ class Simulation {
   void recompute_forces();
 
  private:
-  /// A listed rod pair by internal index (see pl_.perm). i is the rod with the smaller state index, so
-  /// a pair is evaluated in the same orientation whatever the internal order.
-  struct PairIdx {
-    std::int32_t i = 0, j = 0;
-  };
-  /// Spring and state of a listed pair. Read only while the pair is in contact (pl_.pact), so the
-  /// pair loop touches this record for contacts only, not for the listed pairs that do not touch.
-  /// Its force and torques go to the gather entries (gout_).
-  struct PairData {
-    Vec3 xi;             // tangential spring
-    double overlap = 0;  // > 0 while in contact
-    bool sliding = false;
-  };
-  struct GatherEntry {  // one pair's force and torque on one of its rods
-    Vec3 f, t;
-  };
+  // A listed pair by internal index (see pl_.perm), its spring and overlap (read only while in
+  // contact: pl_.pact), and one of its two gather entries (engine/pair_batch.hpp).
+  using PairIdx = pair::PairIdx;
+  using PairData = pair::PairData;
+  using GatherEntry = pair::GatherEntry;
   struct FloorSlot {
     Vec3 xi;
     double overlap = 0;
@@ -226,8 +216,8 @@ class Simulation {
   struct PairLists {
     std::vector<std::int32_t> perm, rank;  // perm[k]: state index of internal rod k; rank: inverse
     std::vector<PairIdx> pij;              // listed pairs, sorted by (smaller, larger) internal index
-    std::vector<std::uint8_t> pact;        // 1 while pair q is in contact
-    std::vector<PairData> pdat;            // spring, overlap and sliding flag of pair q
+    std::vector<std::uint8_t> pact;        // pair q's pair::kInContact | pair::kSliding bits, 0 while apart
+    std::vector<PairData> pdat;            // spring and overlap of pair q
     std::vector<std::int32_t> csr_off;     // per internal rod: its pairs, 2q + (1 if it is j), ordered
     std::vector<std::int32_t> csr;         //   by the partner's state index (fixed summation order)
     void copy_from(const PairLists& o);    // = o, keeping capacity (see core/reserve.hpp)

@@ -1,9 +1,11 @@
-// Validation part 3b: the time step of the paper case (docs/timestep.md, "l = 40 at dt = 0.02").
-// The reduced fig2 job (examples/reduced/fig2_l40_mu0.1.toml at phi0 = 0.08: 2000 rods of
-// l = 40, a = 1, mu = 0.1) runs the whole workflow (prepare, settle, collapse) through the stage
-// runner at the default dt = 0.01 and at 2 dt = 0.02, for three seeds. The settled packing
-// fractions, f = N_out/N and the run-out after the collapse must change by less than their
-// statistical error: then the paper case may run at dt = 0.02, half the steps.
+// Validation part 3b: the time step of the l = 40 columns (docs/timestep.md, "l = 40 at
+// dt = 0.02"). The reduced fig2 job (examples/reduced/fig2_l40_mu0.1.toml at phi0 = 0.08: 2000
+// rods of l = 40, a = 1, mu = 0.1: the column stands) and the reduced fig3 job
+// (examples/reduced/fig3_l40_mu0.04.toml, the same at mu = 0.04: the column collapses) run the
+// whole workflow (prepare, settle, collapse) through the stage runner at the default dt = 0.01
+// and at 2 dt = 0.02, for three seeds. The settled packing fractions, f = N_out/N and the
+// run-out after the collapse must change by less than their statistical error: then the paper's
+// Figs. 2 and 3 may run at dt = 0.02, half the steps.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -32,17 +34,17 @@ struct Outcome {
   double runout = 0;             ///< run-out of the foot [d]
 };
 
-/// The shipped job examples/reduced/fig2_l40_mu0.1.toml at phi0 = 0.08 (phi0 = 0.1 jams in the
-/// prepare, docs/results.md), settled for at most 1500 tau (the fall takes ~430 tau) and collapsed
-/// for 600 tau (f(t) levels off after ~500 tau), without frames. The blow-up guard is that of the
-/// full-size examples (their falls make transient overlaps beyond d/2).
-Outcome run(std::uint64_t seed, double dt) {
+/// A shipped reduced job at phi0 = 0.08 (phi0 = 0.1 jams in the prepare, docs/results.md),
+/// settled for at most 1500 tau (the fall takes ~430 tau) and collapsed for `collapse` tau,
+/// without frames. The blow-up guard is that of the full-size examples (their falls make transient
+/// overlaps beyond d/2).
+Outcome run(const std::string& job, std::uint64_t seed, double dt, double collapse) {
   const RunConfig cfg = parse_config_file(
-      std::string(RODPILE_SOURCE_DIR) + "/examples/reduced/fig2_l40_mu0.1.toml",
-      {"run.seed=" + std::to_string(seed), "system.phi0=0.08", "settle.t_max=1500", "collapse.t_max=600",
-       "collapse.until_rest=false", "collapse.nout_interval=0", "integration.dt=" + std::to_string(dt),
-       "integration.max_overlap=0.99", "output.dump_interval=0", "output.contacts=false",
-       "output.checkpoint_interval=0", "output.progress=\"off\""});
+      std::string(RODPILE_SOURCE_DIR) + "/examples/reduced/" + job,
+      {"run.seed=" + std::to_string(seed), "system.phi0=0.08", "settle.t_max=1500",
+       "collapse.t_max=" + std::to_string(collapse), "collapse.until_rest=false", "collapse.nout_interval=0",
+       "integration.dt=" + std::to_string(dt), "integration.max_overlap=0.99", "output.dump_interval=0",
+       "output.contacts=false", "output.checkpoint_interval=0", "output.progress=\"off\""});
   RunOptions opt;
   opt.out_dir =
       (std::filesystem::temp_directory_path() / ("rodpile_val_dt_l40_" + std::to_string(seed))).string();
@@ -50,38 +52,53 @@ Outcome run(std::uint64_t seed, double dt) {
   const nlohmann::json s = run_job(cfg, opt);
   std::filesystem::remove_all(opt.out_dir);
   const auto& settle = s["stages"][1];
-  const auto& collapse = s["stages"][2];
-  return {settle["phi_settled"].get<double>(), settle["phi_bulk"].get<double>(), collapse["f"].get<double>(),
-          collapse["runout"].get<double>()};
+  const auto& collapse_stage = s["stages"][2];
+  return {settle["phi_settled"].get<double>(), settle["phi_bulk"].get<double>(),
+          collapse_stage["f"].get<double>(), collapse_stage["runout"].get<double>()};
 }
 
-}  // namespace
-
-TEST(TimeStep, PaperCaseL40ConvergedAtTwiceTheDefaultDt) {
+/// Three seeds at dt = 0.01 and 0.02; every observable's mean must agree within 2 combined sem
+/// plus a floor (1e-3 for phi; 20 rods of 2000 for f; one diameter for the run-out), as in
+/// val_timestep_slow. Returns the mean f at dt = 0.01.
+double compare_time_steps(const std::string& job, double collapse) {
   std::vector<double> phi[2], bulk[2], f[2], runout[2];
   for (std::uint64_t seed : {1u, 2u, 3u}) {
     for (int k = 0; k < 2; ++k) {
       const double dt = k == 0 ? 0.01 : 0.02;
       const auto t0 = std::chrono::steady_clock::now();
-      const Outcome o = run(seed, dt);
+      const Outcome o = run(job, seed, dt, collapse);
       const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      std::cout << "[dt l40] seed " << seed << " dt " << dt << ": phi " << o.phi << " bulk " << o.phi_bulk
-                << " f " << o.f << " runout " << o.runout << " | " << sec << " s\n";
+      std::cout << "[dt " << job << "] seed " << seed << " dt " << dt << ": phi " << o.phi << " bulk "
+                << o.phi_bulk << " f " << o.f << " runout " << o.runout << " | " << sec << " s\n";
       phi[k].push_back(o.phi);
       bulk[k].push_back(o.phi_bulk);
       f[k].push_back(o.f);
       runout[k].push_back(o.runout);
     }
   }
-  // Tolerance: 2 combined sem plus a floor (1e-3 for phi; 20 rods of 2000 for f; one diameter for
-  // the run-out), as in val_timestep_slow.
   for (const auto& [name, x, floor] : {std::tuple{"phi", phi, 1e-3}, std::tuple{"phi_bulk", bulk, 1e-3},
                                        std::tuple{"f", f, 20.0 / kN}, std::tuple{"runout", runout, 1.0}}) {
     const Stats a = stats(x[0]), b = stats(x[1]);
     const double err = combined_sem(a, b);
-    std::cout << "[dt l40] " << name << ": dt 0.01 " << a.mean << " +- " << a.sem << ", dt 0.02 " << b.mean
-              << " +- " << b.sem << ", change " << b.mean - a.mean << " (combined sem " << err << ")\n";
+    std::cout << "[dt " << job << "] " << name << ": dt 0.01 " << a.mean << " +- " << a.sem << ", dt 0.02 "
+              << b.mean << " +- " << b.sem << ", change " << b.mean - a.mean << " (combined sem " << err
+              << ")\n";
     EXPECT_LT(std::fabs(a.mean - b.mean), 2.0 * err + floor) << name;
   }
-  EXPECT_GT(stats(f[0]).mean, 0.02) << "some rods must leave the box for f to test anything";
+  return stats(f[0]).mean;
+}
+
+}  // namespace
+
+// Fig. 2: the standing column, collapsed for 600 tau (f(t) levels off after ~500 tau).
+TEST(TimeStep, PaperCaseL40ConvergedAtTwiceTheDefaultDt) {
+  EXPECT_GT(compare_time_steps("fig2_l40_mu0.1.toml", 600.0), 0.02)
+      << "some rods must leave the box for f to test anything";
+}
+
+// Fig. 3: the column that collapses, for 1000 tau (f passes 0.3 by then and still rises slowly,
+// docs/results.md), so that the comparison covers the flow itself.
+TEST(TimeStep, CollapsingColumnL40Mu004ConvergedAtTwiceTheDefaultDt) {
+  EXPECT_GT(compare_time_steps("fig3_l40_mu0.04.toml", 1000.0), 0.25)
+      << "the column must collapse (f > 0.25)";
 }
