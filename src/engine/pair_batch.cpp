@@ -126,7 +126,27 @@ void scalar_lane(PairBatch& b, int k, const PairArrays& a, const MinImage& mi, c
 /// out_of_reach, closest_points, eval_pair, contact_force or project_history it copies, with
 /// its branches turned into selects (both sides computed, the scalar code's side kept); NaN
 /// compares the same way in both.
-template <bool kSphere>
+#if defined(__GNUC__) && defined(__x86_64__)
+#define RODPILE_HAVE_AVX2_VARIANT 1
+#endif
+
+/// Square root of each lane. The AVX2 variant (kAvx, only ever inlined into batch_avx2) takes one
+/// 256-bit vsqrtpd instead of simd::sqrt's two 128-bit halves: the same correctly rounded lanes
+/// at half the issue cost (the kernel's four square roots were a tenth of its time). Inline asm,
+/// because an AVX intrinsic cannot be inlined into this helper, which has no target attribute.
+template <bool kAvx>
+RODPILE_ALWAYS_INLINE f64x4 lane_sqrt(f64x4 x) {
+#if defined(RODPILE_HAVE_AVX2_VARIANT)
+  if constexpr (kAvx) {
+    f64x4 r;
+    asm("vsqrtpd %1, %0" : "=x"(r) : "x"(x));
+    return r;
+  }
+#endif
+  return simd::sqrt(x);
+}
+
+template <bool kSphere, bool kAvx>
 RODPILE_ALWAYS_INLINE void lanes(PairBatch& b, int k, const PairArrays& a, const MinImage& mi,
                                  const ContactParams& p, double h, double d, double dt) {
   const f64x4 zero = splat(0.0);
@@ -163,7 +183,7 @@ RODPILE_ALWAYS_INLINE void lanes(PairBatch& b, int k, const PairArrays& a, const
   }
   const f64x4 dist2 = norm2(r);
   const m64x4 touching = ~far & ~(dist2 >= splat(d * d));  // as `if (dist2 >= d * d) return`: NaN touches
-  const f64x4 dist = simd::sqrt(dist2);
+  const f64x4 dist = lane_sqrt<kAvx>(dist2);
   special |= touching & ~(dist > splat(kCrossingDist));  // crossing backbones: crossing_normal
   const V3 n = r / dist;
   const f64x4 overlap = splat(d) - dist;
@@ -191,17 +211,17 @@ RODPILE_ALWAYS_INLINE void lanes(PairBatch& b, int k, const PairArrays& a, const
     const V3 pr = xi - dot(xi, n) * n;
     const f64x4 p2 = norm2(pr);
     const V3 z{zero, zero, zero};
-    xi = select(x2 == zero, xi, select(p2 <= splat(1e-24) * x2, z, simd::sqrt(x2 / p2) * pr));
+    xi = select(x2 == zero, xi, select(p2 <= splat(1e-24) * x2, z, lane_sqrt<kAvx>(x2 / p2) * pr));
   }
   xi = xi + splat(dt) * vt;
   const f64x4 cap = splat(p.mu) * simd::fabs(fn_mag);
   const f64x4 spring2 = splat(p.kt * p.kt) * norm2(xi);
   const m64x4 slide1 = spring2 > cap * cap;
-  xi = select(slide1, (cap / simd::sqrt(spring2)) * xi, xi);
+  xi = select(slide1, (cap / lane_sqrt<kAvx>(spring2)) * xi, xi);
   V3 ft = splat(-p.kt) * xi - splat(p.ct) * vt;
   const f64x4 ft2 = norm2(ft);
   const m64x4 slide2 = ft2 > cap * cap;
-  ft = select(slide2, (cap / simd::sqrt(ft2)) * ft, ft);
+  ft = select(slide2, (cap / lane_sqrt<kAvx>(ft2)) * ft, ft);
   const V3 f = fn + ft;
   const V3 roll = splat(-p.gamma) * (aw - bw);
   const V3 ti = cross(ai, f) + roll;
@@ -243,6 +263,7 @@ RODPILE_ALWAYS_INLINE void lanes(PairBatch& b, int k, const PairArrays& a, const
 }
 
 /// The whole batch: padding, then the groups of four. Inlined into each instruction-set variant.
+template <bool kAvx>
 RODPILE_ALWAYS_INLINE void run_batch(PairBatch& b, const PairArrays& a, const MinImage& mi,
                                      const ContactParams& p, double h, double d, double dt) {
   // Pad the last group with copies of lane 0 (their results are computed but not stored).
@@ -253,27 +274,26 @@ RODPILE_ALWAYS_INLINE void run_batch(PairBatch& b, const PairArrays& a, const Mi
     b.j[k] = b.j[0];
   }
   if (h == 0.0) {
-    for (int k = 0; k < end; k += simd::kLanes) lanes<true>(b, k, a, mi, p, h, d, dt);
+    for (int k = 0; k < end; k += simd::kLanes) lanes<true, kAvx>(b, k, a, mi, p, h, d, dt);
   } else {
-    for (int k = 0; k < end; k += simd::kLanes) lanes<false>(b, k, a, mi, p, h, d, dt);
+    for (int k = 0; k < end; k += simd::kLanes) lanes<false, kAvx>(b, k, a, mi, p, h, d, dt);
   }
   b.m = 0;
 }
 
-#if defined(__GNUC__) && defined(__x86_64__)
-#define RODPILE_HAVE_AVX2_VARIANT 1
+#if defined(RODPILE_HAVE_AVX2_VARIANT)
 // AVX2 without FMA: target("avx2") adds no FMA to the default build, and the whole project is
 // compiled with -ffp-contract=off (CMakeLists.txt), so nothing is contracted even where the
 // command line enables FMA (RODPILE_NATIVE): the bits stay the scalar code's.
 __attribute__((target("avx2"))) void batch_avx2(PairBatch& b, const PairArrays& a, const MinImage& mi,
                                                 const ContactParams& p, double h, double d, double dt) {
-  run_batch(b, a, mi, p, h, d, dt);
+  run_batch<true>(b, a, mi, p, h, d, dt);
 }
 #endif
 
 void batch_baseline(PairBatch& b, const PairArrays& a, const MinImage& mi, const ContactParams& p, double h,
                     double d, double dt) {
-  run_batch(b, a, mi, p, h, d, dt);
+  run_batch<false>(b, a, mi, p, h, d, dt);
 }
 
 BatchIsa detect_isa() {
