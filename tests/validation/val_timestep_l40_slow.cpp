@@ -3,9 +3,10 @@
 // rods of l = 40, a = 1, mu = 0.1: the column stands) and the reduced fig3 job
 // (examples/reduced/fig3_l40_mu0.04.toml, the same at mu = 0.04: the column collapses) run the
 // whole workflow (prepare, settle, collapse) through the stage runner at the default dt = 0.01
-// and at 2 dt = 0.02, for three seeds. The settled packing fractions, f = N_out/N and the
-// run-out after the collapse must change by less than their statistical error: then the paper's
-// Figs. 2 and 3 may run at dt = 0.02, half the steps.
+// and at 2 dt = 0.02 and 3 dt = 0.03, for three seeds. The settled packing fractions,
+// f = N_out/N and the run-out after the collapse must change by less than their statistical
+// error: then the paper's Figs. 2 and 3 may run at dt = 0.02 (the examples: half the steps) or
+// 0.03. (At 0.04 the collapsing column's run-out grows by 4 d, 7 combined sem: docs/timestep.md.)
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -57,18 +58,21 @@ Outcome run(const std::string& job, std::uint64_t seed, double dt, double collap
           collapse_stage["f"].get<double>(), collapse_stage["runout"].get<double>()};
 }
 
-/// Three seeds at dt = 0.01 and 0.02; every observable's mean must agree within 2 combined sem
-/// plus a floor (1e-3 for phi; 20 rods of 2000 for f; one diameter for the run-out), as in
-/// val_timestep_slow. Returns the mean f at dt = 0.01.
+/// The default time step and the larger ones under test.
+constexpr double kDt[] = {0.01, 0.02, 0.03};
+constexpr int kNumDt = 3;
+
+/// Three seeds at each of kDt; every observable's mean at 0.02 and at 0.03 must agree with its
+/// mean at 0.01 within 2 combined sem plus a floor (1e-3 for phi; 20 rods of 2000 for f; one
+/// diameter for the run-out), as in val_timestep_slow. Returns the mean f at dt = 0.01.
 double compare_time_steps(const std::string& job, double collapse) {
-  std::vector<double> phi[2], bulk[2], f[2], runout[2];
+  std::vector<double> phi[kNumDt], bulk[kNumDt], f[kNumDt], runout[kNumDt];
   for (std::uint64_t seed : {1u, 2u, 3u}) {
-    for (int k = 0; k < 2; ++k) {
-      const double dt = k == 0 ? 0.01 : 0.02;
+    for (int k = 0; k < kNumDt; ++k) {
       const auto t0 = std::chrono::steady_clock::now();
-      const Outcome o = run(job, seed, dt, collapse);
+      const Outcome o = run(job, seed, kDt[k], collapse);
       const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      std::cout << "[dt " << job << "] seed " << seed << " dt " << dt << ": phi " << o.phi << " bulk "
+      std::cout << "[dt " << job << "] seed " << seed << " dt " << kDt[k] << ": phi " << o.phi << " bulk "
                 << o.phi_bulk << " f " << o.f << " runout " << o.runout << " | " << sec << " s\n";
       phi[k].push_back(o.phi);
       bulk[k].push_back(o.phi_bulk);
@@ -78,12 +82,15 @@ double compare_time_steps(const std::string& job, double collapse) {
   }
   for (const auto& [name, x, floor] : {std::tuple{"phi", phi, 1e-3}, std::tuple{"phi_bulk", bulk, 1e-3},
                                        std::tuple{"f", f, 20.0 / kN}, std::tuple{"runout", runout, 1.0}}) {
-    const Stats a = stats(x[0]), b = stats(x[1]);
-    const double err = combined_sem(a, b);
-    std::cout << "[dt " << job << "] " << name << ": dt 0.01 " << a.mean << " +- " << a.sem << ", dt 0.02 "
-              << b.mean << " +- " << b.sem << ", change " << b.mean - a.mean << " (combined sem " << err
-              << ")\n";
-    EXPECT_LT(std::fabs(a.mean - b.mean), 2.0 * err + floor) << name;
+    const Stats a = stats(x[0]);
+    for (int k = 1; k < kNumDt; ++k) {
+      const Stats b = stats(x[k]);
+      const double err = combined_sem(a, b);
+      std::cout << "[dt " << job << "] " << name << ": dt 0.01 " << a.mean << " +- " << a.sem << ", dt "
+                << kDt[k] << " " << b.mean << " +- " << b.sem << ", change " << b.mean - a.mean
+                << " (combined sem " << err << ")\n";
+      EXPECT_LT(std::fabs(a.mean - b.mean), 2.0 * err + floor) << name << " at dt " << kDt[k];
+    }
   }
   return stats(f[0]).mean;
 }
@@ -91,14 +98,14 @@ double compare_time_steps(const std::string& job, double collapse) {
 }  // namespace
 
 // Fig. 2: the standing column, collapsed for 600 tau (f(t) levels off after ~500 tau).
-TEST(TimeStep, PaperCaseL40ConvergedAtTwiceTheDefaultDt) {
+TEST(TimeStep, PaperCaseL40ConvergedAtTwoAndThreeTimesTheDefaultDt) {
   EXPECT_GT(compare_time_steps("fig2_l40_mu0.1.toml", 600.0), 0.02)
       << "some rods must leave the box for f to test anything";
 }
 
 // Fig. 3: the column that collapses, for 1000 tau (f passes 0.3 by then and still rises slowly,
 // docs/results.md), so that the comparison covers the flow itself.
-TEST(TimeStep, CollapsingColumnL40Mu004ConvergedAtTwiceTheDefaultDt) {
+TEST(TimeStep, CollapsingColumnL40Mu004ConvergedAtTwoAndThreeTimesTheDefaultDt) {
   EXPECT_GT(compare_time_steps("fig3_l40_mu0.04.toml", 1000.0), 0.25)
       << "the column must collapse (f > 0.25)";
 }
