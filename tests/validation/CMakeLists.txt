@@ -17,8 +17,10 @@ foreach(t ${RODPILE_VAL_TESTS})
   # gtest_add_tests scans the TEST() macros at configure time, so the labels can be set on the
   # known test names (a ;-list does not survive gtest_discover_tests' PROPERTIES).
   gtest_add_tests(TARGET ${name} SOURCES ${t} TEST_LIST found)
+  # Slow tests get an hour: the two l = 40 time-step tests take 14-16 min each alone, and about
+  # twice that when ctest -j 2 runs them beside each other.
   if(name MATCHES "_slow$")
-    set_tests_properties(${found} PROPERTIES LABELS "validation;slow" TIMEOUT 1800 ENVIRONMENT "OMP_NUM_THREADS=2")
+    set_tests_properties(${found} PROPERTIES LABELS "validation;slow" TIMEOUT 3600 ENVIRONMENT "OMP_NUM_THREADS=2")
   else()
     set_tests_properties(${found} PROPERTIES LABELS "validation" TIMEOUT 300 ENVIRONMENT "OMP_NUM_THREADS=2")
   endif()

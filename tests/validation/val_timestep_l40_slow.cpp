@@ -47,8 +47,9 @@ Outcome run(const std::string& job, std::uint64_t seed, double dt, double collap
        "integration.dt=" + std::to_string(dt), "integration.max_overlap=0.99", "output.dump_interval=0",
        "output.contacts=false", "output.checkpoint_interval=0", "output.progress=\"off\""});
   RunOptions opt;
-  opt.out_dir =
-      (std::filesystem::temp_directory_path() / ("rodpile_val_dt_l40_" + std::to_string(seed))).string();
+  opt.out_dir = (std::filesystem::temp_directory_path() /
+                 ("rodpile_val_dt_" + job + "_" + std::to_string(seed) + "_" + std::to_string(dt)))
+                    .string();  // one per test and run: ctest -j 2 runs the two tests side by side
   std::filesystem::remove_all(opt.out_dir);
   const nlohmann::json s = run_job(cfg, opt);
   std::filesystem::remove_all(opt.out_dir);
