@@ -17,10 +17,14 @@ foreach(t ${RODPILE_VAL_TESTS})
   # gtest_add_tests scans the TEST() macros at configure time, so the labels can be set on the
   # known test names (a ;-list does not survive gtest_discover_tests' PROPERTIES).
   gtest_add_tests(TARGET ${name} SOURCES ${t} TEST_LIST found)
-  # Slow tests get an hour: the two l = 40 time-step tests take 14-16 min each alone, and about
-  # twice that when ctest -j 2 runs them beside each other.
+  # Slow tests get an hour. The two l = 40 time-step tests (14-16 min each alone, 2 threads) run
+  # alone: beside each other under ctest -j 2 their spinning OpenMP threads fought for the two
+  # cores and one run took 16 min instead of 3.
   if(name MATCHES "_slow$")
     set_tests_properties(${found} PROPERTIES LABELS "validation;slow" TIMEOUT 3600 ENVIRONMENT "OMP_NUM_THREADS=2")
+    if(name STREQUAL "val_timestep_l40_slow")
+      set_tests_properties(${found} PROPERTIES RUN_SERIAL TRUE)
+    endif()
   else()
     set_tests_properties(${found} PROPERTIES LABELS "validation" TIMEOUT 300 ENVIRONMENT "OMP_NUM_THREADS=2")
   endif()
