@@ -17,7 +17,7 @@ foreach(t ${RODPILE_VAL_TESTS})
   # gtest_add_tests scans the TEST() macros at configure time, so the labels can be set on the
   # known test names (a ;-list does not survive gtest_discover_tests' PROPERTIES).
   gtest_add_tests(TARGET ${name} SOURCES ${t} TEST_LIST found)
-  # Slow tests get an hour. The two l = 40 time-step tests (14-16 min each alone, 2 threads) run
+  # Slow tests get an hour. The two l = 40 time-step tests (about 10 min each alone, 2 threads) run
   # alone: beside each other under ctest -j 2 their spinning OpenMP threads fought for the two
   # cores and one run took 16 min instead of 3.
   if(name MATCHES "_slow$")
