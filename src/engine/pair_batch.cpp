@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "core/simd.hpp"
+#include "engine/lanes.hpp"
 
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wpsabi"  // vectors by value between inlined helpers
@@ -32,24 +33,13 @@ Vec3 crossing_normal(const Vec3& ui, const Vec3& uj, const Vec3& dcom) {
 
 namespace {
 
+using lanes::min_image;
+using lanes::transpose;
 using simd::f64x4;
 using simd::m64x4;
 using simd::select;
 using simd::splat;
 using simd::V3;
-
-/// Row r of a 4 x 4 block of doubles becomes column r: c[k][l] = r[l][k]. Unpacks within the
-/// 128-bit halves, then swaps halves (unpcklpd/unpckhpd and vperm2f128 on AVX2).
-RODPILE_ALWAYS_INLINE void transpose(const f64x4 (&r)[4], f64x4 (&c)[4]) {
-  const f64x4 t0 = __builtin_shuffle(r[0], r[1], m64x4{0, 4, 2, 6});
-  const f64x4 t1 = __builtin_shuffle(r[0], r[1], m64x4{1, 5, 3, 7});
-  const f64x4 t2 = __builtin_shuffle(r[2], r[3], m64x4{0, 4, 2, 6});
-  const f64x4 t3 = __builtin_shuffle(r[2], r[3], m64x4{1, 5, 3, 7});
-  c[0] = __builtin_shuffle(t0, t2, m64x4{0, 1, 4, 5});
-  c[1] = __builtin_shuffle(t1, t3, m64x4{0, 1, 4, 5});
-  c[2] = __builtin_shuffle(t0, t2, m64x4{2, 3, 6, 7});
-  c[3] = __builtin_shuffle(t1, t3, m64x4{2, 3, 6, 7});
-}
 
 /// The records of four rods, as lanes: three aligned row loads per rod, three transposes.
 struct Recs {
@@ -66,37 +56,6 @@ RODPILE_ALWAYS_INLINE Recs load_recs(const RodKin* kin, const std::int32_t* idx)
           {c[0][3], c[1][0], c[1][1]},
           {c[1][2], c[1][3], c[2][0]},
           {c[2][1], c[2][2], c[2][3]}};
-}
-
-/// std::copysign lane by lane: the magnitude of x, the sign of s.
-RODPILE_ALWAYS_INLINE f64x4 copysign(f64x4 x, f64x4 s) {
-  m64x4 bx, bs;
-  std::memcpy(&bx, &x, sizeof bx);
-  std::memcpy(&bs, &s, sizeof bs);
-  const std::int64_t sign = std::numeric_limits<std::int64_t>::min();
-  bx = (bx & ~sign) | (bs & sign);
-  std::memcpy(&x, &bx, sizeof x);
-  return x;
-}
-
-/// nearest_int (core/box.hpp) lane by lane, the same operations in the same order; lanes beyond
-/// 2^51 (or NaN) take std::nearbyint as there.
-RODPILE_ALWAYS_INLINE f64x4 nearest_int(f64x4 x) {
-  const f64x4 magic = splat(6755399441055744.0);
-  f64x4 r = copysign((x + magic) - magic, x);
-  const m64x4 big = ~(simd::fabs(x) < splat(2251799813685248.0));
-  if ((big[0] | big[1] | big[2] | big[3]) != 0) [[unlikely]]
-    for (int l = 0; l < 4; ++l)
-      if (big[l]) r[l] = std::nearbyint(x[l]);
-  return r;
-}
-
-/// MinImage::operator() lane by lane.
-RODPILE_ALWAYS_INLINE V3 min_image(const MinImage& mi, V3 d) {
-  if (mi.p[0]) d.x = d.x - splat(mi.len[0]) * nearest_int(d.x * splat(mi.inv[0]));
-  if (mi.p[1]) d.y = d.y - splat(mi.len[1]) * nearest_int(d.y * splat(mi.inv[1]));
-  if (mi.p[2]) d.z = d.z - splat(mi.len[2]) * nearest_int(d.z * splat(mi.inv[2]));
-  return d;
 }
 
 /// detail::clamp_to, lane by lane: x < -h ? -h : (x > h ? h : x).
@@ -126,29 +85,9 @@ void scalar_lane(PairBatch& b, int k, const PairArrays& a, const MinImage& mi, c
 /// out_of_reach, closest_points, eval_pair, contact_force or project_history it copies, with
 /// its branches turned into selects (both sides computed, the scalar code's side kept); NaN
 /// compares the same way in both.
-#if defined(__GNUC__) && defined(__x86_64__)
-#define RODPILE_HAVE_AVX2_VARIANT 1
-#endif
-
-/// Square root of each lane. The AVX2 variant (kAvx, only ever inlined into batch_avx2) takes one
-/// 256-bit vsqrtpd instead of simd::sqrt's two 128-bit halves: the same correctly rounded lanes
-/// at half the issue cost (the kernel's four square roots were a tenth of its time). Inline asm,
-/// because an AVX intrinsic cannot be inlined into this helper, which has no target attribute.
-template <bool kAvx>
-RODPILE_ALWAYS_INLINE f64x4 lane_sqrt(f64x4 x) {
-#if defined(RODPILE_HAVE_AVX2_VARIANT)
-  if constexpr (kAvx) {
-    f64x4 r;
-    asm("vsqrtpd %1, %0" : "=x"(r) : "x"(x));
-    return r;
-  }
-#endif
-  return simd::sqrt(x);
-}
-
 template <bool kSphere, bool kAvx>
-RODPILE_ALWAYS_INLINE void lanes(PairBatch& b, int k, const PairArrays& a, const MinImage& mi,
-                                 const ContactParams& p, double h, double d, double dt) {
+RODPILE_ALWAYS_INLINE void four_lanes(PairBatch& b, int k, const PairArrays& a, const MinImage& mi,
+                                      const ContactParams& p, double h, double d, double dt) {
   const f64x4 zero = splat(0.0);
   const Recs ri = load_recs(a.kin, b.i + k), rj = load_recs(a.kin, b.j + k);
   const V3 ax = ri.x, au = ri.u;
@@ -183,7 +122,7 @@ RODPILE_ALWAYS_INLINE void lanes(PairBatch& b, int k, const PairArrays& a, const
   }
   const f64x4 dist2 = norm2(r);
   const m64x4 touching = ~far & ~(dist2 >= splat(d * d));  // as `if (dist2 >= d * d) return`: NaN touches
-  const f64x4 dist = lane_sqrt<kAvx>(dist2);
+  const f64x4 dist = lanes::sqrt<kAvx>(dist2);
   special |= touching & ~(dist > splat(kCrossingDist));  // crossing backbones: crossing_normal
   const V3 n = r / dist;
   const f64x4 overlap = splat(d) - dist;
@@ -211,17 +150,17 @@ RODPILE_ALWAYS_INLINE void lanes(PairBatch& b, int k, const PairArrays& a, const
     const V3 pr = xi - dot(xi, n) * n;
     const f64x4 p2 = norm2(pr);
     const V3 z{zero, zero, zero};
-    xi = select(x2 == zero, xi, select(p2 <= splat(1e-24) * x2, z, lane_sqrt<kAvx>(x2 / p2) * pr));
+    xi = select(x2 == zero, xi, select(p2 <= splat(1e-24) * x2, z, lanes::sqrt<kAvx>(x2 / p2) * pr));
   }
   xi = xi + splat(dt) * vt;
   const f64x4 cap = splat(p.mu) * simd::fabs(fn_mag);
   const f64x4 spring2 = splat(p.kt * p.kt) * norm2(xi);
   const m64x4 slide1 = spring2 > cap * cap;
-  xi = select(slide1, (cap / lane_sqrt<kAvx>(spring2)) * xi, xi);
+  xi = select(slide1, (cap / lanes::sqrt<kAvx>(spring2)) * xi, xi);
   V3 ft = splat(-p.kt) * xi - splat(p.ct) * vt;
   const f64x4 ft2 = norm2(ft);
   const m64x4 slide2 = ft2 > cap * cap;
-  ft = select(slide2, (cap / lane_sqrt<kAvx>(ft2)) * ft, ft);
+  ft = select(slide2, (cap / lanes::sqrt<kAvx>(ft2)) * ft, ft);
   const V3 f = fn + ft;
   const V3 roll = splat(-p.gamma) * (aw - bw);
   const V3 ti = cross(ai, f) + roll;
@@ -274,9 +213,9 @@ RODPILE_ALWAYS_INLINE void run_batch(PairBatch& b, const PairArrays& a, const Mi
     b.j[k] = b.j[0];
   }
   if (h == 0.0) {
-    for (int k = 0; k < end; k += simd::kLanes) lanes<true, kAvx>(b, k, a, mi, p, h, d, dt);
+    for (int k = 0; k < end; k += simd::kLanes) four_lanes<true, kAvx>(b, k, a, mi, p, h, d, dt);
   } else {
-    for (int k = 0; k < end; k += simd::kLanes) lanes<false, kAvx>(b, k, a, mi, p, h, d, dt);
+    for (int k = 0; k < end; k += simd::kLanes) four_lanes<false, kAvx>(b, k, a, mi, p, h, d, dt);
   }
   b.m = 0;
 }

@@ -10,6 +10,7 @@
 
 #include "core/reserve.hpp"
 #include "engine/pair_batch.hpp"
+#include "engine/rod_pass.hpp"
 #include "engine/stage_timers.hpp"
 #include "geometry/segment_distance.hpp"
 #include "physics/rigid_body.hpp"
@@ -56,22 +57,6 @@ double oscillator_dt(double k, double m, double c) {
 /// Scratch of the force loop, reused between evaluations (no allocation per step). One per
 /// calling thread, so independent Simulations in different threads do not share it.
 thread_local std::vector<RodKin> tl_kin;
-
-/// Wrap rod i into the box on periodic axes (image counters follow).
-inline void wrap_rod(State& st, std::size_t i) {
-  const Box& b = st.box;
-  for (int k = 0; k < 3; ++k) {
-    if (!b.periodic[k]) continue;
-    const double lo = b.lo[k], L = b.length(k);
-    double& x = st.pos[i][k];
-    if (x >= lo && x < lo + L) continue;
-    const double shift = std::floor((x - lo) / L);
-    x -= shift * L;
-    if (x >= lo + L) x -= L;  // guard against rounding at the upper edge
-    if (x < lo) x = lo;
-    st.image[i][k] += static_cast<int>(shift);
-  }
-}
 
 struct FloorEval {
   bool touching = false;
@@ -215,7 +200,7 @@ void Simulation::invalidate() {
 }
 
 void Simulation::wrap_positions() {
-  for (std::size_t i = 0; i < st_.size(); ++i) wrap_rod(st_, i);
+  for (std::size_t i = 0; i < st_.size(); ++i) rodpass::wrap_rod(st_, i);
 }
 
 void Simulation::sync_out() const {
@@ -399,23 +384,19 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
   // points since the build: the list's rebuild test (NeighborList::needs_rebuild, same formula)
   // and the pair skip below both use it.
   const double limit = nbr_.rebuild_limit();
+  const pair::BatchIsa isa = pair::batch_isa();
   const auto gather_rods = [&](const Integrate* drift) {
-    const Vec3* const ref_x = ref_x_.data();
-    const Vec3* const ref_u = ref_u_.data();
+    // (the arrays read here after a rebuild: relayout replaces the references)
+    const rodpass::RodPassArrays rods{&in_, fk_.data(), tk_.data(), ref_x_.data(), ref_u_.data(), kin, disp};
+    // Blocks of rods, each four at a time (rodpass::rod_pass, the bits of rod_record per rod).
+    constexpr std::size_t kRodBlock = 256;
+    const std::size_t nb = (n + kRodBlock - 1) / kRodBlock;
     bool moved = false;
 #pragma omp parallel for schedule(static) reduction(|| : moved) if (n > kParallelMin)
-    for (std::size_t k = 0; k < n; ++k) {
-      if (drift != nullptr) {  // the opening kick and the drift of rod k, then its record
-        const Integrate& g = *drift;
-        in_.vel[k] += (g.hdt * g.inv_m) * fk_[k];
-        in_.angmom[k] += g.hdt * tk_[k];
-        in_.pos[k] += g.dt * in_.vel[k];
-        in_.quat[k] = free_rotation(in_.quat[k], in_.angmom[k], g.inv_iperp, g.spin_rate, g.dt);
-        wrap_rod(in_, k);
-      }
-      kin[k] = rod_kin(in_, k);
-      disp[k] = backbone_displacement(mi(kin[k].x - ref_x[k]), kin[k].u - ref_u[k], h);
-      if (!(disp[k] <= limit)) moved = true;  // not "<=": NaN also rebuilds (and the build reports it)
+    for (std::size_t b = 0; b < nb; ++b) {
+      // not "<=": NaN also rebuilds (and the build reports it)
+      if (rodpass::rod_pass(rods, b * kRodBlock, std::min(n, (b + 1) * kRodBlock), drift, mi, h, limit, isa))
+        moved = true;
     }
     return moved;
   };
@@ -455,7 +436,6 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
   // either way; static: 5.6e6).
   constexpr std::int64_t kBlock = 512;
   const std::int64_t nblocks = (ns + kBlock - 1) / kBlock;
-  const pair::BatchIsa isa = pair::batch_isa();
 
   const pair::PairArrays arrays{kin, pdat, pact, epos, gout};
 

@@ -12,6 +12,7 @@
 #include "core/contact_record.hpp"
 #include "core/state.hpp"
 #include "engine/pair_batch.hpp"
+#include "engine/rod_pass.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "physics/contact_law.hpp"
 
@@ -170,9 +171,7 @@ class Simulation {
   void ensure_neighbors();
   void relayout();  // lay the pair arrays out for the list just built
   /// One velocity-Verlet step's per-rod halves (see run()).
-  struct Integrate {
-    double dt, hdt, inv_m, inv_iperp, spin_rate;
-  };
+  using Integrate = rodpass::Drift;
   /// Forces at the current state, springs advanced by dt_spring. With step, also the step's
   /// opening kick and drift (fused into the rod-record pass, before the forces) and its closing
   /// kick (fused into the gather); returns the first rod (state index) whose position, velocity,
