@@ -468,6 +468,7 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
         // rare reject of a pair in contact branches): 1.07-1.14x. Rods, whose skips come in runs
         // and which are almost never out of reach, lose 3-4 % that way and take the loop below.
         std::int32_t cand[kBlock];
+        constexpr int kAhead = 16;
         int nc = 0;
         for (std::int32_t q = q0; q < q1; ++q) {
           const bool skip = skipped(q, pij[q]);
@@ -478,6 +479,9 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
         for (int c = 0; c < nc; ++c) {
           const std::int32_t q = cand[c];
           const PairIdx p = pij[q];
+          // The partner's record, which the reach test reads first (its load was a fifth of a
+          // sphere step): ask for it kAhead candidates early.
+          if (c + kAhead < nc) __builtin_prefetch(&kin[pij[cand[c + kAhead]].j]);
           const bool far = pair::out_of_reach(mi(kin[p.i].x - kin[p.j].x), h, d);
           batch.stage(q, p.i, p.j);
           prefetch_results(q);
