@@ -394,7 +394,7 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
     bool moved = false;
 #pragma omp parallel for schedule(static) reduction(|| : moved) if (n > kParallelMin)
     for (std::size_t b = 0; b < nb; ++b) {
-      // not "<=": NaN also rebuilds (and the build reports it)
+      // Also true for a NaN displacement (rod_pass's contract): the build then reports it.
       if (rodpass::rod_pass(rods, b * kRodBlock, std::min(n, (b + 1) * kRodBlock), drift, mi, h, limit, isa))
         moved = true;
     }
