@@ -64,8 +64,9 @@ RODPILE_ALWAYS_INLINE void store_vec3s(Vec3* p, const V3& v) {
 }
 
 /// std::copysign lane by lane: the magnitude of x, the sign of s.
-RODPILE_ALWAYS_INLINE f64x4 copysign(f64x4 x, f64x4 s) {
-  m64x4 bx, bs;
+template <class F>
+RODPILE_ALWAYS_INLINE F copysign(F x, F s) {
+  simd::mask_of<F> bx, bs;
   std::memcpy(&bx, &x, sizeof bx);
   std::memcpy(&bs, &s, sizeof bs);
   const std::int64_t sign = std::numeric_limits<std::int64_t>::min();
@@ -73,24 +74,41 @@ RODPILE_ALWAYS_INLINE f64x4 copysign(f64x4 x, f64x4 s) {
   std::memcpy(&x, &bx, sizeof x);
   return x;
 }
+RODPILE_ALWAYS_INLINE simd::f64x8 copysign(const simd::f64x8& x, const simd::f64x8& s) {
+  return {copysign(x.a, s.a), copysign(x.b, s.b)};
+}
+
+/// True when some lane of m is set.
+template <class M>
+RODPILE_ALWAYS_INLINE bool any(M m) {
+  std::int64_t a = 0;
+  for (int l = 0; l < static_cast<int>(sizeof(M) / sizeof(std::int64_t)); ++l) a |= m[l];
+  return a != 0;
+}
+RODPILE_ALWAYS_INLINE bool any(const simd::m64x8& m) { return any(m.a | m.b); }
 
 /// nearest_int (core/box.hpp) lane by lane, the same operations in the same order; lanes beyond
 /// 2^51 (or NaN) take std::nearbyint as there.
-RODPILE_ALWAYS_INLINE f64x4 nearest_int(f64x4 x) {
-  const f64x4 magic = splat(6755399441055744.0);
-  f64x4 r = copysign((x + magic) - magic, x);
-  const m64x4 big = ~(simd::fabs(x) < splat(2251799813685248.0));
-  if ((big[0] | big[1] | big[2] | big[3]) != 0) [[unlikely]]
-    for (int l = 0; l < 4; ++l)
+template <class F>
+RODPILE_ALWAYS_INLINE F nearest_int(F x) {
+  const F magic = splat<F>(6755399441055744.0);
+  F r = copysign((x + magic) - magic, x);
+  const auto big = ~(simd::fabs(x) < splat<F>(2251799813685248.0));
+  if (any(big)) [[unlikely]]
+    for (int l = 0; l < simd::kWidth<F>; ++l)
       if (big[l]) r[l] = std::nearbyint(x[l]);
   return r;
 }
+RODPILE_ALWAYS_INLINE simd::f64x8 nearest_int(const simd::f64x8& x) {
+  return {nearest_int(x.a), nearest_int(x.b)};
+}
 
 /// pair::MinImage::operator() lane by lane.
-RODPILE_ALWAYS_INLINE V3 min_image(const pair::MinImage& mi, V3 d) {
-  if (mi.p[0]) d.x = d.x - splat(mi.len[0]) * nearest_int(d.x * splat(mi.inv[0]));
-  if (mi.p[1]) d.y = d.y - splat(mi.len[1]) * nearest_int(d.y * splat(mi.inv[1]));
-  if (mi.p[2]) d.z = d.z - splat(mi.len[2]) * nearest_int(d.z * splat(mi.inv[2]));
+template <class F>
+RODPILE_ALWAYS_INLINE simd::V3T<F> min_image(const pair::MinImage& mi, simd::V3T<F> d) {
+  if (mi.p[0]) d.x = d.x - splat<F>(mi.len[0]) * nearest_int(d.x * splat<F>(mi.inv[0]));
+  if (mi.p[1]) d.y = d.y - splat<F>(mi.len[1]) * nearest_int(d.y * splat<F>(mi.inv[1]));
+  if (mi.p[2]) d.z = d.z - splat<F>(mi.len[2]) * nearest_int(d.z * splat<F>(mi.inv[2]));
   return d;
 }
 
@@ -109,9 +127,10 @@ RODPILE_ALWAYS_INLINE f64x4 sqrt(f64x4 x) {
 #endif
   return simd::sqrt(x);
 }
-
-/// True when some lane of m is set.
-RODPILE_ALWAYS_INLINE bool any(m64x4 m) { return (m[0] | m[1] | m[2] | m[3]) != 0; }
+template <bool kAvx>
+RODPILE_ALWAYS_INLINE simd::f64x8 sqrt(const simd::f64x8& x) {
+  return {sqrt<kAvx>(x.a), sqrt<kAvx>(x.b)};
+}
 
 }  // namespace rodpile::lanes
 

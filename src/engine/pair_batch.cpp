@@ -36,16 +36,20 @@ namespace {
 using lanes::min_image;
 using lanes::transpose;
 using simd::f64x4;
+using simd::f64x8;
 using simd::m64x4;
 using simd::select;
 using simd::splat;
 using simd::V3;
+using simd::V3T;
 
-/// The records of four rods, as lanes: three aligned row loads per rod, three transposes.
+/// The records of a group's rods, as lanes: three aligned row loads per rod and three 4 x 4
+/// transposes per four rods.
+template <class F>
 struct Recs {
-  V3 x, u, v, w;
+  V3T<F> x, u, v, w;
 };
-RODPILE_ALWAYS_INLINE Recs load_recs(const RodKin* kin, const std::int32_t* idx) {
+RODPILE_ALWAYS_INLINE Recs<f64x4> load_recs(const RodKin* kin, const std::int32_t* idx, f64x4 /*width*/) {
   f64x4 c[3][4];
   for (int row = 0; row < 3; ++row) {
     f64x4 r[4];
@@ -57,9 +61,21 @@ RODPILE_ALWAYS_INLINE Recs load_recs(const RodKin* kin, const std::int32_t* idx)
           {c[1][2], c[1][3], c[2][0]},
           {c[2][1], c[2][2], c[2][3]}};
 }
+RODPILE_ALWAYS_INLINE V3T<f64x8> cat(const V3& a, const V3& b) {
+  return {{a.x, b.x}, {a.y, b.y}, {a.z, b.z}};
+}
+RODPILE_ALWAYS_INLINE Recs<f64x8> load_recs(const RodKin* kin, const std::int32_t* idx, f64x8 /*width*/) {
+  const Recs<f64x4> a = load_recs(kin, idx, f64x4{}), b = load_recs(kin, idx + 4, f64x4{});
+  return {cat(a.x, b.x), cat(a.u, b.u), cat(a.v, b.v), cat(a.w, b.w)};
+}
+
+/// Lanes 4g .. 4g+3 of x.
+RODPILE_ALWAYS_INLINE f64x4 quarter(f64x4 x, int /*g*/) { return x; }
+RODPILE_ALWAYS_INLINE f64x4 quarter(const f64x8& x, int g) { return g == 0 ? x.a : x.b; }
 
 /// detail::clamp_to, lane by lane: x < -h ? -h : (x > h ? h : x).
-RODPILE_ALWAYS_INLINE f64x4 clamp_to(f64x4 x, f64x4 h, f64x4 minus_h) {
+template <class F>
+RODPILE_ALWAYS_INLINE F clamp_to(F x, F h, F minus_h) {
   return select(x < minus_h, minus_h, select(x > h, h, x));
 }
 
@@ -81,141 +97,163 @@ void scalar_lane(PairBatch& b, int k, const PairArrays& a, const MinImage& mi, c
   b.worst = std::max(b.worst, e.overlap);
 }
 
-/// Lanes k .. k+3 (those below b.m are stored). Each line is the scalar line of MinImage,
-/// out_of_reach, closest_points, eval_pair, contact_force or project_history it copies, with
-/// its branches turned into selects (both sides computed, the scalar code's side kept); NaN
-/// compares the same way in both.
-template <bool kSphere, bool kAvx>
-RODPILE_ALWAYS_INLINE void four_lanes(PairBatch& b, int k, const PairArrays& a, const MinImage& mi,
-                                      const ContactParams& p, double h, double d, double dt) {
-  const f64x4 zero = splat(0.0);
-  const Recs ri = load_recs(a.kin, b.i + k), rj = load_recs(a.kin, b.j + k);
-  const V3 ax = ri.x, au = ri.u;
-  const V3 dcom = min_image(mi, ax - rj.x);
+/// Lanes k .. k+W-1 of a group of W = 4 or 8 (those below b.m are stored). Each line is the
+/// scalar line of MinImage, out_of_reach, closest_points, eval_pair, contact_force or
+/// project_history it copies, with its branches turned into selects (both sides computed, the
+/// scalar code's side kept); NaN compares the same way in both.
+template <class F, bool kSphere, bool kAvx>
+RODPILE_ALWAYS_INLINE void group(PairBatch& b, int k, const PairArrays& a, const MinImage& mi,
+                                 const ContactParams& p, double h, double d, double dt) {
+  using M = simd::mask_of<F>;
+  using V = V3T<F>;
+  constexpr int kW = simd::kWidth<F>;
+  const auto S = [](double x) { return splat<F>(x); };
+  const F zero = S(0.0);
+  const Recs<F> ri = load_recs(a.kin, b.i + k, F{}), rj = load_recs(a.kin, b.j + k, F{});
+  const V ax = ri.x, au = ri.u;
+  const V dcom = min_image(mi, ax - rj.x);
   const double reach = 2.0 * h + d;
-  const m64x4 far = norm2(dcom) >= splat(reach * reach);  // out_of_reach
-  const V3 cj = ax - dcom;
-  V3 r;
-  f64x4 s1;
-  m64x4 special = zero < zero;  // all false
+  const M far = norm2(dcom) >= S(reach * reach);  // out_of_reach
+  const V cj = ax - dcom;
+  V r;
+  F s1;
+  M special = zero < zero;  // all false
   if constexpr (kSphere) {
     r = -(cj - ax);
     s1 = zero;
   } else {
     // closest_points(ax, au, h, cj, bu, h)
-    const V3 u2 = rj.u;
-    const V3 dd = cj - ax;
-    const f64x4 c = dot(au, u2), e1 = dot(dd, au), e2 = dot(dd, u2);
-    const f64x4 sigma = select(c >= zero, splat(1.0), splat(-1.0));
-    const V3 n = cross(au, u2 - sigma * au);
-    const f64x4 nn = norm2(n);
+    const V u2 = rj.u;
+    const V dd = cj - ax;
+    const F c = dot(au, u2), e1 = dot(dd, au), e2 = dot(dd, u2);
+    const F sigma = select(c >= zero, S(1.0), S(-1.0));
+    const V n = cross(au, u2 - sigma * au);
+    const F nn = norm2(n);
     // Near-parallel (and non-skew, nn <= 1e-300) lanes within reach: the scalar blend.
-    special = ~far & (nn < splat(kParallelBlendSin * kParallelBlendSin));
-    const f64x4 hv = splat(h), mh = splat(-h);
-    f64x4 s = clamp_to(dot(cross(dd, u2), n) / nn, hv, mh);
-    f64x4 t = c * s - e2;
-    const m64x4 above = t > hv, below = t < mh;
+    special = ~far & (nn < S(kParallelBlendSin * kParallelBlendSin));
+    const F hv = S(h), mh = S(-h);
+    F s = clamp_to(dot(cross(dd, u2), n) / nn, hv, mh);
+    F t = c * s - e2;
+    const M above = t > hv, below = t < mh;
     s = select(above, clamp_to(e1 + c * hv, hv, mh), select(below, clamp_to(e1 - c * hv, hv, mh), s));
     t = select(above, hv, select(below, mh, t));
     s1 = s;
     r = s * au - t * u2 - dd;
   }
-  const f64x4 dist2 = norm2(r);
-  const m64x4 touching = ~far & ~(dist2 >= splat(d * d));  // as `if (dist2 >= d * d) return`: NaN touches
-  const f64x4 dist = lanes::sqrt<kAvx>(dist2);
-  special |= touching & ~(dist > splat(kCrossingDist));  // crossing backbones: crossing_normal
-  const V3 n = r / dist;
-  const f64x4 overlap = splat(d) - dist;
-  const V3 pi = ax + s1 * au;
-  const V3 point = pi - (splat(0.5 * d) - splat(0.5) * overlap) * n;
-  const V3 ai = point - ax;
-  const V3 aj = point - cj;
-  const V3 aw = ri.w, bw = rj.w;
-  const V3 vrel = (ri.v + cross(aw, ai)) - (rj.v + cross(bw, aj));
+  const F dist2 = norm2(r);
+  const M touching = ~far & ~(dist2 >= S(d * d));  // as `if (dist2 >= d * d) return`: NaN touches
+  const F dist = lanes::sqrt<kAvx>(dist2);
+  special |= touching & ~(dist > S(kCrossingDist));  // crossing backbones: crossing_normal
+  const V n = r / dist;
+  const F overlap = S(d) - dist;
+  const V pi = ax + s1 * au;
+  const V point = pi - (S(0.5 * d) - S(0.5) * overlap) * n;
+  const V ai = point - ax;
+  const V aj = point - cj;
+  const V aw = ri.w, bw = rj.w;
+  const V vrel = (ri.v + cross(aw, ai)) - (rj.v + cross(bw, aj));
   // contact_force(p, n, overlap, vrel, xi, dt)
-  const f64x4 vn = dot(vrel, n);
-  const V3 vt = vrel - vn * n;
-  f64x4 fn_mag = splat(p.kn) * overlap - splat(p.cn) * vn;
+  const F vn = dot(vrel, n);
+  const V vt = vrel - vn * n;
+  F fn_mag = S(p.kn) * overlap - S(p.cn) * vn;
   if (p.clip_normal) fn_mag = select(fn_mag < zero, zero, fn_mag);
-  const V3 fn = fn_mag * n;
-  V3 xi;
-  {  // the springs: row loads of the four pair records, transposed (the fourth column is the overlap)
-    f64x4 rows[4], cols[4];
-    for (int l = 0; l < 4; ++l) rows[l] = simd::load(&a.pdat[b.q[k + l]].xi.x);
-    transpose(rows, cols);
-    xi = {cols[0], cols[1], cols[2]};
+  const V fn = fn_mag * n;
+  V xi;
+  {  // the springs: row loads of the pair records, transposed (the fourth column is the overlap)
+    f64x4 cols[2][4];
+    for (int g = 0; g < kW / 4; ++g) {
+      f64x4 rows[4];
+      for (int l = 0; l < 4; ++l) rows[l] = simd::load(&a.pdat[b.q[k + 4 * g + l]].xi.x);
+      transpose(rows, cols[g]);
+    }
+    if constexpr (kW == 4)
+      xi = {cols[0][0], cols[0][1], cols[0][2]};
+    else
+      xi = cat(V3{cols[0][0], cols[0][1], cols[0][2]}, V3{cols[1][0], cols[1][1], cols[1][2]});
   }
   {  // project_history(xi, n)
-    const f64x4 x2 = norm2(xi);
-    const V3 pr = xi - dot(xi, n) * n;
-    const f64x4 p2 = norm2(pr);
-    const V3 z{zero, zero, zero};
-    xi = select(x2 == zero, xi, select(p2 <= splat(1e-24) * x2, z, lanes::sqrt<kAvx>(x2 / p2) * pr));
+    const F x2 = norm2(xi);
+    const V pr = xi - dot(xi, n) * n;
+    const F p2 = norm2(pr);
+    const V z{zero, zero, zero};
+    xi = select(x2 == zero, xi, select(p2 <= S(1e-24) * x2, z, lanes::sqrt<kAvx>(x2 / p2) * pr));
   }
-  xi = xi + splat(dt) * vt;
-  const f64x4 cap = splat(p.mu) * simd::fabs(fn_mag);
-  const f64x4 spring2 = splat(p.kt * p.kt) * norm2(xi);
-  const m64x4 slide1 = spring2 > cap * cap;
+  xi = xi + S(dt) * vt;
+  const F cap = S(p.mu) * simd::fabs(fn_mag);
+  const F spring2 = S(p.kt * p.kt) * norm2(xi);
+  const M slide1 = spring2 > cap * cap;
   xi = select(slide1, (cap / lanes::sqrt<kAvx>(spring2)) * xi, xi);
-  V3 ft = splat(-p.kt) * xi - splat(p.ct) * vt;
-  const f64x4 ft2 = norm2(ft);
-  const m64x4 slide2 = ft2 > cap * cap;
+  V ft = S(-p.kt) * xi - S(p.ct) * vt;
+  const F ft2 = norm2(ft);
+  const M slide2 = ft2 > cap * cap;
   ft = select(slide2, (cap / lanes::sqrt<kAvx>(ft2)) * ft, ft);
-  const V3 f = fn + ft;
-  const V3 roll = splat(-p.gamma) * (aw - bw);
-  const V3 ti = cross(ai, f) + roll;
-  const V3 tj = -cross(aj, f) - roll;
-  const m64x4 sliding = slide1 | slide2;
-  // The stores, transposed: per lane one 32-byte pair record {xi, overlap} and two gather entries
-  // of 32 + 16 bytes ({f, t.x} and {t.y, t.z}).
-  f64x4 rec[4], gi[4], gj[4];
-  transpose({xi.x, xi.y, xi.z, overlap}, rec);
-  transpose({f.x, f.y, f.z, ti.x}, gi);
-  transpose({-f.x, -f.y, -f.z, tj.x}, gj);
-  const f64x4 ti_lo = __builtin_shuffle(ti.y, ti.z, m64x4{0, 4, 1, 5});  // y0 z0 y1 z1
-  const f64x4 ti_hi = __builtin_shuffle(ti.y, ti.z, m64x4{2, 6, 3, 7});  // y2 z2 y3 z3
-  const f64x4 tj_lo = __builtin_shuffle(tj.y, tj.z, m64x4{0, 4, 1, 5});
-  const f64x4 tj_hi = __builtin_shuffle(tj.y, tj.z, m64x4{2, 6, 3, 7});
-  const int lanes_here = std::min(simd::kLanes, b.m - k);
-  for (int l = 0; l < lanes_here; ++l) {
-    if (special[l]) [[unlikely]] {
-      scalar_lane(b, k + l, a, mi, p, h, d, dt);
-      continue;
+  const V f = fn + ft;
+  const V roll = S(-p.gamma) * (aw - bw);
+  const V ti = cross(ai, f) + roll;
+  const V tj = -cross(aj, f) - roll;
+  const M sliding = slide1 | slide2;
+  const int lanes_here = std::min(kW, b.m - k);
+  // The stores, four lanes at a time and transposed: per lane one 32-byte pair record
+  // {xi, overlap} and two gather entries of 32 + 16 bytes ({f, t.x} and {t.y, t.z}).
+  for (int g = 0; g < kW / 4; ++g) {
+    const auto Q = [g](F x) { return quarter(x, g); };
+    f64x4 rec[4], gi[4], gj[4];
+    transpose({Q(xi.x), Q(xi.y), Q(xi.z), Q(overlap)}, rec);
+    transpose({Q(f.x), Q(f.y), Q(f.z), Q(ti.x)}, gi);
+    transpose({-Q(f.x), -Q(f.y), -Q(f.z), Q(tj.x)}, gj);
+    const f64x4 tiy = Q(ti.y), tiz = Q(ti.z), tjy = Q(tj.y), tjz = Q(tj.z);
+    const f64x4 ti_lo = __builtin_shuffle(tiy, tiz, m64x4{0, 4, 1, 5});  // y0 z0 y1 z1
+    const f64x4 ti_hi = __builtin_shuffle(tiy, tiz, m64x4{2, 6, 3, 7});  // y2 z2 y3 z3
+    const f64x4 tj_lo = __builtin_shuffle(tjy, tjz, m64x4{0, 4, 1, 5});
+    const f64x4 tj_hi = __builtin_shuffle(tjy, tjz, m64x4{2, 6, 3, 7});
+    const f64x4 ov = Q(overlap);
+    for (int l = 0; l < std::min(4, lanes_here - 4 * g); ++l) {
+      const int lane = 4 * g + l;
+      if (special[lane]) [[unlikely]] {
+        scalar_lane(b, k + lane, a, mi, p, h, d, dt);
+        continue;
+      }
+      const std::int32_t q = b.q[k + lane];
+      if (!touching[lane]) {
+        open_pair(a, q);
+        continue;
+      }
+      simd::store(&a.pdat[q].xi.x, rec[l]);
+      a.pact[q] = sliding[lane] ? kInContact | kSliding : kInContact;
+      double* const ei = &a.gout[a.epos[q].i].f.x;
+      double* const ej = &a.gout[a.epos[q].j].f.x;
+      simd::store(ei, gi[l]);
+      simd::store(ej, gj[l]);
+      const f64x4& ti_yz = l < 2 ? ti_lo : ti_hi;
+      const f64x4& tj_yz = l < 2 ? tj_lo : tj_hi;
+      std::memcpy(ei + 4, reinterpret_cast<const double*>(&ti_yz) + 2 * (l & 1), 2 * sizeof(double));
+      std::memcpy(ej + 4, reinterpret_cast<const double*>(&tj_yz) + 2 * (l & 1), 2 * sizeof(double));
+      b.worst = std::max(b.worst, ov[l]);
     }
-    const std::int32_t q = b.q[k + l];
-    if (!touching[l]) {
-      open_pair(a, q);
-      continue;
-    }
-    simd::store(&a.pdat[q].xi.x, rec[l]);
-    a.pact[q] = sliding[l] ? kInContact | kSliding : kInContact;
-    double* const ei = &a.gout[a.epos[q].i].f.x;
-    double* const ej = &a.gout[a.epos[q].j].f.x;
-    simd::store(ei, gi[l]);
-    simd::store(ej, gj[l]);
-    const f64x4& ti_yz = l < 2 ? ti_lo : ti_hi;
-    const f64x4& tj_yz = l < 2 ? tj_lo : tj_hi;
-    std::memcpy(ei + 4, reinterpret_cast<const double*>(&ti_yz) + 2 * (l & 1), 2 * sizeof(double));
-    std::memcpy(ej + 4, reinterpret_cast<const double*>(&tj_yz) + 2 * (l & 1), 2 * sizeof(double));
-    b.worst = std::max(b.worst, overlap[l]);
   }
 }
 
-/// The whole batch: padding, then the groups of four. Inlined into each instruction-set variant.
+/// The whole batch: padding, then the groups. Inlined into each instruction-set variant.
+/// Rods on AVX2 go eight lanes at a time (two independent four-lane chains side by side:
+/// 1.05x on the bench states, 1.1x in BM_PairBatch, the same bits). Spheres, whose law is the
+/// short part, and the baseline build, which has only 16 128-bit registers, stay at four.
 template <bool kAvx>
 RODPILE_ALWAYS_INLINE void run_batch(PairBatch& b, const PairArrays& a, const MinImage& mi,
                                      const ContactParams& p, double h, double d, double dt) {
   // Pad the last group with copies of lane 0 (their results are computed but not stored).
-  const int end = (b.m + simd::kLanes - 1) / simd::kLanes * simd::kLanes;
+  static_assert(PairBatch::kCap % 8 == 0);
+  const int end = (b.m + 7) / 8 * 8;
   for (int k = b.m; k < end; ++k) {
     b.q[k] = b.q[0];
     b.i[k] = b.i[0];
     b.j[k] = b.j[0];
   }
   if (h == 0.0) {
-    for (int k = 0; k < end; k += simd::kLanes) four_lanes<true, kAvx>(b, k, a, mi, p, h, d, dt);
+    for (int k = 0; k < b.m; k += 4) group<f64x4, true, kAvx>(b, k, a, mi, p, h, d, dt);
+  } else if constexpr (kAvx) {
+    for (int k = 0; k < b.m; k += 8) group<f64x8, false, kAvx>(b, k, a, mi, p, h, d, dt);
   } else {
-    for (int k = 0; k < end; k += simd::kLanes) four_lanes<false, kAvx>(b, k, a, mi, p, h, d, dt);
+    for (int k = 0; k < b.m; k += 4) group<f64x4, false, kAvx>(b, k, a, mi, p, h, d, dt);
   }
   b.m = 0;
 }

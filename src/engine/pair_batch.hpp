@@ -4,7 +4,9 @@
 // eval_pair_batch does the rest for four pairs per instruction: it loads both rods' records
 // (vector loads and 4 x 4 transposes), computes geometry and law, and writes each result into
 // the engine's arrays (the spring and overlap record, the state flags, the pair's two gather
-// entries) with transposed vector stores. Every lane gives the same bits as the scalar
+// entries) with transposed vector stores. Rods on AVX2 take eight pairs per step, as two
+// four-lane halves side by side (simd::f64x8), which hides part of the latency of the law's
+// chain of divisions and square roots. Every lane gives the same bits as the scalar
 // pair::eval_pair (tests/test_pair_batch.cpp); lanes the vector code does not handle
 // (near-parallel axes, crossing backbones) are evaluated with eval_pair itself.
 #include <cstdint>
@@ -55,7 +57,7 @@ inline void open_pair(const PairArrays& a, std::int32_t q) {
 
 /// Up to kCap staged pairs: pair index and its two rods' internal indices per lane.
 struct PairBatch {
-  static constexpr int kCap = 64;  ///< lanes per flush, a multiple of simd::kLanes
+  static constexpr int kCap = 64;  ///< lanes per flush, a multiple of 8 (the widest group)
   int m = 0;                       ///< lanes filled
   std::int32_t q[kCap], i[kCap], j[kCap];
   double worst = 0;         ///< largest overlap of the contacts written so far [d] (the caller resets)
