@@ -437,11 +437,12 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
   constexpr std::int64_t kBlock = 512;
   const std::int64_t nblocks = (ns + kBlock - 1) / kBlock;
 
-  const pair::PairArrays arrays{kin, pdat, pact, epos, gout};
-
-  // One parallel region for the pair loop and the per-rod gather.
-#pragma omp parallel if (n > kParallelMin)
+  // One parallel region for the pair loop and the per-rod gather. The arrays' addresses are
+  // private copies (firstprivate): shared ones live in OpenMP's frame, and the loop's byte stores
+  // (pact) may alias any memory, so each would be reloaded after every such store.
+#pragma omp parallel if (n > kParallelMin) firstprivate(kin, disp, pij, pact, pdat, epos, gout, gap0, perm)
   {
+    const pair::PairArrays arrays{kin, pdat, pact, epos, gout};
     pair::PairBatch batch;
     const auto flush = [&] {
       if (batch.m > 0) pair::eval_pair_batch(batch, arrays, mi, pp, h, d, dt_spring, isa);
