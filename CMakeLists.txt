@@ -27,6 +27,12 @@ endif()
 configure_file(src/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/core/version.hpp @ONLY)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wno-unknown-pragmas)
+# GCC's -Wpsabi note (32-byte vectors by value changed ABI in GCC 4.6) concerns calls between
+# objects built by different compilers; the lane helpers (core/simd.hpp) are inlined and never
+# part of an interface. Template instances ignore the headers' own pragmas, hence the flag.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-Wno-psabi)
+endif()
 # No fused multiply-add contraction (GCC contracts by default in C++ whenever the target has FMA,
 # e.g. with RODPILE_NATIVE): the four-lane pair kernel reproduces the scalar pair evaluation bit
 # for bit only when both round every product (src/engine/pair_batch.hpp). A no-op for the

@@ -131,11 +131,11 @@ RODPILE_ALWAYS_INLINE V3T<F> operator-(const V3T<F>& a) {
   return {-a.x, -a.y, -a.z};
 }
 template <class F>
-RODPILE_ALWAYS_INLINE V3T<F> operator*(F s, const V3T<F>& a) {
+RODPILE_ALWAYS_INLINE V3T<F> operator*(const F& s, const V3T<F>& a) {
   return {s * a.x, s * a.y, s * a.z};
 }
 template <class F>
-RODPILE_ALWAYS_INLINE V3T<F> operator/(const V3T<F>& a, F s) {
+RODPILE_ALWAYS_INLINE V3T<F> operator/(const V3T<F>& a, const F& s) {
   return {a.x / s, a.y / s, a.z / s};
 }
 template <class F>

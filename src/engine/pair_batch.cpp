@@ -44,12 +44,16 @@ using simd::V3;
 using simd::V3T;
 
 /// The records of a group's rods, as lanes: three aligned row loads per rod and three 4 x 4
-/// transposes per four rods.
+/// transposes per four rods. Width<F> picks the overload (a vector passed by value would draw
+/// GCC's -Wpsabi note).
+template <class F>
+struct Width {};
 template <class F>
 struct Recs {
   V3T<F> x, u, v, w;
 };
-RODPILE_ALWAYS_INLINE Recs<f64x4> load_recs(const RodKin* kin, const std::int32_t* idx, f64x4 /*width*/) {
+RODPILE_ALWAYS_INLINE Recs<f64x4> load_recs(const RodKin* kin, const std::int32_t* idx,
+                                            Width<f64x4> /*width*/) {
   f64x4 c[3][4];
   for (int row = 0; row < 3; ++row) {
     f64x4 r[4];
@@ -64,8 +68,9 @@ RODPILE_ALWAYS_INLINE Recs<f64x4> load_recs(const RodKin* kin, const std::int32_
 RODPILE_ALWAYS_INLINE V3T<f64x8> cat(const V3& a, const V3& b) {
   return {{a.x, b.x}, {a.y, b.y}, {a.z, b.z}};
 }
-RODPILE_ALWAYS_INLINE Recs<f64x8> load_recs(const RodKin* kin, const std::int32_t* idx, f64x8 /*width*/) {
-  const Recs<f64x4> a = load_recs(kin, idx, f64x4{}), b = load_recs(kin, idx + 4, f64x4{});
+RODPILE_ALWAYS_INLINE Recs<f64x8> load_recs(const RodKin* kin, const std::int32_t* idx,
+                                            Width<f64x8> /*width*/) {
+  const Recs<f64x4> a = load_recs(kin, idx, Width<f64x4>{}), b = load_recs(kin, idx + 4, Width<f64x4>{});
   return {cat(a.x, b.x), cat(a.u, b.u), cat(a.v, b.v), cat(a.w, b.w)};
 }
 
@@ -109,7 +114,7 @@ RODPILE_ALWAYS_INLINE void group(PairBatch& b, int k, const PairArrays& a, const
   constexpr int kW = simd::kWidth<F>;
   const auto S = [](double x) { return splat<F>(x); };
   const F zero = S(0.0);
-  const Recs<F> ri = load_recs(a.kin, b.i + k, F{}), rj = load_recs(a.kin, b.j + k, F{});
+  const Recs<F> ri = load_recs(a.kin, b.i + k, Width<F>{}), rj = load_recs(a.kin, b.j + k, Width<F>{});
   const V ax = ri.x, au = ri.u;
   const V dcom = min_image(mi, ax - rj.x);
   const double reach = 2.0 * h + d;
