@@ -1,8 +1,8 @@
 #pragma once
-// Four-lane helpers shared by the engine's vector kernels (engine/pair_batch.cpp,
+// Lane helpers shared by the engine's vector kernels (engine/pair_batch.cpp,
 // engine/rod_pass.cpp): 4 x 4 transposes for loading and storing records, the lane-wise
-// nearest_int and minimum image, and the square root that the AVX2 variants issue as one
-// instruction. Each gives the bits of the scalar code it mirrors.
+// nearest_int and minimum image (four lanes, or eight as two halves), and the square root that
+// the AVX2 variants issue as one instruction. Each gives the bits of the scalar code it mirrors.
 #include <cmath>
 #include <cstdint>
 #include <cstring>
