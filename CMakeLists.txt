@@ -29,7 +29,7 @@ configure_file(src/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/core/versio
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wno-unknown-pragmas)
 # GCC's -Wpsabi note (32-byte vectors by value changed ABI in GCC 4.6) concerns calls between
 # objects built by different compilers; the lane helpers (core/simd.hpp) are inlined and never
-# part of an interface. Template instances ignore the headers' own pragmas, hence the flag.
+# part of an interface. A flag rather than pragmas in the headers: template instances ignore those.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   add_compile_options(-Wno-psabi)
 endif()

@@ -19,14 +19,8 @@
 #include <cmath>
 #endif
 
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wpsabi"  // vectors by value: every function here is inlined
-#endif
-
 namespace rodpile::simd {
 
-inline constexpr int kLanes = 4;
 using f64x4 = double __attribute__((vector_size(32)));
 using m64x4 = std::int64_t __attribute__((vector_size(32)));  // comparison result: -1 true, 0 false
 
@@ -156,7 +150,3 @@ RODPILE_ALWAYS_INLINE V3T<F> select(M m, const V3T<F>& a, const V3T<F>& b) {
 }
 
 }  // namespace rodpile::simd
-
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif

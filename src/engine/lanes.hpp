@@ -11,11 +11,6 @@
 #include "core/simd.hpp"
 #include "engine/pair_eval.hpp"
 
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wpsabi"  // vectors by value between inlined helpers
-#endif
-
 /// The kernels have an AVX2 variant (a function with target("avx2"), chosen at run time).
 #if defined(__GNUC__) && defined(__x86_64__)
 #define RODPILE_HAVE_AVX2_VARIANT 1
@@ -133,7 +128,3 @@ RODPILE_ALWAYS_INLINE simd::f64x8 sqrt(const simd::f64x8& x) {
 }
 
 }  // namespace rodpile::lanes
-
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif

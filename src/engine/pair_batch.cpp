@@ -10,10 +10,6 @@
 #include "core/simd.hpp"
 #include "engine/lanes.hpp"
 
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wpsabi"  // vectors by value between inlined helpers
-#endif
-
 namespace rodpile::pair {
 
 Vec3 crossing_normal(const Vec3& ui, const Vec3& uj, const Vec3& dcom) {
@@ -44,8 +40,7 @@ using simd::V3;
 using simd::V3T;
 
 /// The records of a group's rods, as lanes: three aligned row loads per rod and three 4 x 4
-/// transposes per four rods. Width<F> picks the overload (a vector passed by value would draw
-/// GCC's -Wpsabi note).
+/// transposes per four rods. The tag Width<F> picks the width.
 template <class F>
 struct Width {};
 template <class F>

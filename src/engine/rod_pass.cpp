@@ -3,10 +3,6 @@
 #include "core/simd.hpp"
 #include "engine/lanes.hpp"
 
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wpsabi"  // vectors by value between inlined helpers
-#endif
-
 namespace rodpile::rodpass {
 
 namespace {
