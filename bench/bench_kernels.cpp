@@ -129,10 +129,12 @@ BENCHMARK(BM_PairScalar)->Arg(0)->Arg(10)->Arg(40);
 
 /// The same contacts through the four-lane kernel, 64 per batch (staging, record loads and the
 /// stores into the pair records and gather entries included); second argument 0 = baseline
-/// (SSE2), 1 = AVX2.
+/// (SSE2), 1 = AVX2, 2 = AVX-512.
 void BM_PairBatch(benchmark::State& state) {
   const double l = static_cast<double>(state.range(0));
-  const pair::BatchIsa isa = state.range(1) ? pair::BatchIsa::kAvx2 : pair::BatchIsa::kBaseline;
+  const pair::BatchIsa isa = state.range(1) == 2   ? pair::BatchIsa::kAvx512
+                             : state.range(1) == 1 ? pair::BatchIsa::kAvx2
+                                                   : pair::BatchIsa::kBaseline;
   if (!pair::batch_isa_available(isa)) {
     state.SkipWithError("instruction set not available on this CPU");
     return;
@@ -170,10 +172,13 @@ void BM_PairBatch(benchmark::State& state) {
 BENCHMARK(BM_PairBatch)
     ->Args({0, 0})
     ->Args({0, 1})
+    ->Args({0, 2})
     ->Args({10, 0})
     ->Args({10, 1})
+    ->Args({10, 2})
     ->Args({40, 0})
-    ->Args({40, 1});
+    ->Args({40, 1})
+    ->Args({40, 2});
 
 /// Minimised periodic packings, made once per (l, N) and shared by the benchmarks below.
 const State& packing(double l, int n) {

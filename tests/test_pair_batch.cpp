@@ -187,6 +187,7 @@ std::vector<Box> boxes() {
 std::vector<BatchIsa> isas() {
   std::vector<BatchIsa> v{BatchIsa::kBaseline};
   if (batch_isa_available(BatchIsa::kAvx2)) v.push_back(BatchIsa::kAvx2);
+  if (batch_isa_available(BatchIsa::kAvx512)) v.push_back(BatchIsa::kAvx512);
   return v;
 }
 
@@ -268,8 +269,14 @@ TEST(PairBatch, TheEngineRunsTheBestAvailableInstructionSet) {
   EXPECT_TRUE(batch_isa_available(BatchIsa::kBaseline));
   EXPECT_TRUE(batch_isa_available(batch_isa()));
 #if defined(__x86_64__) && defined(__GNUC__)
-  if (__builtin_cpu_supports("avx2") && std::getenv("RODPILE_ISA") == nullptr) {
-    EXPECT_EQ(batch_isa(), BatchIsa::kAvx2);
+  if (std::getenv("RODPILE_ISA") == nullptr) {
+    const bool avx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+                        __builtin_cpu_supports("avx512vl");
+    if (avx512) {
+      EXPECT_EQ(batch_isa(), BatchIsa::kAvx512);
+    } else if (__builtin_cpu_supports("avx2")) {
+      EXPECT_EQ(batch_isa(), BatchIsa::kAvx2);
+    }
   }
 #endif
 }

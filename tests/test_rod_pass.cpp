@@ -92,6 +92,7 @@ void expect_same(const State& want, const State& got, const std::vector<pair::Ro
 std::vector<pair::BatchIsa> isas() {
   std::vector<pair::BatchIsa> out{pair::BatchIsa::kBaseline};
   if (pair::batch_isa_available(pair::BatchIsa::kAvx2)) out.push_back(pair::BatchIsa::kAvx2);
+  if (pair::batch_isa_available(pair::BatchIsa::kAvx512)) out.push_back(pair::BatchIsa::kAvx512);
   return out;
 }
 

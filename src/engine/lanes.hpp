@@ -127,4 +127,10 @@ RODPILE_ALWAYS_INLINE simd::f64x8 sqrt(const simd::f64x8& x) {
   return {sqrt<kAvx>(x.a), sqrt<kAvx>(x.b)};
 }
 
+/// Lanes 4g .. 4g+3 of x (g = 0, 1).
+RODPILE_ALWAYS_INLINE f64x4 quarter(f64x4 x, int /*g*/) { return x; }
+RODPILE_ALWAYS_INLINE f64x4 quarter(const simd::f64x8& x, int g) { return g == 0 ? x.a : x.b; }
+RODPILE_ALWAYS_INLINE m64x4 quarter(m64x4 x, int /*g*/) { return x; }
+RODPILE_ALWAYS_INLINE m64x4 quarter(const simd::m64x8& x, int g) { return g == 0 ? x.a : x.b; }
+
 }  // namespace rodpile::lanes

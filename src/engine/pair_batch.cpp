@@ -69,15 +69,16 @@ RODPILE_ALWAYS_INLINE Recs<f64x8> load_recs(const RodKin* kin, const std::int32_
   return {cat(a.x, b.x), cat(a.u, b.u), cat(a.v, b.v), cat(a.w, b.w)};
 }
 
-/// Lanes 4g .. 4g+3 of x.
-RODPILE_ALWAYS_INLINE f64x4 quarter(f64x4 x, int /*g*/) { return x; }
-RODPILE_ALWAYS_INLINE f64x4 quarter(const f64x8& x, int g) { return g == 0 ? x.a : x.b; }
+using lanes::quarter;
 
 /// detail::clamp_to, lane by lane: x < -h ? -h : (x > h ? h : x).
 template <class F>
 RODPILE_ALWAYS_INLINE F clamp_to(F x, F h, F minus_h) {
   return select(x < minus_h, minus_h, select(x > h, h, x));
 }
+
+/// The instruction-set variants of the kernel.
+enum class Level { kBaseline, kAvx2, kAvx512 };
 
 /// The scalar path for one lane: eval_pair and the stores it implies.
 void scalar_lane(PairBatch& b, int k, const PairArrays& a, const MinImage& mi, const ContactParams& p,
@@ -207,19 +208,21 @@ RODPILE_ALWAYS_INLINE void group(PairBatch& b, int k, const PairArrays& a, const
     const f64x4 tj_lo = __builtin_shuffle(tjy, tjz, m64x4{0, 4, 1, 5});
     const f64x4 tj_hi = __builtin_shuffle(tjy, tjz, m64x4{2, 6, 3, 7});
     const f64x4 ov = Q(overlap);
+    const m64x4 special_g = quarter(special, g), touching_g = quarter(touching, g);
+    const m64x4 sliding_g = quarter(sliding, g);
     for (int l = 0; l < std::min(4, lanes_here - 4 * g); ++l) {
       const int lane = 4 * g + l;
-      if (special[lane]) [[unlikely]] {
+      if (special_g[l]) [[unlikely]] {
         scalar_lane(b, k + lane, a, mi, p, h, d, dt);
         continue;
       }
       const std::int32_t q = b.q[k + lane];
-      if (!touching[lane]) {
+      if (!touching_g[l]) {
         open_pair(a, q);
         continue;
       }
       simd::store(&a.pdat[q].xi.x, rec[l]);
-      a.pact[q] = sliding[lane] ? kInContact | kSliding : kInContact;
+      a.pact[q] = sliding_g[l] ? kInContact | kSliding : kInContact;
       double* const ei = &a.gout[a.epos[q].i].f.x;
       double* const ej = &a.gout[a.epos[q].j].f.x;
       simd::store(ei, gi[l]);
@@ -236,10 +239,14 @@ RODPILE_ALWAYS_INLINE void group(PairBatch& b, int k, const PairArrays& a, const
 /// The whole batch: padding, then the groups. Inlined into each instruction-set variant.
 /// Rods on AVX2 go eight lanes at a time (two independent four-lane chains side by side:
 /// 1.05x on the bench states, 1.1x in BM_PairBatch, the same bits). Spheres, whose law is the
-/// short part, and the baseline build, which has only 16 128-bit registers, stay at four.
-template <bool kAvx>
+/// short part, and the baseline build, which has only 16 128-bit registers, stay at four. The
+/// AVX-512 variant is the same code in EVEX encoding (32 vector registers and mask registers:
+/// fewer spills), with spheres at eight lanes too; one 512-bit register per eight lanes ran
+/// slower ("Tried and reverted" in docs/performance.md).
+template <Level kLevel>
 RODPILE_ALWAYS_INLINE void run_batch(PairBatch& b, const PairArrays& a, const MinImage& mi,
                                      const ContactParams& p, double h, double d, double dt) {
+  constexpr bool kAvx = kLevel != Level::kBaseline;
   // Pad the last group with copies of lane 0 (their results are computed but not stored).
   static_assert(PairBatch::kCap % 8 == 0);
   const int end = (b.m + 7) / 8 * 8;
@@ -249,7 +256,10 @@ RODPILE_ALWAYS_INLINE void run_batch(PairBatch& b, const PairArrays& a, const Mi
     b.j[k] = b.j[0];
   }
   if (h == 0.0) {
-    for (int k = 0; k < b.m; k += 4) group<f64x4, true, kAvx>(b, k, a, mi, p, h, d, dt);
+    if constexpr (kLevel == Level::kAvx512)
+      for (int k = 0; k < b.m; k += 8) group<f64x8, true, true>(b, k, a, mi, p, h, d, dt);
+    else
+      for (int k = 0; k < b.m; k += 4) group<f64x4, true, kAvx>(b, k, a, mi, p, h, d, dt);
   } else if constexpr (kAvx) {
     for (int k = 0; k < b.m; k += 8) group<f64x8, false, kAvx>(b, k, a, mi, p, h, d, dt);
   } else {
@@ -264,18 +274,28 @@ RODPILE_ALWAYS_INLINE void run_batch(PairBatch& b, const PairArrays& a, const Mi
 // command line enables FMA (RODPILE_NATIVE): the bits stay the scalar code's.
 __attribute__((target("avx2"))) void batch_avx2(PairBatch& b, const PairArrays& a, const MinImage& mi,
                                                 const ContactParams& p, double h, double d, double dt) {
-  run_batch<true>(b, a, mi, p, h, d, dt);
+  run_batch<Level::kAvx2>(b, a, mi, p, h, d, dt);
+}
+// The same code for AVX-512 F, DQ and VL: 256-bit vectors in EVEX encoding, 32 registers and
+// mask registers for the selects; again nothing contracted.
+__attribute__((target("avx512f,avx512dq,avx512vl"))) void batch_avx512(PairBatch& b, const PairArrays& a,
+                                                                       const MinImage& mi,
+                                                                       const ContactParams& p, double h,
+                                                                       double d, double dt) {
+  run_batch<Level::kAvx512>(b, a, mi, p, h, d, dt);
 }
 #endif
 
 void batch_baseline(PairBatch& b, const PairArrays& a, const MinImage& mi, const ContactParams& p, double h,
                     double d, double dt) {
-  run_batch<false>(b, a, mi, p, h, d, dt);
+  run_batch<Level::kBaseline>(b, a, mi, p, h, d, dt);
 }
 
 BatchIsa detect_isa() {
   const char* env = std::getenv("RODPILE_ISA");
-  if (env != nullptr && std::string_view(env) == "baseline") return BatchIsa::kBaseline;
+  const std::string_view want = env != nullptr ? env : "";
+  if (want == "baseline") return BatchIsa::kBaseline;
+  if (want != "avx2" && batch_isa_available(BatchIsa::kAvx512)) return BatchIsa::kAvx512;
   return batch_isa_available(BatchIsa::kAvx2) ? BatchIsa::kAvx2 : BatchIsa::kBaseline;
 }
 
@@ -285,6 +305,9 @@ bool batch_isa_available(BatchIsa isa) {
   if (isa == BatchIsa::kBaseline) return true;
 #if defined(RODPILE_HAVE_AVX2_VARIANT)
   if (isa == BatchIsa::kAvx2) return __builtin_cpu_supports("avx2");
+  if (isa == BatchIsa::kAvx512)
+    return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
+           __builtin_cpu_supports("avx512vl");
 #endif
   return false;
 }
@@ -294,11 +317,24 @@ BatchIsa batch_isa() {
   return isa;
 }
 
-const char* batch_isa_name(BatchIsa isa) { return isa == BatchIsa::kAvx2 ? "avx2" : "baseline"; }
+const char* batch_isa_name(BatchIsa isa) {
+  switch (isa) {
+    case BatchIsa::kAvx512:
+      return "avx512";
+    case BatchIsa::kAvx2:
+      return "avx2";
+    default:
+      return "baseline";
+  }
+}
 
 void eval_pair_batch(PairBatch& b, const PairArrays& a, const MinImage& mi, const ContactParams& p, double h,
                      double d, double dt, BatchIsa isa) {
 #if defined(RODPILE_HAVE_AVX2_VARIANT)
+  if (isa == BatchIsa::kAvx512) {
+    batch_avx512(b, a, mi, p, h, d, dt);
+    return;
+  }
   if (isa == BatchIsa::kAvx2) {
     batch_avx2(b, a, mi, p, h, d, dt);
     return;

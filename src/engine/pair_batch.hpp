@@ -77,11 +77,12 @@ struct PairBatch {
   }
 };
 
-/// Instruction sets the kernel is compiled for. Both give the same bits.
-enum class BatchIsa { kBaseline, kAvx2 };
+/// Instruction sets the kernel is compiled for. All give the same bits.
+enum class BatchIsa { kBaseline, kAvx2, kAvx512 };
 bool batch_isa_available(BatchIsa isa);
-/// The one the engine uses: AVX2 where the CPU has it, unless the environment variable
-/// RODPILE_ISA=baseline asks for the baseline (SSE2 on x86-64), e.g. to compare the two.
+/// The one the engine uses: the widest the CPU has (AVX-512 F/DQ/VL, then AVX2), unless the
+/// environment variable RODPILE_ISA asks for a narrower one: "avx2", or "baseline" (SSE2 on
+/// x86-64), e.g. to compare them.
 BatchIsa batch_isa();
 const char* batch_isa_name(BatchIsa isa);
 

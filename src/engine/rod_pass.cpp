@@ -190,7 +190,8 @@ bool pass_baseline(const RodPassArrays& a, std::size_t k0, std::size_t k1, const
 bool rod_pass(const RodPassArrays& a, std::size_t k0, std::size_t k1, const Drift* g,
               const pair::MinImage& mi, double h, double limit, pair::BatchIsa isa) {
 #if defined(RODPILE_HAVE_AVX2_VARIANT)
-  if (isa == pair::BatchIsa::kAvx2) return pass_avx2(a, k0, k1, g, mi, h, limit);
+  // (AVX-512 takes the AVX2 pass: in EVEX encoding it ran no faster, 0.98-1.02x)
+  if (isa != pair::BatchIsa::kBaseline) return pass_avx2(a, k0, k1, g, mi, h, limit);
 #endif
   (void)isa;
   return pass_baseline(a, k0, k1, g, mi, h, limit);
