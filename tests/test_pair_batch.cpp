@@ -280,3 +280,72 @@ TEST(PairBatch, TheEngineRunsTheBestAvailableInstructionSet) {
   }
 #endif
 }
+
+// skip_filter against its definition, for every instruction set: pair q is skipped exactly when
+// gap0[q] > (disp[i] + disp[j]) + margin (NaN never skips), the others come out in order, and a
+// skipped pair marked in contact is opened while every other pair is left alone. Ranges of every
+// length 0..40 from unaligned starts cover the vector groups and their scalar tails. Tolerance:
+// none (the candidate lists and the arrays must be identical).
+TEST(PairBatch, SkipFilterKeepsExactlyThePairsThatMayTouch) {
+  std::mt19937_64 rng(11);
+  constexpr int kRods = 200, kPairs = 400;
+  std::uniform_int_distribution<int> rod(0, kRods - 1);
+  std::uniform_real_distribution<double> U(0, 1);
+  std::vector<PairIdx> pij(kPairs);
+  std::vector<double> gap0(kPairs), disp(kRods);
+  for (auto& p : pij) {
+    p.i = rod(rng);
+    p.j = rod(rng);
+  }
+  for (double& g : gap0) g = -0.1 + 0.6 * U(rng);
+  for (double& x : disp) x = 0.3 * U(rng);
+  disp[3] = std::nan("");  // a NaN displacement: its pairs are candidates (the build reports it)
+  gap0[5] = std::nan("");
+  for (int q = 0; q < 8; ++q) gap0[20 + q] = disp[pij[20 + q].i] + disp[pij[20 + q].j] + 1e-9;  // ties
+  const double margin = 1e-9;
+  for (const BatchIsa isa : isas()) {
+    SCOPED_TRACE(batch_isa_name(isa));
+    int cases = 0, kept = 0, opened = 0;
+    for (int len = 0; len <= 40; ++len) {
+      for (const int q0 : {0, 3, 101, kPairs - len}) {
+        const int q1 = q0 + len;
+        // every third pair in contact, with a marked spring and gather entries
+        std::vector<std::uint8_t> pact(kPairs);
+        std::vector<PairData> pdat(kPairs, PairData{{1, 2, 3}, 0.5});
+        std::vector<PairIdx> epos(kPairs);
+        std::vector<GatherEntry> gout(2 * kPairs, GatherEntry{{7, 7, 7}, {7, 7, 7}});
+        for (int q = 0; q < kPairs; ++q) {
+          pact[q] = q % 3 == 0 ? kInContact : 0;
+          epos[q] = {2 * q, 2 * q + 1};
+        }
+        const PairArrays a{nullptr, pdat.data(), pact.data(), epos.data(), gout.data()};
+        std::vector<std::int32_t> cand(static_cast<std::size_t>(len + kFilterSlack), -1);
+        const int nc = skip_filter(a, pij.data(), gap0.data(), disp.data(), margin, q0, q1, cand.data(), isa);
+        std::vector<std::int32_t> want;
+        for (int q = 0; q < kPairs; ++q) {
+          const bool in_range = q >= q0 && q < q1;
+          const bool skip = gap0[q] > disp[pij[q].i] + disp[pij[q].j] + margin;
+          if (in_range && !skip) want.push_back(q);
+          const bool open = in_range && skip && q % 3 == 0;
+          opened += open;
+          EXPECT_EQ(pact[q], open || q % 3 != 0 ? 0 : kInContact) << "pair " << q;
+          const double expect_overlap = open ? 0.0 : 0.5;
+          EXPECT_EQ(pdat[q].overlap, expect_overlap) << "pair " << q;
+          if (open) {
+            EXPECT_TRUE(same(gout[2 * q].f, Vec3{}) && same(gout[2 * q + 1].t, Vec3{})) << "pair " << q;
+          } else {
+            EXPECT_TRUE(same(gout[2 * q].f, Vec3{7, 7, 7})) << "pair " << q;
+          }
+        }
+        ASSERT_EQ(nc, static_cast<int>(want.size())) << "q0 " << q0 << ", q1 " << q1;
+        EXPECT_TRUE(std::equal(want.begin(), want.end(), cand.begin())) << "q0 " << q0 << ", q1 " << q1;
+        ++cases;
+        kept += nc;
+      }
+    }
+    // Both outcomes occur, and contacts are opened: the cases test something.
+    EXPECT_EQ(cases, 41 * 4);
+    EXPECT_GT(kept, 0);
+    EXPECT_GT(opened, 0);
+  }
+}

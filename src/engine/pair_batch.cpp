@@ -1,7 +1,12 @@
 #include "engine/pair_batch.hpp"
 
+#if defined(__GNUC__) && defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
@@ -291,6 +296,58 @@ void batch_baseline(PairBatch& b, const PairArrays& a, const MinImage& mi, const
   run_batch<Level::kBaseline>(b, a, mi, p, h, d, dt);
 }
 
+/// skip_filter, one pair at a time: a compaction without a branch on the outcome (about half
+/// of the pairs are skipped, in no predictable order); only opening a contact branches.
+RODPILE_ALWAYS_INLINE int filter_scalar(const PairArrays& a, const PairIdx* pij, const double* gap0,
+                                        const double* disp, double margin, std::int32_t q0, std::int32_t q1,
+                                        std::int32_t* cand) {
+  int nc = 0;
+  for (std::int32_t q = q0; q < q1; ++q) {
+    const bool skip = gap0[q] > disp[pij[q].i] + disp[pij[q].j] + margin;
+    cand[nc] = q;
+    nc += !skip;
+    if (skip & (a.pact[q] != 0)) open_pair(a, q);
+  }
+  return nc;
+}
+
+#if defined(RODPILE_HAVE_AVX2_VARIANT)
+/// skip_filter, eight pairs per step. The indices of a group's survivors are compressed in a
+/// register and stored as a whole group of eight (a compressing store to memory is slow on some
+/// AMD cores); the entries past the survivors are overwritten by the next group.
+__attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) int filter_avx512(
+    const PairArrays& a, const PairIdx* pij, const double* gap0, const double* disp, double margin,
+    std::int32_t q0, std::int32_t q1, std::int32_t* cand) {
+  static_assert(sizeof(PairIdx) == 8 && offsetof(PairIdx, j) == 4);
+  const __m512d mg = _mm512_set1_pd(margin);
+  const __m256i iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  int nc = 0;
+  std::int32_t q = q0;
+  for (; q + 8 <= q1; q += 8) {
+    const __m512i pr = _mm512_loadu_si512(pij + q);  // i0 j0 i1 j1 ... (int32)
+    // (the zero-masked forms: the plain ones start from an undefined register, which GCC 12
+    // reports as maybe uninitialized)
+    const __m256i ii = _mm512_maskz_cvtepi64_epi32(0xff, pr);  // the low half of each pair: i
+    const __m256i jj = _mm512_maskz_cvtepi64_epi32(0xff, _mm512_maskz_srli_epi64(0xff, pr, 32));
+    const __m512d di = _mm512_mask_i32gather_pd(_mm512_setzero_pd(), 0xff, ii, disp, 8);
+    const __m512d dj = _mm512_mask_i32gather_pd(_mm512_setzero_pd(), 0xff, jj, disp, 8);
+    // gap0 > (di + dj) + margin, ordered and quiet: false for NaN, as the scalar comparison
+    const __mmask8 skip =
+        _mm512_cmp_pd_mask(_mm512_loadu_pd(gap0 + q), _mm512_add_pd(_mm512_add_pd(di, dj), mg), _CMP_GT_OQ);
+    const __mmask8 keep = static_cast<__mmask8>(~skip);
+    const __m256i idx = _mm256_add_epi32(_mm256_set1_epi32(q), iota);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(cand + nc), _mm256_maskz_compress_epi32(keep, idx));
+    nc += __builtin_popcount(keep);
+    const __m128i act = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(a.pact + q));
+    const unsigned open = skip & static_cast<unsigned>(_mm_test_epi8_mask(act, act));
+    if (open != 0) [[unlikely]]
+      for (int l = 0; l < 8; ++l)
+        if ((open >> l) & 1) open_pair(a, q + l);
+  }
+  return nc + filter_scalar(a, pij, gap0, disp, margin, q, q1, cand + nc);
+}
+#endif
+
 BatchIsa detect_isa() {
   const char* env = std::getenv("RODPILE_ISA");
   const std::string_view want = env != nullptr ? env : "";
@@ -326,6 +383,15 @@ const char* batch_isa_name(BatchIsa isa) {
     default:
       return "baseline";
   }
+}
+
+int skip_filter(const PairArrays& a, const PairIdx* pij, const double* gap0, const double* disp,
+                double margin, std::int32_t q0, std::int32_t q1, std::int32_t* cand, BatchIsa isa) {
+#if defined(RODPILE_HAVE_AVX2_VARIANT)
+  if (isa == BatchIsa::kAvx512) return filter_avx512(a, pij, gap0, disp, margin, q0, q1, cand);
+#endif
+  (void)isa;
+  return filter_scalar(a, pij, gap0, disp, margin, q0, q1, cand);
 }
 
 void eval_pair_batch(PairBatch& b, const PairArrays& a, const MinImage& mi, const ContactParams& p, double h,

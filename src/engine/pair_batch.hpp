@@ -86,6 +86,18 @@ bool batch_isa_available(BatchIsa isa);
 BatchIsa batch_isa();
 const char* batch_isa_name(BatchIsa isa);
 
+/// The pair loop's exact skip over listed pairs [q0, q1): pair q of rods pij[q] is skipped when
+///   gap0[q] > (disp[i] + disp[j]) + margin
+/// (its rods cannot touch: Simulation::compute_forces). The pairs not skipped go to cand in
+/// order and their count is returned; a skipped pair still marked in contact is opened
+/// (open_pair). cand needs room for q1 - q0 + kFilterSlack entries (the vector variant stores
+/// whole groups). The AVX-512 variant does eight pairs per step (gathers of disp, a compress of
+/// the survivors' indices); the others are the scalar loop. All give the same candidates.
+inline constexpr int kFilterSlack = 8;
+int skip_filter(const PairArrays& a, const PairIdx* pij, const double* gap0, const double* disp,
+                double margin, std::int32_t q0, std::int32_t q1, std::int32_t* cand,
+                BatchIsa isa = batch_isa());
+
 /// Lanes [0, b.m), each pair q = b.q[k] of rods b.i[k], b.j[k] exactly as
 ///   e = eval_pair(kin[i], kin[j], h, d, mi, p, pdat[q].xi, dt);
 ///   touching: pdat[q] = {spring, overlap}, pact[q] = kInContact | (sliding ? kSliding : 0),

@@ -459,6 +459,7 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
     const auto skipped = [&](std::int32_t q, const PairIdx p) {
       return gap0[q] > disp[p.i] + disp[p.j] + kSkipMargin;
     };
+    std::int32_t cand[kBlock + pair::kFilterSlack];  // a block's pairs that the skip keeps
 #pragma omp for schedule(static)
     for (std::int64_t blk = 0; blk < nblocks; ++blk) {
       const std::int32_t q0 = static_cast<std::int32_t>(blk * kBlock);
@@ -468,15 +469,8 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
         // predictable order, so both are compactions without a branch on the outcome (only the
         // rare reject of a pair in contact branches): 1.07-1.14x. Rods, whose skips come in runs
         // and which are almost never out of reach, lose 3-4 % that way and take the loop below.
-        std::int32_t cand[kBlock];
         constexpr int kAhead = 16;
-        int nc = 0;
-        for (std::int32_t q = q0; q < q1; ++q) {
-          const bool skip = skipped(q, pij[q]);
-          cand[nc] = q;
-          nc += !skip;
-          if (skip & (pact[q] != 0)) pair::open_pair(arrays, q);
-        }
+        const int nc = pair::skip_filter(arrays, pij, gap0, disp, kSkipMargin, q0, q1, cand, isa);
         for (int c = 0; c < nc; ++c) {
           const std::int32_t q = cand[c];
           const PairIdx p = pij[q];
@@ -488,6 +482,18 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
           prefetch_results(q);
           batch.m += !far;
           if (far & (pact[q] != 0)) pair::open_pair(arrays, q);
+          if (batch.full()) flush();
+        }
+      } else if (isa == pair::BatchIsa::kAvx512) {
+        // Rods where the skip goes eight pairs at a time: the same stages over its survivors.
+        const int nc = pair::skip_filter(arrays, pij, gap0, disp, kSkipMargin, q0, q1, cand, isa);
+        for (int c = 0; c < nc; ++c) {
+          const std::int32_t q = cand[c];
+          const PairIdx p = pij[q];
+          batch.push(q, p.i, p.j);
+          prefetch_results(q);
+          __builtin_prefetch(&kin[p.j]);
+          __builtin_prefetch(reinterpret_cast<const char*>(&kin[p.j]) + 64);
           if (batch.full()) flush();
         }
       } else {
