@@ -346,6 +346,64 @@ __attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) int filter_avx512(
   }
   return nc + filter_scalar(a, pij, gap0, disp, margin, q, q1, cand + nc);
 }
+
+/// For each 4-bit mask, the byte shuffle that packs the 32-bit lanes whose bit is set to the
+/// front (the rest of the vector: don't care).
+struct CompressLut {
+  alignas(16) std::uint8_t b[16][16];
+  constexpr CompressLut() : b{} {
+    for (int m = 0; m < 16; ++m) {
+      int k = 0;
+      for (int l = 0; l < 4; ++l)
+        if ((m >> l) & 1) {
+          for (int byte = 0; byte < 4; ++byte) b[m][4 * k + byte] = static_cast<std::uint8_t>(4 * l + byte);
+          ++k;
+        }
+      for (; k < 4; ++k)
+        for (int byte = 0; byte < 4; ++byte) b[m][4 * k + byte] = 0x80;  // zero
+    }
+  }
+};
+constexpr CompressLut kCompress4;
+
+/// skip_filter, four pairs per step on AVX2: gathers as on AVX-512, the survivors' indices
+/// packed with a byte shuffle from a table (AVX2 has no compress).
+__attribute__((target("avx2"))) int filter_avx2(const PairArrays& a, const PairIdx* pij, const double* gap0,
+                                                const double* disp, double margin, std::int32_t q0,
+                                                std::int32_t q1, std::int32_t* cand) {
+  const __m256d mg = _mm256_set1_pd(margin);
+  const __m256i split = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);  // i0 i1 i2 i3 | j0 j1 j2 j3
+  const __m128i iota = _mm_setr_epi32(0, 1, 2, 3);
+  const __m256d all = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+  int nc = 0;
+  std::int32_t q = q0;
+  for (; q + 4 <= q1; q += 4) {
+    const __m256i pr =
+        _mm256_permutevar8x32_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(pij + q)), split);
+    // (the masked form from zero: the plain one starts from an undefined register, which GCC 12
+    // reports as maybe uninitialized)
+    const __m256d di =
+        _mm256_mask_i32gather_pd(_mm256_setzero_pd(), disp, _mm256_castsi256_si128(pr), all, 8);
+    const __m256d dj =
+        _mm256_mask_i32gather_pd(_mm256_setzero_pd(), disp, _mm256_extracti128_si256(pr, 1), all, 8);
+    const __m256d sk =
+        _mm256_cmp_pd(_mm256_loadu_pd(gap0 + q), _mm256_add_pd(_mm256_add_pd(di, dj), mg), _CMP_GT_OQ);
+    const unsigned skip = static_cast<unsigned>(_mm256_movemask_pd(sk));
+    const unsigned keep = ~skip & 0xfu;
+    const __m128i idx = _mm_add_epi32(_mm_set1_epi32(q), iota);
+    const __m128i lut = _mm_load_si128(reinterpret_cast<const __m128i*>(kCompress4.b[keep]));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(cand + nc), _mm_shuffle_epi8(idx, lut));
+    nc += __builtin_popcount(keep);
+    std::uint32_t act4;
+    std::memcpy(&act4, a.pact + q, sizeof act4);
+    const __m128i zero = _mm_cmpeq_epi8(_mm_cvtsi32_si128(static_cast<int>(act4)), _mm_setzero_si128());
+    const unsigned open = skip & ~static_cast<unsigned>(_mm_movemask_epi8(zero));
+    if (open != 0) [[unlikely]]
+      for (int l = 0; l < 4; ++l)
+        if ((open >> l) & 1) open_pair(a, q + l);
+  }
+  return nc + filter_scalar(a, pij, gap0, disp, margin, q, q1, cand + nc);
+}
 #endif
 
 BatchIsa detect_isa() {
@@ -389,6 +447,7 @@ int skip_filter(const PairArrays& a, const PairIdx* pij, const double* gap0, con
                 double margin, std::int32_t q0, std::int32_t q1, std::int32_t* cand, BatchIsa isa) {
 #if defined(RODPILE_HAVE_AVX2_VARIANT)
   if (isa == BatchIsa::kAvx512) return filter_avx512(a, pij, gap0, disp, margin, q0, q1, cand);
+  if (isa == BatchIsa::kAvx2) return filter_avx2(a, pij, gap0, disp, margin, q0, q1, cand);
 #endif
   (void)isa;
   return filter_scalar(a, pij, gap0, disp, margin, q0, q1, cand);

@@ -92,7 +92,8 @@ const char* batch_isa_name(BatchIsa isa);
 /// order and their count is returned; a skipped pair still marked in contact is opened
 /// (open_pair). cand needs room for q1 - q0 + kFilterSlack entries (the vector variant stores
 /// whole groups). The AVX-512 variant does eight pairs per step (gathers of disp, a compress of
-/// the survivors' indices); the others are the scalar loop. All give the same candidates.
+/// the survivors' indices), the AVX2 one four (gathers, a table-driven byte shuffle); the
+/// baseline is the scalar loop. All give the same candidates.
 inline constexpr int kFilterSlack = 8;
 int skip_filter(const PairArrays& a, const PairIdx* pij, const double* gap0, const double* disp,
                 double margin, std::int32_t q0, std::int32_t q1, std::int32_t* cand,

@@ -465,10 +465,9 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
       const std::int32_t q0 = static_cast<std::int32_t>(blk * kBlock);
       const std::int32_t q1 = static_cast<std::int32_t>(std::min(ns, (blk + 1) * kBlock));
       if (h == 0.0) {
-        // Spheres: the skip and the reach test each reject about half of the pairs in no
-        // predictable order, so both are compactions without a branch on the outcome (only the
-        // rare reject of a pair in contact branches): 1.07-1.14x. Rods, whose skips come in runs
-        // and which are almost never out of reach, lose 3-4 % that way and take the loop below.
+        // Spheres: the skip (pair::skip_filter) and the reach test each reject about half of the
+        // pairs in no predictable order, so both are compactions without a branch on the
+        // outcome (only the rare reject of a pair in contact branches): 1.07-1.14x.
         constexpr int kAhead = 16;
         const int nc = pair::skip_filter(arrays, pij, gap0, disp, kSkipMargin, q0, q1, cand, isa);
         for (int c = 0; c < nc; ++c) {
@@ -484,8 +483,10 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
           if (far & (pact[q] != 0)) pair::open_pair(arrays, q);
           if (batch.full()) flush();
         }
-      } else if (isa == pair::BatchIsa::kAvx512) {
-        // Rods where the skip goes eight pairs at a time: the same stages over its survivors.
+      } else if (isa != pair::BatchIsa::kBaseline) {
+        // Rods, with the skip four (AVX2) or eight (AVX-512) pairs at a time: 1.1-1.2x against
+        // the branch per pair below. The kernel applies the reach test itself (it almost never
+        // rejects a rod pair).
         const int nc = pair::skip_filter(arrays, pij, gap0, disp, kSkipMargin, q0, q1, cand, isa);
         for (int c = 0; c < nc; ++c) {
           const std::int32_t q = cand[c];
@@ -497,7 +498,8 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
           if (batch.full()) flush();
         }
       } else {
-        // Rods: the kernel applies the reach test itself (it almost never rejects a rod pair).
+        // Rods on the baseline build: a branch per pair (the scalar compaction lost 3-4 % here:
+        // rods' skips come in runs, which the branch predicts).
         for (std::int32_t q = q0; q < q1; ++q) {
           const PairIdx p = pij[q];
           if (skipped(q, p)) {
