@@ -6,11 +6,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "engine/pair_batch.hpp"
@@ -347,5 +349,81 @@ TEST(PairBatch, SkipFilterKeepsExactlyThePairsThatMayTouch) {
     EXPECT_EQ(cases, 41 * 4);
     EXPECT_GT(kept, 0);
     EXPECT_GT(opened, 0);
+  }
+}
+
+// stage_in_reach against its definition, for every instruction set: the candidates that are not
+// out_of_reach(mi(x_i - x_j), h, d) are staged in order (with their rods), those out of reach and
+// marked in contact are opened, the others are left alone, and each call returns at the end or
+// with less than a whole group's room left. Centres in a box periodic in x and y, some beyond
+// one image; one NaN centre and one beyond 2^51 box lengths (the vector variants' scalar
+// fallback). Tolerance: none.
+TEST(PairBatch, StageInReachStagesExactlyThePairsWithinReach) {
+  std::mt19937_64 rng(13);
+  constexpr int kRods = 300, kPairs = 3000;
+  std::uniform_real_distribution<double> U(0, 1);
+  Box box;
+  box.lo = {0, 0, -50};
+  box.hi = {6, 7, 50};
+  box.periodic = {true, true, false};
+  const MinImage mi(box);
+  // Rod k at x = 0.3 k (wrapping around the box several times), y and z within 1.5: partners a
+  // few indices apart are about as often within reach as not.
+  std::vector<RodKin> kin(kRods);
+  for (int k = 0; k < kRods; ++k)
+    kin[k].x = {-6 + 0.3 * k, 7 * std::floor(3 * U(rng)) + 1.5 * U(rng), 1.5 * U(rng)};
+  kin[7].x.y = std::nan("");
+  kin[8].x.x = 1e17;
+  std::uniform_int_distribution<int> rod(0, kRods - 8), step(1, 6);
+  std::vector<PairIdx> pij(kPairs);
+  for (PairIdx& p : pij) {
+    p.i = rod(rng);
+    p.j = p.i + step(rng);
+  }
+  for (int q = 0; q < 40; ++q) pij[q] = {7, rod(rng)};
+  for (int q = 40; q < 80; ++q) pij[q] = {rod(rng), 8};
+  std::vector<std::int32_t> cand;
+  for (int q = 0; q < kPairs; ++q)
+    if (U(rng) < 0.7) cand.push_back(q);
+  const int nc = static_cast<int>(cand.size());
+  for (const double h : {0.0, 0.3}) {
+    for (const BatchIsa isa : isas()) {
+      SCOPED_TRACE(std::string(batch_isa_name(isa)) + ", h " + std::to_string(h));
+      std::vector<std::uint8_t> pact(kPairs);
+      std::vector<PairData> pdat(kPairs, PairData{{1, 2, 3}, 0.5});
+      std::vector<PairIdx> epos(kPairs);
+      std::vector<GatherEntry> gout(2 * kPairs);
+      for (int q = 0; q < kPairs; ++q) {
+        pact[q] = q % 3 == 0 ? kInContact : 0;
+        epos[q] = {2 * q, 2 * q + 1};
+      }
+      const PairArrays a{kin.data(), pdat.data(), pact.data(), epos.data(), gout.data()};
+      std::vector<std::array<std::int32_t, 3>> staged;
+      PairBatch b;
+      int calls = 0;
+      for (int c = 0; c < nc;) {
+        c = stage_in_reach(b, a, pij.data(), cand.data(), c, nc, mi, h, 1.0, isa);
+        ++calls;
+        EXPECT_TRUE(c == nc || b.m > PairBatch::kCap - kReachGroup) << "c " << c << ", m " << b.m;
+        for (int k = 0; k < b.m; ++k) staged.push_back({b.q[k], b.i[k], b.j[k]});
+        b.m = 0;  // as a flush
+      }
+      std::vector<std::array<std::int32_t, 3>> want;
+      int opened = 0;
+      for (const std::int32_t q : cand) {
+        const PairIdx p = pij[q];
+        const bool far = out_of_reach(mi(kin[p.i].x - kin[p.j].x), h, 1.0);
+        if (!far) want.push_back({q, p.i, p.j});
+        const bool open = far && q % 3 == 0;
+        opened += open;
+        EXPECT_EQ(pact[q], open || q % 3 != 0 ? 0 : kInContact) << "pair " << q;
+      }
+      EXPECT_EQ(staged, want);
+      // Both outcomes, openings and several flushes occur: the case tests something.
+      EXPECT_GT(want.size(), 200u);
+      EXPECT_LT(want.size(), cand.size() - 200);
+      EXPECT_GT(opened, 50);
+      EXPECT_GT(calls, 5);
+    }
   }
 }

@@ -406,6 +406,177 @@ __attribute__((target("avx2"))) int filter_avx2(const PairArrays& a, const PairI
 }
 #endif
 
+/// stage_in_reach, one candidate at a time: a compaction without a branch on the outcome (about
+/// half of the spheres' candidates are out of reach, in no predictable order).
+constexpr int kReachAhead = 16;  // candidates between a partner record's prefetch and its use
+RODPILE_ALWAYS_INLINE void prefetch_entries(const PairArrays& a, std::int32_t q) {
+  // The kernel stores the pair's results there, the j-side entry far from the pairs at hand:
+  // ask for both lines (for writing) up to a batch ahead of the stores.
+  __builtin_prefetch(&a.gout[a.epos[q].j], 1);
+  __builtin_prefetch(&a.gout[a.epos[q].i], 1);
+}
+/// (Candidates c .. nc while b.m <= limit, limit < kCap.)
+RODPILE_ALWAYS_INLINE int reach_scalar(PairBatch& b, const PairArrays& a, const PairIdx* pij,
+                                       const std::int32_t* cand, int c, int nc, const MinImage& mi, double h,
+                                       double d, int limit) {
+  for (; c < nc && b.m <= limit; ++c) {
+    const std::int32_t q = cand[c];
+    const PairIdx p = pij[q];
+    // The partner's record, which the reach test reads first (its load was a fifth of a sphere
+    // step): ask for it kReachAhead candidates early.
+    if (c + kReachAhead < nc) __builtin_prefetch(&a.kin[pij[cand[c + kReachAhead]].j]);
+    const bool far = out_of_reach(mi(a.kin[p.i].x - a.kin[p.j].x), h, d);
+    b.stage(q, p.i, p.j);
+    prefetch_entries(a, q);
+    b.m += !far;
+    if (far & (a.pact[q] != 0)) open_pair(a, q);
+  }
+  return c;
+}
+
+/// Candidates c .. c+w-1 of a vector group: which are marked in contact (bit l for c + l), and
+/// the prefetches of reach_scalar for them; shared by both vector variants.
+RODPILE_ALWAYS_INLINE unsigned in_contact_lanes(const PairArrays& a, const std::int32_t* cand, int c, int w) {
+  unsigned act = 0;
+  for (int l = 0; l < w; ++l) act |= static_cast<unsigned>(a.pact[cand[c + l]] != 0) << l;
+  return act;
+}
+RODPILE_ALWAYS_INLINE void prefetch_group(const PairArrays& a, const PairIdx* pij, const std::int32_t* cand,
+                                          int c, int nc, int w) {
+  for (int l = 0; l < w; ++l) {
+    if (c + l + kReachAhead < nc) __builtin_prefetch(&a.kin[pij[cand[c + l + kReachAhead]].j]);
+    prefetch_entries(a, cand[c + l]);
+  }
+}
+
+#if defined(RODPILE_HAVE_AVX2_VARIANT)
+/// The minimum image of one axis, d - len * nearest_int(d * inv) as MinImage, eight lanes;
+/// false when some lane needs std::nearbyint (|d * inv| >= 2^51 or NaN): the caller then takes
+/// the scalar path for the group.
+__attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) inline bool min_image8(__m512d& dx, double len,
+                                                                                     double inv) {
+  const __m512d t = _mm512_mul_pd(dx, _mm512_set1_pd(inv));
+  const __m512d sign = _mm512_set1_pd(-0.0);
+  const __m512d mag = _mm512_andnot_pd(sign, t);
+  if (_mm512_cmp_pd_mask(mag, _mm512_set1_pd(2251799813685248.0), _CMP_LT_OQ) != 0xff) return false;
+  const __m512d magic = _mm512_set1_pd(6755399441055744.0);
+  const __m512d r = _mm512_sub_pd(_mm512_add_pd(t, magic), magic);
+  const __m512d n = _mm512_or_pd(_mm512_andnot_pd(sign, r), _mm512_and_pd(sign, t));  // copysign(r, t)
+  dx = _mm512_sub_pd(dx, _mm512_mul_pd(_mm512_set1_pd(len), n));
+  return true;
+}
+
+/// stage_in_reach, eight candidates per step.
+__attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) int reach_avx512(
+    PairBatch& b, const PairArrays& a, const PairIdx* pij, const std::int32_t* cand, int c, int nc,
+    const MinImage& mi, double h, double d) {
+  static_assert(sizeof(RodKin) == 12 * sizeof(double) && offsetof(RodKin, x) == 0);
+  const double reach = 2.0 * h + d;
+  const __m512d reach2 = _mm512_set1_pd(reach * reach);
+  const double* const kx = &a.kin[0].x.x;
+  const __m256i twelve = _mm256_set1_epi32(12);
+  const __m512d zero = _mm512_setzero_pd();
+  constexpr int kLimit = PairBatch::kCap - kReachGroup;
+  while (c + 8 <= nc && b.m <= kLimit) {
+    prefetch_group(a, pij, cand, c, nc, 8);
+    const __m256i cq = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(cand + c));
+    const __m512i pr = _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), 0xff, cq, pij, 8);
+    const __m256i ii = _mm512_maskz_cvtepi64_epi32(0xff, pr);
+    const __m256i jj = _mm512_maskz_cvtepi64_epi32(0xff, _mm512_maskz_srli_epi64(0xff, pr, 32));
+    const __m256i ri = _mm256_mullo_epi32(ii, twelve), rj = _mm256_mullo_epi32(jj, twelve);
+    __m512d dc[3];
+    for (int k = 0; k < 3; ++k)
+      dc[k] = _mm512_sub_pd(_mm512_mask_i32gather_pd(zero, 0xff, ri, kx + k, 8),
+                            _mm512_mask_i32gather_pd(zero, 0xff, rj, kx + k, 8));
+    bool ok = true;
+    for (int k = 0; k < 3; ++k)
+      if (mi.p[k]) ok = ok && min_image8(dc[k], mi.len[k], mi.inv[k]);
+    if (!ok) [[unlikely]] {  // the group one by one (b has room for all eight)
+      c = reach_scalar(b, a, pij, cand, c, c + 8, mi, h, d, PairBatch::kCap - 1);
+      continue;
+    }
+    const __m512d n2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dc[0], dc[0]), _mm512_mul_pd(dc[1], dc[1])),
+                                     _mm512_mul_pd(dc[2], dc[2]));
+    const __mmask8 far = _mm512_cmp_pd_mask(n2, reach2, _CMP_GE_OQ);  // NaN: not far, as the scalar test
+    const __mmask8 keep = static_cast<__mmask8>(~far);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(b.q + b.m), _mm256_maskz_compress_epi32(keep, cq));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(b.i + b.m), _mm256_maskz_compress_epi32(keep, ii));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(b.j + b.m), _mm256_maskz_compress_epi32(keep, jj));
+    b.m += __builtin_popcount(keep);
+    const unsigned open = far & in_contact_lanes(a, cand, c, 8);
+    if (open != 0) [[unlikely]]
+      for (int l = 0; l < 8; ++l)
+        if ((open >> l) & 1) open_pair(a, cand[c + l]);
+    c += 8;
+  }
+  return reach_scalar(b, a, pij, cand, c, nc, mi, h, d, kLimit);
+}
+
+/// The minimum image of one axis as min_image8, four lanes.
+__attribute__((target("avx2"))) inline bool min_image4(__m256d& dx, double len, double inv) {
+  const __m256d t = _mm256_mul_pd(dx, _mm256_set1_pd(inv));
+  const __m256d sign = _mm256_set1_pd(-0.0);
+  const __m256d mag = _mm256_andnot_pd(sign, t);
+  if (_mm256_movemask_pd(_mm256_cmp_pd(mag, _mm256_set1_pd(2251799813685248.0), _CMP_LT_OQ)) != 0xf)
+    return false;
+  const __m256d magic = _mm256_set1_pd(6755399441055744.0);
+  const __m256d r = _mm256_sub_pd(_mm256_add_pd(t, magic), magic);
+  const __m256d n = _mm256_or_pd(_mm256_andnot_pd(sign, r), _mm256_and_pd(sign, t));
+  dx = _mm256_sub_pd(dx, _mm256_mul_pd(_mm256_set1_pd(len), n));
+  return true;
+}
+
+/// stage_in_reach, four candidates per step; the staged lanes packed with kCompress4.
+__attribute__((target("avx2"))) int reach_avx2(PairBatch& b, const PairArrays& a, const PairIdx* pij,
+                                               const std::int32_t* cand, int c, int nc, const MinImage& mi,
+                                               double h, double d) {
+  const double reach = 2.0 * h + d;
+  const __m256d reach2 = _mm256_set1_pd(reach * reach);
+  const double* const kx = &a.kin[0].x.x;
+  const __m128i twelve = _mm_set1_epi32(12);
+  const __m256d zero = _mm256_setzero_pd();
+  const __m256d all = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
+  const __m256i split = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
+  constexpr int kLimit = PairBatch::kCap - kReachGroup;
+  while (c + 4 <= nc && b.m <= kLimit) {
+    prefetch_group(a, pij, cand, c, nc, 4);
+    const __m128i cq = _mm_loadu_si128(reinterpret_cast<const __m128i*>(cand + c));
+    const __m256i pr = _mm256_permutevar8x32_epi32(
+        _mm256_mask_i32gather_epi64(_mm256_setzero_si256(), reinterpret_cast<const long long*>(pij), cq,
+                                    _mm256_castpd_si256(all), 8),
+        split);
+    const __m128i ii = _mm256_castsi256_si128(pr), jj = _mm256_extracti128_si256(pr, 1);
+    const __m128i ri = _mm_mullo_epi32(ii, twelve), rj = _mm_mullo_epi32(jj, twelve);
+    __m256d dc[3];
+    for (int k = 0; k < 3; ++k)
+      dc[k] = _mm256_sub_pd(_mm256_mask_i32gather_pd(zero, kx + k, ri, all, 8),
+                            _mm256_mask_i32gather_pd(zero, kx + k, rj, all, 8));
+    bool ok = true;
+    for (int k = 0; k < 3; ++k)
+      if (mi.p[k]) ok = ok && min_image4(dc[k], mi.len[k], mi.inv[k]);
+    if (!ok) [[unlikely]] {
+      c = reach_scalar(b, a, pij, cand, c, c + 4, mi, h, d, PairBatch::kCap - 1);
+      continue;
+    }
+    const __m256d n2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dc[0], dc[0]), _mm256_mul_pd(dc[1], dc[1])),
+                                     _mm256_mul_pd(dc[2], dc[2]));
+    const unsigned far = static_cast<unsigned>(_mm256_movemask_pd(_mm256_cmp_pd(n2, reach2, _CMP_GE_OQ)));
+    const unsigned keep = ~far & 0xfu;
+    const __m128i lut = _mm_load_si128(reinterpret_cast<const __m128i*>(kCompress4.b[keep]));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(b.q + b.m), _mm_shuffle_epi8(cq, lut));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(b.i + b.m), _mm_shuffle_epi8(ii, lut));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(b.j + b.m), _mm_shuffle_epi8(jj, lut));
+    b.m += __builtin_popcount(keep);
+    const unsigned open = far & in_contact_lanes(a, cand, c, 4);
+    if (open != 0) [[unlikely]]
+      for (int l = 0; l < 4; ++l)
+        if ((open >> l) & 1) open_pair(a, cand[c + l]);
+    c += 4;
+  }
+  return reach_scalar(b, a, pij, cand, c, nc, mi, h, d, kLimit);
+}
+#endif
+
 BatchIsa detect_isa() {
   const char* env = std::getenv("RODPILE_ISA");
   const std::string_view want = env != nullptr ? env : "";
@@ -451,6 +622,16 @@ int skip_filter(const PairArrays& a, const PairIdx* pij, const double* gap0, con
 #endif
   (void)isa;
   return filter_scalar(a, pij, gap0, disp, margin, q0, q1, cand);
+}
+
+int stage_in_reach(PairBatch& b, const PairArrays& a, const PairIdx* pij, const std::int32_t* cand, int c,
+                   int nc, const MinImage& mi, double h, double d, BatchIsa isa) {
+#if defined(RODPILE_HAVE_AVX2_VARIANT)
+  if (isa == BatchIsa::kAvx512) return reach_avx512(b, a, pij, cand, c, nc, mi, h, d);
+  if (isa == BatchIsa::kAvx2) return reach_avx2(b, a, pij, cand, c, nc, mi, h, d);
+#endif
+  (void)isa;
+  return reach_scalar(b, a, pij, cand, c, nc, mi, h, d, PairBatch::kCap - kReachGroup);
 }
 
 void eval_pair_batch(PairBatch& b, const PairArrays& a, const MinImage& mi, const ContactParams& p, double h,

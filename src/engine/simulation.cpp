@@ -468,20 +468,10 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
         // Spheres: the skip (pair::skip_filter) and the reach test each reject about half of the
         // pairs in no predictable order, so both are compactions without a branch on the
         // outcome (only the rare reject of a pair in contact branches): 1.07-1.14x.
-        constexpr int kAhead = 16;
         const int nc = pair::skip_filter(arrays, pij, gap0, disp, kSkipMargin, q0, q1, cand, isa);
-        for (int c = 0; c < nc; ++c) {
-          const std::int32_t q = cand[c];
-          const PairIdx p = pij[q];
-          // The partner's record, which the reach test reads first (its load was a fifth of a
-          // sphere step): ask for it kAhead candidates early.
-          if (c + kAhead < nc) __builtin_prefetch(&kin[pij[cand[c + kAhead]].j]);
-          const bool far = pair::out_of_reach(mi(kin[p.i].x - kin[p.j].x), h, d);
-          batch.stage(q, p.i, p.j);
-          prefetch_results(q);
-          batch.m += !far;
-          if (far & (pact[q] != 0)) pair::open_pair(arrays, q);
-          if (batch.full()) flush();
+        for (int c = 0; c < nc;) {
+          c = pair::stage_in_reach(batch, arrays, pij, cand, c, nc, mi, h, d, isa);
+          if (c < nc) flush();  // the batch has no room for a whole group
         }
       } else if (isa != pair::BatchIsa::kBaseline) {
         // Rods, with the skip four (AVX2) or eight (AVX-512) pairs at a time: 1.1-1.2x against
