@@ -321,8 +321,10 @@ TEST(PairBatch, SkipFilterKeepsExactlyThePairsThatMayTouch) {
           epos[q] = {2 * q, 2 * q + 1};
         }
         const PairArrays a{nullptr, pdat.data(), pact.data(), epos.data(), gout.data()};
-        std::vector<std::int32_t> cand(static_cast<std::size_t>(len + kFilterSlack), -1);
-        const int nc = skip_filter(a, pij.data(), gap0.data(), disp.data(), margin, q0, q1, cand.data(), isa);
+        const std::size_t room = static_cast<std::size_t>(len + kFilterSlack);
+        std::vector<std::int32_t> cq(room, -1), ci(room, -1), cj(room, -1);
+        const int nc = skip_filter(a, pij.data(), gap0.data(), disp.data(), margin, q0, q1,
+                                   {cq.data(), ci.data(), cj.data()}, isa);
         std::vector<std::int32_t> want;
         for (int q = 0; q < kPairs; ++q) {
           const bool in_range = q >= q0 && q < q1;
@@ -340,7 +342,11 @@ TEST(PairBatch, SkipFilterKeepsExactlyThePairsThatMayTouch) {
           }
         }
         ASSERT_EQ(nc, static_cast<int>(want.size())) << "q0 " << q0 << ", q1 " << q1;
-        EXPECT_TRUE(std::equal(want.begin(), want.end(), cand.begin())) << "q0 " << q0 << ", q1 " << q1;
+        EXPECT_TRUE(std::equal(want.begin(), want.end(), cq.begin())) << "q0 " << q0 << ", q1 " << q1;
+        for (int c = 0; c < nc; ++c) {  // and each survivor's rods
+          EXPECT_EQ(ci[c], pij[cq[c]].i) << "candidate " << c;
+          EXPECT_EQ(cj[c], pij[cq[c]].j) << "candidate " << c;
+        }
         ++cases;
         kept += nc;
       }
@@ -382,10 +388,15 @@ TEST(PairBatch, StageInReachStagesExactlyThePairsWithinReach) {
   }
   for (int q = 0; q < 40; ++q) pij[q] = {7, rod(rng)};
   for (int q = 40; q < 80; ++q) pij[q] = {rod(rng), 8};
-  std::vector<std::int32_t> cand;
+  std::vector<std::int32_t> cand, cand_i, cand_j;
   for (int q = 0; q < kPairs; ++q)
-    if (U(rng) < 0.7) cand.push_back(q);
+    if (U(rng) < 0.7) {
+      cand.push_back(q);
+      cand_i.push_back(pij[q].i);
+      cand_j.push_back(pij[q].j);
+    }
   const int nc = static_cast<int>(cand.size());
+  const Candidates cs{cand.data(), cand_i.data(), cand_j.data()};
   for (const double h : {0.0, 0.3}) {
     for (const BatchIsa isa : isas()) {
       SCOPED_TRACE(std::string(batch_isa_name(isa)) + ", h " + std::to_string(h));
@@ -402,7 +413,7 @@ TEST(PairBatch, StageInReachStagesExactlyThePairsWithinReach) {
       PairBatch b;
       int calls = 0;
       for (int c = 0; c < nc;) {
-        c = stage_in_reach(b, a, pij.data(), cand.data(), c, nc, mi, h, 1.0, isa);
+        c = stage_in_reach(b, a, cs, c, nc, mi, h, 1.0, isa);
         ++calls;
         EXPECT_TRUE(c == nc || b.m > PairBatch::kCap - kReachGroup) << "c " << c << ", m " << b.m;
         for (int k = 0; k < b.m; ++k) staged.push_back({b.q[k], b.i[k], b.j[k]});

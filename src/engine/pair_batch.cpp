@@ -300,11 +300,14 @@ void batch_baseline(PairBatch& b, const PairArrays& a, const MinImage& mi, const
 /// of the pairs are skipped, in no predictable order); only opening a contact branches.
 RODPILE_ALWAYS_INLINE int filter_scalar(const PairArrays& a, const PairIdx* pij, const double* gap0,
                                         const double* disp, double margin, std::int32_t q0, std::int32_t q1,
-                                        std::int32_t* cand) {
+                                        const Candidates& cand) {
   int nc = 0;
   for (std::int32_t q = q0; q < q1; ++q) {
-    const bool skip = gap0[q] > disp[pij[q].i] + disp[pij[q].j] + margin;
-    cand[nc] = q;
+    const PairIdx p = pij[q];
+    const bool skip = gap0[q] > disp[p.i] + disp[p.j] + margin;
+    cand.q[nc] = q;
+    cand.i[nc] = p.i;
+    cand.j[nc] = p.j;
     nc += !skip;
     if (skip & (a.pact[q] != 0)) open_pair(a, q);
   }
@@ -317,7 +320,7 @@ RODPILE_ALWAYS_INLINE int filter_scalar(const PairArrays& a, const PairIdx* pij,
 /// AMD cores); the entries past the survivors are overwritten by the next group.
 __attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) int filter_avx512(
     const PairArrays& a, const PairIdx* pij, const double* gap0, const double* disp, double margin,
-    std::int32_t q0, std::int32_t q1, std::int32_t* cand) {
+    std::int32_t q0, std::int32_t q1, const Candidates& cand) {
   static_assert(sizeof(PairIdx) == 8 && offsetof(PairIdx, j) == 4);
   const __m512d mg = _mm512_set1_pd(margin);
   const __m256i iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
@@ -336,7 +339,9 @@ __attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) int filter_avx512(
         _mm512_cmp_pd_mask(_mm512_loadu_pd(gap0 + q), _mm512_add_pd(_mm512_add_pd(di, dj), mg), _CMP_GT_OQ);
     const __mmask8 keep = static_cast<__mmask8>(~skip);
     const __m256i idx = _mm256_add_epi32(_mm256_set1_epi32(q), iota);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(cand + nc), _mm256_maskz_compress_epi32(keep, idx));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(cand.q + nc), _mm256_maskz_compress_epi32(keep, idx));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(cand.i + nc), _mm256_maskz_compress_epi32(keep, ii));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(cand.j + nc), _mm256_maskz_compress_epi32(keep, jj));
     nc += __builtin_popcount(keep);
     const __m128i act = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(a.pact + q));
     const unsigned open = skip & static_cast<unsigned>(_mm_test_epi8_mask(act, act));
@@ -344,7 +349,7 @@ __attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) int filter_avx512(
       for (int l = 0; l < 8; ++l)
         if ((open >> l) & 1) open_pair(a, q + l);
   }
-  return nc + filter_scalar(a, pij, gap0, disp, margin, q, q1, cand + nc);
+  return nc + filter_scalar(a, pij, gap0, disp, margin, q, q1, cand.from(nc));
 }
 
 /// For each 4-bit mask, the byte shuffle that packs the 32-bit lanes whose bit is set to the
@@ -370,7 +375,7 @@ constexpr CompressLut kCompress4;
 /// packed with a byte shuffle from a table (AVX2 has no compress).
 __attribute__((target("avx2"))) int filter_avx2(const PairArrays& a, const PairIdx* pij, const double* gap0,
                                                 const double* disp, double margin, std::int32_t q0,
-                                                std::int32_t q1, std::int32_t* cand) {
+                                                std::int32_t q1, const Candidates& cand) {
   const __m256d mg = _mm256_set1_pd(margin);
   const __m256i split = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);  // i0 i1 i2 i3 | j0 j1 j2 j3
   const __m128i iota = _mm_setr_epi32(0, 1, 2, 3);
@@ -392,7 +397,11 @@ __attribute__((target("avx2"))) int filter_avx2(const PairArrays& a, const PairI
     const unsigned keep = ~skip & 0xfu;
     const __m128i idx = _mm_add_epi32(_mm_set1_epi32(q), iota);
     const __m128i lut = _mm_load_si128(reinterpret_cast<const __m128i*>(kCompress4.b[keep]));
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(cand + nc), _mm_shuffle_epi8(idx, lut));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(cand.q + nc), _mm_shuffle_epi8(idx, lut));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(cand.i + nc),
+                     _mm_shuffle_epi8(_mm256_castsi256_si128(pr), lut));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(cand.j + nc),
+                     _mm_shuffle_epi8(_mm256_extracti128_si256(pr, 1), lut));
     nc += __builtin_popcount(keep);
     std::uint32_t act4;
     std::memcpy(&act4, a.pact + q, sizeof act4);
@@ -402,7 +411,7 @@ __attribute__((target("avx2"))) int filter_avx2(const PairArrays& a, const PairI
       for (int l = 0; l < 4; ++l)
         if ((open >> l) & 1) open_pair(a, q + l);
   }
-  return nc + filter_scalar(a, pij, gap0, disp, margin, q, q1, cand + nc);
+  return nc + filter_scalar(a, pij, gap0, disp, margin, q, q1, cand.from(nc));
 }
 #endif
 
@@ -416,15 +425,14 @@ RODPILE_ALWAYS_INLINE void prefetch_entries(const PairArrays& a, std::int32_t q)
   __builtin_prefetch(&a.gout[a.epos[q].i], 1);
 }
 /// (Candidates c .. nc while b.m <= limit, limit < kCap.)
-RODPILE_ALWAYS_INLINE int reach_scalar(PairBatch& b, const PairArrays& a, const PairIdx* pij,
-                                       const std::int32_t* cand, int c, int nc, const MinImage& mi, double h,
-                                       double d, int limit) {
+RODPILE_ALWAYS_INLINE int reach_scalar(PairBatch& b, const PairArrays& a, const Candidates& cand, int c,
+                                       int nc, const MinImage& mi, double h, double d, int limit) {
   for (; c < nc && b.m <= limit; ++c) {
-    const std::int32_t q = cand[c];
-    const PairIdx p = pij[q];
+    const std::int32_t q = cand.q[c];
+    const PairIdx p{cand.i[c], cand.j[c]};
     // The partner's record, which the reach test reads first (its load was a fifth of a sphere
     // step): ask for it kReachAhead candidates early.
-    if (c + kReachAhead < nc) __builtin_prefetch(&a.kin[pij[cand[c + kReachAhead]].j]);
+    if (c + kReachAhead < nc) __builtin_prefetch(&a.kin[cand.j[c + kReachAhead]]);
     const bool far = out_of_reach(mi(a.kin[p.i].x - a.kin[p.j].x), h, d);
     b.stage(q, p.i, p.j);
     prefetch_entries(a, q);
@@ -436,16 +444,15 @@ RODPILE_ALWAYS_INLINE int reach_scalar(PairBatch& b, const PairArrays& a, const 
 
 /// Candidates c .. c+w-1 of a vector group: which are marked in contact (bit l for c + l), and
 /// the prefetches of reach_scalar for them; shared by both vector variants.
-RODPILE_ALWAYS_INLINE unsigned in_contact_lanes(const PairArrays& a, const std::int32_t* cand, int c, int w) {
+RODPILE_ALWAYS_INLINE unsigned in_contact_lanes(const PairArrays& a, const Candidates& cand, int c, int w) {
   unsigned act = 0;
-  for (int l = 0; l < w; ++l) act |= static_cast<unsigned>(a.pact[cand[c + l]] != 0) << l;
+  for (int l = 0; l < w; ++l) act |= static_cast<unsigned>(a.pact[cand.q[c + l]] != 0) << l;
   return act;
 }
-RODPILE_ALWAYS_INLINE void prefetch_group(const PairArrays& a, const PairIdx* pij, const std::int32_t* cand,
-                                          int c, int nc, int w) {
+RODPILE_ALWAYS_INLINE void prefetch_group(const PairArrays& a, const Candidates& cand, int c, int nc, int w) {
   for (int l = 0; l < w; ++l) {
-    if (c + l + kReachAhead < nc) __builtin_prefetch(&a.kin[pij[cand[c + l + kReachAhead]].j]);
-    prefetch_entries(a, cand[c + l]);
+    if (c + l + kReachAhead < nc) __builtin_prefetch(&a.kin[cand.j[c + l + kReachAhead]]);
+    prefetch_entries(a, cand.q[c + l]);
   }
 }
 
@@ -467,9 +474,11 @@ __attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) inline bool min_im
 }
 
 /// stage_in_reach, eight candidates per step.
-__attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) int reach_avx512(
-    PairBatch& b, const PairArrays& a, const PairIdx* pij, const std::int32_t* cand, int c, int nc,
-    const MinImage& mi, double h, double d) {
+__attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) int reach_avx512(PairBatch& b,
+                                                                               const PairArrays& a,
+                                                                               const Candidates& cand, int c,
+                                                                               int nc, const MinImage& mi,
+                                                                               double h, double d) {
   static_assert(sizeof(RodKin) == 12 * sizeof(double) && offsetof(RodKin, x) == 0);
   const double reach = 2.0 * h + d;
   const __m512d reach2 = _mm512_set1_pd(reach * reach);
@@ -478,11 +487,10 @@ __attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) int reach_avx512(
   const __m512d zero = _mm512_setzero_pd();
   constexpr int kLimit = PairBatch::kCap - kReachGroup;
   while (c + 8 <= nc && b.m <= kLimit) {
-    prefetch_group(a, pij, cand, c, nc, 8);
-    const __m256i cq = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(cand + c));
-    const __m512i pr = _mm512_mask_i32gather_epi64(_mm512_setzero_si512(), 0xff, cq, pij, 8);
-    const __m256i ii = _mm512_maskz_cvtepi64_epi32(0xff, pr);
-    const __m256i jj = _mm512_maskz_cvtepi64_epi32(0xff, _mm512_maskz_srli_epi64(0xff, pr, 32));
+    prefetch_group(a, cand, c, nc, 8);
+    const __m256i cq = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(cand.q + c));
+    const __m256i ii = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(cand.i + c));
+    const __m256i jj = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(cand.j + c));
     const __m256i ri = _mm256_mullo_epi32(ii, twelve), rj = _mm256_mullo_epi32(jj, twelve);
     __m512d dc[3];
     for (int k = 0; k < 3; ++k)
@@ -492,7 +500,7 @@ __attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) int reach_avx512(
     for (int k = 0; k < 3; ++k)
       if (mi.p[k]) ok = ok && min_image8(dc[k], mi.len[k], mi.inv[k]);
     if (!ok) [[unlikely]] {  // the group one by one (b has room for all eight)
-      c = reach_scalar(b, a, pij, cand, c, c + 8, mi, h, d, PairBatch::kCap - 1);
+      c = reach_scalar(b, a, cand, c, c + 8, mi, h, d, PairBatch::kCap - 1);
       continue;
     }
     const __m512d n2 = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(dc[0], dc[0]), _mm512_mul_pd(dc[1], dc[1])),
@@ -506,10 +514,10 @@ __attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) int reach_avx512(
     const unsigned open = far & in_contact_lanes(a, cand, c, 8);
     if (open != 0) [[unlikely]]
       for (int l = 0; l < 8; ++l)
-        if ((open >> l) & 1) open_pair(a, cand[c + l]);
+        if ((open >> l) & 1) open_pair(a, cand.q[c + l]);
     c += 8;
   }
-  return reach_scalar(b, a, pij, cand, c, nc, mi, h, d, kLimit);
+  return reach_scalar(b, a, cand, c, nc, mi, h, d, kLimit);
 }
 
 /// The minimum image of one axis as min_image8, four lanes.
@@ -527,25 +535,20 @@ __attribute__((target("avx2"))) inline bool min_image4(__m256d& dx, double len, 
 }
 
 /// stage_in_reach, four candidates per step; the staged lanes packed with kCompress4.
-__attribute__((target("avx2"))) int reach_avx2(PairBatch& b, const PairArrays& a, const PairIdx* pij,
-                                               const std::int32_t* cand, int c, int nc, const MinImage& mi,
-                                               double h, double d) {
+__attribute__((target("avx2"))) int reach_avx2(PairBatch& b, const PairArrays& a, const Candidates& cand,
+                                               int c, int nc, const MinImage& mi, double h, double d) {
   const double reach = 2.0 * h + d;
   const __m256d reach2 = _mm256_set1_pd(reach * reach);
   const double* const kx = &a.kin[0].x.x;
   const __m128i twelve = _mm_set1_epi32(12);
   const __m256d zero = _mm256_setzero_pd();
   const __m256d all = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
-  const __m256i split = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);
   constexpr int kLimit = PairBatch::kCap - kReachGroup;
   while (c + 4 <= nc && b.m <= kLimit) {
-    prefetch_group(a, pij, cand, c, nc, 4);
-    const __m128i cq = _mm_loadu_si128(reinterpret_cast<const __m128i*>(cand + c));
-    const __m256i pr = _mm256_permutevar8x32_epi32(
-        _mm256_mask_i32gather_epi64(_mm256_setzero_si256(), reinterpret_cast<const long long*>(pij), cq,
-                                    _mm256_castpd_si256(all), 8),
-        split);
-    const __m128i ii = _mm256_castsi256_si128(pr), jj = _mm256_extracti128_si256(pr, 1);
+    prefetch_group(a, cand, c, nc, 4);
+    const __m128i cq = _mm_loadu_si128(reinterpret_cast<const __m128i*>(cand.q + c));
+    const __m128i ii = _mm_loadu_si128(reinterpret_cast<const __m128i*>(cand.i + c));
+    const __m128i jj = _mm_loadu_si128(reinterpret_cast<const __m128i*>(cand.j + c));
     const __m128i ri = _mm_mullo_epi32(ii, twelve), rj = _mm_mullo_epi32(jj, twelve);
     __m256d dc[3];
     for (int k = 0; k < 3; ++k)
@@ -555,7 +558,7 @@ __attribute__((target("avx2"))) int reach_avx2(PairBatch& b, const PairArrays& a
     for (int k = 0; k < 3; ++k)
       if (mi.p[k]) ok = ok && min_image4(dc[k], mi.len[k], mi.inv[k]);
     if (!ok) [[unlikely]] {
-      c = reach_scalar(b, a, pij, cand, c, c + 4, mi, h, d, PairBatch::kCap - 1);
+      c = reach_scalar(b, a, cand, c, c + 4, mi, h, d, PairBatch::kCap - 1);
       continue;
     }
     const __m256d n2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dc[0], dc[0]), _mm256_mul_pd(dc[1], dc[1])),
@@ -570,10 +573,10 @@ __attribute__((target("avx2"))) int reach_avx2(PairBatch& b, const PairArrays& a
     const unsigned open = far & in_contact_lanes(a, cand, c, 4);
     if (open != 0) [[unlikely]]
       for (int l = 0; l < 4; ++l)
-        if ((open >> l) & 1) open_pair(a, cand[c + l]);
+        if ((open >> l) & 1) open_pair(a, cand.q[c + l]);
     c += 4;
   }
-  return reach_scalar(b, a, pij, cand, c, nc, mi, h, d, kLimit);
+  return reach_scalar(b, a, cand, c, nc, mi, h, d, kLimit);
 }
 #endif
 
@@ -615,7 +618,7 @@ const char* batch_isa_name(BatchIsa isa) {
 }
 
 int skip_filter(const PairArrays& a, const PairIdx* pij, const double* gap0, const double* disp,
-                double margin, std::int32_t q0, std::int32_t q1, std::int32_t* cand, BatchIsa isa) {
+                double margin, std::int32_t q0, std::int32_t q1, const Candidates& cand, BatchIsa isa) {
 #if defined(RODPILE_HAVE_AVX2_VARIANT)
   if (isa == BatchIsa::kAvx512) return filter_avx512(a, pij, gap0, disp, margin, q0, q1, cand);
   if (isa == BatchIsa::kAvx2) return filter_avx2(a, pij, gap0, disp, margin, q0, q1, cand);
@@ -624,14 +627,14 @@ int skip_filter(const PairArrays& a, const PairIdx* pij, const double* gap0, con
   return filter_scalar(a, pij, gap0, disp, margin, q0, q1, cand);
 }
 
-int stage_in_reach(PairBatch& b, const PairArrays& a, const PairIdx* pij, const std::int32_t* cand, int c,
-                   int nc, const MinImage& mi, double h, double d, BatchIsa isa) {
+int stage_in_reach(PairBatch& b, const PairArrays& a, const Candidates& cand, int c, int nc,
+                   const MinImage& mi, double h, double d, BatchIsa isa) {
 #if defined(RODPILE_HAVE_AVX2_VARIANT)
-  if (isa == BatchIsa::kAvx512) return reach_avx512(b, a, pij, cand, c, nc, mi, h, d);
-  if (isa == BatchIsa::kAvx2) return reach_avx2(b, a, pij, cand, c, nc, mi, h, d);
+  if (isa == BatchIsa::kAvx512) return reach_avx512(b, a, cand, c, nc, mi, h, d);
+  if (isa == BatchIsa::kAvx2) return reach_avx2(b, a, cand, c, nc, mi, h, d);
 #endif
   (void)isa;
-  return reach_scalar(b, a, pij, cand, c, nc, mi, h, d, PairBatch::kCap - kReachGroup);
+  return reach_scalar(b, a, cand, c, nc, mi, h, d, PairBatch::kCap - kReachGroup);
 }
 
 void eval_pair_batch(PairBatch& b, const PairArrays& a, const MinImage& mi, const ContactParams& p, double h,

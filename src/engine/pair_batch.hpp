@@ -86,30 +86,37 @@ bool batch_isa_available(BatchIsa isa);
 BatchIsa batch_isa();
 const char* batch_isa_name(BatchIsa isa);
 
+/// Listed pairs that survive a reject, in order: pair index and both rods' internal indices.
+/// Each array needs room for the pairs filtered plus kFilterSlack (the vector variants store
+/// whole groups).
+inline constexpr int kFilterSlack = 8;
+struct Candidates {
+  std::int32_t *q = nullptr, *i = nullptr, *j = nullptr;
+  Candidates from(int k) const { return {q + k, i + k, j + k}; }
+};
+
 /// The pair loop's exact skip over listed pairs [q0, q1): pair q of rods pij[q] is skipped when
 ///   gap0[q] > (disp[i] + disp[j]) + margin
 /// (its rods cannot touch: Simulation::compute_forces). The pairs not skipped go to cand in
-/// order and their count is returned; a skipped pair still marked in contact is opened
-/// (open_pair). cand needs room for q1 - q0 + kFilterSlack entries (the vector variant stores
-/// whole groups). The AVX-512 variant does eight pairs per step (gathers of disp, a compress of
-/// the survivors' indices), the AVX2 one four (gathers, a table-driven byte shuffle); the
+/// order (q, i, j) and their count is returned; a skipped pair still marked in contact is
+/// opened (open_pair). The AVX-512 variant does eight pairs per step (gathers of disp, a
+/// compress of the survivors), the AVX2 one four (gathers, a table-driven byte shuffle); the
 /// baseline is the scalar loop. All give the same candidates.
-inline constexpr int kFilterSlack = 8;
 int skip_filter(const PairArrays& a, const PairIdx* pij, const double* gap0, const double* disp,
-                double margin, std::int32_t q0, std::int32_t q1, std::int32_t* cand,
+                double margin, std::int32_t q0, std::int32_t q1, const Candidates& cand,
                 BatchIsa isa = batch_isa());
 
-/// The pair loop's reach test for spheres over candidates cand[c .. nc) (pair indices, from
-/// skip_filter): a pair q of rods pij[q] that is not out_of_reach(mi(kin[i].x - kin[j].x), h, d)
-/// is staged in b (q, i, j), in order; one out of reach and still marked in contact is opened.
-/// Stops at nc or once b has fewer than kReachGroup free lanes, and returns the next candidate
-/// (the caller flushes b and calls again). Also prefetches the partners' records of the
-/// candidates ahead and the gather entries of the candidates it stages. The AVX-512 variant
-/// takes eight candidates per step, AVX2 four (gathers of the centres, a compress of the
-/// staged lanes); the baseline is the scalar loop. All stage the same pairs in the same order.
+/// The pair loop's reach test for spheres over candidates c .. nc (from skip_filter): a pair q
+/// of rods i, j that is not out_of_reach(mi(kin[i].x - kin[j].x), h, d) is staged in b (q, i, j),
+/// in order; one out of reach and still marked in contact is opened. Stops at nc or once b has
+/// fewer than kReachGroup free lanes, and returns the next candidate (the caller flushes b and
+/// calls again). Also prefetches the partners' records of the candidates ahead and the gather
+/// entries of the candidates it stages. The AVX-512 variant takes eight candidates per step,
+/// AVX2 four (gathers of the centres, a compress of the staged lanes); the baseline is the
+/// scalar loop. All stage the same pairs in the same order.
 inline constexpr int kReachGroup = 8;
-int stage_in_reach(PairBatch& b, const PairArrays& a, const PairIdx* pij, const std::int32_t* cand, int c,
-                   int nc, const MinImage& mi, double h, double d, BatchIsa isa = batch_isa());
+int stage_in_reach(PairBatch& b, const PairArrays& a, const Candidates& cand, int c, int nc,
+                   const MinImage& mi, double h, double d, BatchIsa isa = batch_isa());
 
 /// Lanes [0, b.m), each pair q = b.q[k] of rods b.i[k], b.j[k] exactly as
 ///   e = eval_pair(kin[i], kin[j], h, d, mi, p, pdat[q].xi, dt);

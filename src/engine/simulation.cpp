@@ -459,7 +459,10 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
     const auto skipped = [&](std::int32_t q, const PairIdx p) {
       return gap0[q] > disp[p.i] + disp[p.j] + kSkipMargin;
     };
-    std::int32_t cand[kBlock + pair::kFilterSlack];  // a block's pairs that the skip keeps
+    // A block's pairs that the skip keeps (pair, rods).
+    std::int32_t cand_q[kBlock + pair::kFilterSlack], cand_i[kBlock + pair::kFilterSlack],
+        cand_j[kBlock + pair::kFilterSlack];
+    const pair::Candidates cand{cand_q, cand_i, cand_j};
 #pragma omp for schedule(static)
     for (std::int64_t blk = 0; blk < nblocks; ++blk) {
       const std::int32_t q0 = static_cast<std::int32_t>(blk * kBlock);
@@ -470,7 +473,7 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
         // outcome (only the rare reject of a pair in contact branches): 1.07-1.14x.
         const int nc = pair::skip_filter(arrays, pij, gap0, disp, kSkipMargin, q0, q1, cand, isa);
         for (int c = 0; c < nc;) {
-          c = pair::stage_in_reach(batch, arrays, pij, cand, c, nc, mi, h, d, isa);
+          c = pair::stage_in_reach(batch, arrays, cand, c, nc, mi, h, d, isa);
           if (c < nc) flush();  // the batch has no room for a whole group
         }
       } else if (isa != pair::BatchIsa::kBaseline) {
@@ -479,12 +482,11 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
         // rejects a rod pair).
         const int nc = pair::skip_filter(arrays, pij, gap0, disp, kSkipMargin, q0, q1, cand, isa);
         for (int c = 0; c < nc; ++c) {
-          const std::int32_t q = cand[c];
-          const PairIdx p = pij[q];
-          batch.push(q, p.i, p.j);
+          const std::int32_t q = cand_q[c], j = cand_j[c];
+          batch.push(q, cand_i[c], j);
           prefetch_results(q);
-          __builtin_prefetch(&kin[p.j]);
-          __builtin_prefetch(reinterpret_cast<const char*>(&kin[p.j]) + 64);
+          __builtin_prefetch(&kin[j]);
+          __builtin_prefetch(reinterpret_cast<const char*>(&kin[j]) + 64);
           if (batch.full()) flush();
         }
       } else {
