@@ -273,7 +273,7 @@ TEST(PairBatch, TheEngineRunsTheBestAvailableInstructionSet) {
 #if defined(__x86_64__) && defined(__GNUC__)
   if (std::getenv("RODPILE_ISA") == nullptr) {
     const bool avx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
-                        __builtin_cpu_supports("avx512vl");
+                        __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512bw");
     if (avx512) {
       EXPECT_EQ(batch_isa(), BatchIsa::kAvx512);
     } else if (__builtin_cpu_supports("avx2")) {
@@ -362,8 +362,8 @@ TEST(PairBatch, SkipFilterKeepsExactlyThePairsThatMayTouch) {
 // out_of_reach(mi(x_i - x_j), h, d) are staged in order (with their rods), those out of reach and
 // marked in contact are opened, the others are left alone, and each call returns at the end or
 // with less than a whole group's room left. Centres in a box periodic in x and y, some beyond
-// one image; one NaN centre and one beyond 2^51 box lengths (the vector variants' scalar
-// fallback). Tolerance: none.
+// one image; one NaN centre and one beyond 2^51 box lengths (the AVX-512 variant's scalar
+// fallback, lanes::nearest_int's std::nearbyint in the AVX2 one). Tolerance: none.
 TEST(PairBatch, StageInReachStagesExactlyThePairsWithinReach) {
   std::mt19937_64 rng(13);
   constexpr int kRods = 300, kPairs = 3000;

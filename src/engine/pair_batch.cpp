@@ -281,12 +281,11 @@ __attribute__((target("avx2"))) void batch_avx2(PairBatch& b, const PairArrays& 
                                                 const ContactParams& p, double h, double d, double dt) {
   run_batch<Level::kAvx2>(b, a, mi, p, h, d, dt);
 }
-// The same code for AVX-512 F, DQ and VL: 256-bit vectors in EVEX encoding, 32 registers and
-// mask registers for the selects; again nothing contracted.
-__attribute__((target("avx512f,avx512dq,avx512vl"))) void batch_avx512(PairBatch& b, const PairArrays& a,
-                                                                       const MinImage& mi,
-                                                                       const ContactParams& p, double h,
-                                                                       double d, double dt) {
+// The same code for AVX-512 (F, DQ, VL and BW, as batch_isa_available checks): 256-bit vectors in EVEX
+// encoding, 32 registers and mask registers for the selects; again nothing contracted.
+__attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) void batch_avx512(
+    PairBatch& b, const PairArrays& a, const MinImage& mi, const ContactParams& p, double h, double d,
+    double dt) {
   run_batch<Level::kAvx512>(b, a, mi, p, h, d, dt);
 }
 #endif
@@ -418,12 +417,6 @@ __attribute__((target("avx2"))) int filter_avx2(const PairArrays& a, const PairI
 /// stage_in_reach, one candidate at a time: a compaction without a branch on the outcome (about
 /// half of the spheres' candidates are out of reach, in no predictable order).
 constexpr int kReachAhead = 16;  // candidates between a partner record's prefetch and its use
-RODPILE_ALWAYS_INLINE void prefetch_entries(const PairArrays& a, std::int32_t q) {
-  // The kernel stores the pair's results there, the j-side entry far from the pairs at hand:
-  // ask for both lines (for writing) up to a batch ahead of the stores.
-  __builtin_prefetch(&a.gout[a.epos[q].j], 1);
-  __builtin_prefetch(&a.gout[a.epos[q].i], 1);
-}
 /// (Candidates c .. nc while b.m <= limit, limit < kCap.)
 RODPILE_ALWAYS_INLINE int reach_scalar(PairBatch& b, const PairArrays& a, const Candidates& cand, int c,
                                        int nc, const MinImage& mi, double h, double d, int limit) {
@@ -435,7 +428,7 @@ RODPILE_ALWAYS_INLINE int reach_scalar(PairBatch& b, const PairArrays& a, const 
     if (c + kReachAhead < nc) __builtin_prefetch(&a.kin[cand.j[c + kReachAhead]]);
     const bool far = out_of_reach(mi(a.kin[p.i].x - a.kin[p.j].x), h, d);
     b.stage(q, p.i, p.j);
-    prefetch_entries(a, q);
+    prefetch_entries(a.gout, a.epos, q);
     b.m += !far;
     if (far & (a.pact[q] != 0)) open_pair(a, q);
   }
@@ -452,14 +445,15 @@ RODPILE_ALWAYS_INLINE unsigned in_contact_lanes(const PairArrays& a, const Candi
 RODPILE_ALWAYS_INLINE void prefetch_group(const PairArrays& a, const Candidates& cand, int c, int nc, int w) {
   for (int l = 0; l < w; ++l) {
     if (c + l + kReachAhead < nc) __builtin_prefetch(&a.kin[cand.j[c + l + kReachAhead]]);
-    prefetch_entries(a, cand.q[c + l]);
+    prefetch_entries(a.gout, a.epos, cand.q[c + l]);
   }
 }
 
 #if defined(RODPILE_HAVE_AVX2_VARIANT)
-/// The minimum image of one axis, d - len * nearest_int(d * inv) as MinImage, eight lanes;
-/// false when some lane needs std::nearbyint (|d * inv| >= 2^51 or NaN): the caller then takes
-/// the scalar path for the group.
+/// The minimum image of one axis, d - len * nearest_int(d * inv) as MinImage (and
+/// lanes::min_image, which the AVX2 variant uses), eight lanes in one register; false when some
+/// lane needs std::nearbyint (|d * inv| >= 2^51 or NaN): the caller then takes the scalar path
+/// for the group.
 __attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) inline bool min_image8(__m512d& dx, double len,
                                                                                      double inv) {
   const __m512d t = _mm512_mul_pd(dx, _mm512_set1_pd(inv));
@@ -520,20 +514,6 @@ __attribute__((target("avx512f,avx512dq,avx512vl,avx512bw"))) int reach_avx512(P
   return reach_scalar(b, a, cand, c, nc, mi, h, d, kLimit);
 }
 
-/// The minimum image of one axis as min_image8, four lanes.
-__attribute__((target("avx2"))) inline bool min_image4(__m256d& dx, double len, double inv) {
-  const __m256d t = _mm256_mul_pd(dx, _mm256_set1_pd(inv));
-  const __m256d sign = _mm256_set1_pd(-0.0);
-  const __m256d mag = _mm256_andnot_pd(sign, t);
-  if (_mm256_movemask_pd(_mm256_cmp_pd(mag, _mm256_set1_pd(2251799813685248.0), _CMP_LT_OQ)) != 0xf)
-    return false;
-  const __m256d magic = _mm256_set1_pd(6755399441055744.0);
-  const __m256d r = _mm256_sub_pd(_mm256_add_pd(t, magic), magic);
-  const __m256d n = _mm256_or_pd(_mm256_andnot_pd(sign, r), _mm256_and_pd(sign, t));
-  dx = _mm256_sub_pd(dx, _mm256_mul_pd(_mm256_set1_pd(len), n));
-  return true;
-}
-
 /// stage_in_reach, four candidates per step; the staged lanes packed with kCompress4.
 __attribute__((target("avx2"))) int reach_avx2(PairBatch& b, const PairArrays& a, const Candidates& cand,
                                                int c, int nc, const MinImage& mi, double h, double d) {
@@ -554,16 +534,10 @@ __attribute__((target("avx2"))) int reach_avx2(PairBatch& b, const PairArrays& a
     for (int k = 0; k < 3; ++k)
       dc[k] = _mm256_sub_pd(_mm256_mask_i32gather_pd(zero, kx + k, ri, all, 8),
                             _mm256_mask_i32gather_pd(zero, kx + k, rj, all, 8));
-    bool ok = true;
-    for (int k = 0; k < 3; ++k)
-      if (mi.p[k]) ok = ok && min_image4(dc[k], mi.len[k], mi.inv[k]);
-    if (!ok) [[unlikely]] {
-      c = reach_scalar(b, a, cand, c, c + 4, mi, h, d, PairBatch::kCap - 1);
-      continue;
-    }
-    const __m256d n2 = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dc[0], dc[0]), _mm256_mul_pd(dc[1], dc[1])),
-                                     _mm256_mul_pd(dc[2], dc[2]));
-    const unsigned far = static_cast<unsigned>(_mm256_movemask_pd(_mm256_cmp_pd(n2, reach2, _CMP_GE_OQ)));
+    // (MinImage lane by lane, std::nearbyint for lanes beyond 2^51 or NaN, as in the kernel)
+    const simd::f64x4 n2 = simd::norm2(lanes::min_image(mi, V3{dc[0], dc[1], dc[2]}));
+    const unsigned far =
+        static_cast<unsigned>(_mm256_movemask_pd(_mm256_cmp_pd(n2, reach2, _CMP_GE_OQ)));  // NaN: not far
     const unsigned keep = ~far & 0xfu;
     const __m128i lut = _mm_load_si128(reinterpret_cast<const __m128i*>(kCompress4.b[keep]));
     _mm_storeu_si128(reinterpret_cast<__m128i*>(b.q + b.m), _mm_shuffle_epi8(cq, lut));
@@ -594,9 +568,9 @@ bool batch_isa_available(BatchIsa isa) {
   if (isa == BatchIsa::kBaseline) return true;
 #if defined(RODPILE_HAVE_AVX2_VARIANT)
   if (isa == BatchIsa::kAvx2) return __builtin_cpu_supports("avx2");
-  if (isa == BatchIsa::kAvx512)
+  if (isa == BatchIsa::kAvx512)  // all four: the filters below use byte masks (BW)
     return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
-           __builtin_cpu_supports("avx512vl");
+           __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512bw");
 #endif
   return false;
 }

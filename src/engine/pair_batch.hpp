@@ -55,6 +55,14 @@ inline void open_pair(const PairArrays& a, std::int32_t q) {
   a.gout[a.epos[q].i] = a.gout[a.epos[q].j] = GatherEntry{};
 }
 
+/// The kernel stores pair q's results into its two gather entries, the j-side one far from the
+/// pairs at hand: the pair loop asks for both lines (for writing) when it stages the pair, up
+/// to a batch ahead of the stores.
+inline void prefetch_entries(const GatherEntry* gout, const PairIdx* epos, std::int32_t q) {
+  __builtin_prefetch(&gout[epos[q].j], 1);
+  __builtin_prefetch(&gout[epos[q].i], 1);
+}
+
 /// Up to kCap staged pairs: pair index and its two rods' internal indices per lane.
 struct PairBatch {
   static constexpr int kCap = 64;  ///< lanes per flush, a multiple of 8 (the widest group)
@@ -80,7 +88,7 @@ struct PairBatch {
 /// Instruction sets the kernel is compiled for. All give the same bits.
 enum class BatchIsa { kBaseline, kAvx2, kAvx512 };
 bool batch_isa_available(BatchIsa isa);
-/// The one the engine uses: the widest the CPU has (AVX-512 F/DQ/VL, then AVX2), unless the
+/// The one the engine uses: the widest the CPU has (AVX-512 F/DQ/VL/BW, then AVX2), unless the
 /// environment variable RODPILE_ISA asks for a narrower one: "avx2", or "baseline" (SSE2 on
 /// x86-64), e.g. to compare them.
 BatchIsa batch_isa();

@@ -447,13 +447,6 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
     const auto flush = [&] {
       if (batch.m > 0) pair::eval_pair_batch(batch, arrays, mi, pp, h, d, dt_spring, isa);
     };
-    // The kernel writes a staged pair's results into its two gather entries, which lie among the
-    // entries of its two rods, the j-side one far from the pairs being evaluated: ask for both
-    // lines (for writing) when the pair is staged, up to a batch (64 pairs) ahead of the stores.
-    const auto prefetch_results = [&](std::int32_t q) {
-      __builtin_prefetch(&gout[epos[q].j], 1);
-      __builtin_prefetch(&gout[epos[q].i], 1);
-    };
     // Exact skip: backbone points moved at most disp since the build, so the distance is still
     // >= gap0 + d - disp_i - disp_j > d (the margin covers rounding). Same as evaluating it.
     const auto skipped = [&](std::int32_t q, const PairIdx p) {
@@ -484,7 +477,7 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
         for (int c = 0; c < nc; ++c) {
           const std::int32_t q = cand_q[c], j = cand_j[c];
           batch.push(q, cand_i[c], j);
-          prefetch_results(q);
+          pair::prefetch_entries(gout, epos, q);
           __builtin_prefetch(&kin[j]);
           __builtin_prefetch(reinterpret_cast<const char*>(&kin[j]) + 64);
           if (batch.full()) flush();
@@ -499,7 +492,7 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
             continue;
           }
           batch.push(q, p.i, p.j);
-          prefetch_results(q);
+          pair::prefetch_entries(gout, epos, q);
           __builtin_prefetch(&kin[p.j]);  // the partner's record, which the kernel reads
           __builtin_prefetch(reinterpret_cast<const char*>(&kin[p.j]) + 64);
           if (batch.full()) flush();
