@@ -429,6 +429,7 @@ RODPILE_ALWAYS_INLINE int reach_scalar(PairBatch& b, const PairArrays& a, const 
     const bool far = out_of_reach(mi(a.kin[p.i].x - a.kin[p.j].x), h, d);
     b.stage(q, p.i, p.j);
     prefetch_entries(a.gout, a.epos, q);
+    __builtin_prefetch(&a.pdat[q], 1);  // as in prefetch_group
     b.m += !far;
     if (far & (a.pact[q] != 0)) open_pair(a, q);
   }
@@ -446,6 +447,11 @@ RODPILE_ALWAYS_INLINE void prefetch_group(const PairArrays& a, const Candidates&
   for (int l = 0; l < w; ++l) {
     if (c + l + kReachAhead < nc) __builtin_prefetch(&a.kin[cand.j[c + l + kReachAhead]]);
     prefetch_entries(a.gout, a.epos, cand.q[c + l]);
+    // The kernel's load of the pair's record, which it rewrites: for spheres a block's staged
+    // pairs are a sparse few of its records, which the hardware's stream prefetch misses
+    // (medians 1.02-1.03x over 40 interleaved rounds; in the rods' loop, whose contacts are
+    // dense, the same prefetch gained nothing: 0.95x over 6).
+    __builtin_prefetch(&a.pdat[cand.q[c + l]], 1);
   }
 }
 
