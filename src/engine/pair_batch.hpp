@@ -119,9 +119,9 @@ int skip_filter(const PairArrays& a, const PairIdx* pij, const double* gap0, con
 /// in order; one out of reach and still marked in contact is opened. Stops at nc or once b has
 /// fewer than kReachGroup free lanes, and returns the next candidate (the caller flushes b and
 /// calls again). Also prefetches the partners' records of the candidates ahead, and the pair
-/// records and gather entries of the candidates at hand (which the kernel rewrites). The AVX-512 variant
-/// takes eight candidates per step, AVX2 four (gathers of the centres, a compress of the staged lanes); the
-/// baseline is the scalar loop. All stage the same pairs in the same order.
+/// records and gather entries of the candidates at hand (which the kernel rewrites). The AVX-512
+/// variant takes eight candidates per step, AVX2 four (gathers of the centres, a compress of the
+/// staged lanes); the baseline is the scalar loop. All stage the same pairs in the same order.
 inline constexpr int kReachGroup = 8;
 int stage_in_reach(PairBatch& b, const PairArrays& a, const Candidates& cand, int c, int nc,
                    const MinImage& mi, double h, double d, BatchIsa isa = batch_isa());
