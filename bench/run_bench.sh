@@ -47,6 +47,9 @@ while [ $# -gt 0 ]; do
   esac
   shift
 done
+case "$rounds" in
+  '' | *[!0-9]* | 0*) echo "run_bench.sh: --rounds must be a positive integer (1, 2, ...), got '$rounds'" >&2; exit 2 ;;
+esac
 bin="$build/rodpile_bench"
 [ -x "$bin" ] || { echo "run_bench.sh: $bin not found (cmake --build $build --target rodpile_bench)" >&2; exit 2; }
 lmp=""
