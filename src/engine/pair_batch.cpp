@@ -417,6 +417,15 @@ __attribute__((target("avx2"))) int filter_avx2(const PairArrays& a, const PairI
 /// stage_in_reach, one candidate at a time: a compaction without a branch on the outcome (about
 /// half of the spheres' candidates are out of reach, in no predictable order).
 constexpr int kReachAhead = 16;  // candidates between a partner record's prefetch and its use
+/// What the kernel rewrites for candidate pair q, asked for (for writing) at the reach test: its
+/// gather entries, and its pair record. For spheres a block's staged pairs are a sparse few of
+/// its records, which the hardware's stream prefetch misses (the record's prefetch: medians
+/// 1.02-1.03x over 40 interleaved rounds; in the rods' loop, whose contacts are dense, it gained
+/// nothing, 0.95x over 6, so the rods' loop asks for the entries only).
+RODPILE_ALWAYS_INLINE void prefetch_candidate(const PairArrays& a, std::int32_t q) {
+  prefetch_entries(a.gout, a.epos, q);
+  __builtin_prefetch(&a.pdat[q], 1);
+}
 /// (Candidates c .. nc while b.m <= limit, limit < kCap.)
 RODPILE_ALWAYS_INLINE int reach_scalar(PairBatch& b, const PairArrays& a, const Candidates& cand, int c,
                                        int nc, const MinImage& mi, double h, double d, int limit) {
@@ -428,8 +437,7 @@ RODPILE_ALWAYS_INLINE int reach_scalar(PairBatch& b, const PairArrays& a, const 
     if (c + kReachAhead < nc) __builtin_prefetch(&a.kin[cand.j[c + kReachAhead]]);
     const bool far = out_of_reach(mi(a.kin[p.i].x - a.kin[p.j].x), h, d);
     b.stage(q, p.i, p.j);
-    prefetch_entries(a.gout, a.epos, q);
-    __builtin_prefetch(&a.pdat[q], 1);  // as in prefetch_group
+    prefetch_candidate(a, q);
     b.m += !far;
     if (far & (a.pact[q] != 0)) open_pair(a, q);
   }
@@ -446,12 +454,7 @@ RODPILE_ALWAYS_INLINE unsigned in_contact_lanes(const PairArrays& a, const Candi
 RODPILE_ALWAYS_INLINE void prefetch_group(const PairArrays& a, const Candidates& cand, int c, int nc, int w) {
   for (int l = 0; l < w; ++l) {
     if (c + l + kReachAhead < nc) __builtin_prefetch(&a.kin[cand.j[c + l + kReachAhead]]);
-    prefetch_entries(a.gout, a.epos, cand.q[c + l]);
-    // The kernel's load of the pair's record, which it rewrites: for spheres a block's staged
-    // pairs are a sparse few of its records, which the hardware's stream prefetch misses
-    // (medians 1.02-1.03x over 40 interleaved rounds; in the rods' loop, whose contacts are
-    // dense, the same prefetch gained nothing: 0.95x over 6).
-    __builtin_prefetch(&a.pdat[cand.q[c + l]], 1);
+    prefetch_candidate(a, cand.q[c + l]);
   }
 }
 
