@@ -3,7 +3,7 @@
 #
 # Usage: bench/run_bench.sh [--quick] [--build DIR] [--cases "0 10 20 40"] [--sizes "6144 18432"]
 #                           [--threads "1 2"] [--no-lammps] [--repeat R] [--steps S] [--lammps-scale K]
-#                           [--rounds M]
+#                           [--rounds M] [--ranks "1 2"]
 #   --quick     tiny packings and few steps (seconds): the CTest smoke test (label "bench")
 #   --build     build directory holding rodpile_bench (default: build); packings are cached as
 #               dumps under DIR/bench-cache/ (generated + minimised once)
@@ -15,6 +15,9 @@
 #   --rounds    repeat each LAMMPS comparison M times (rodpile, LAMMPS, rodpile per round) and
 #               report the median of the rounds' ratios with their range (default 1): a shared
 #               VM's speed drifts by tens of per cent within minutes
+#   --ranks     the core counts of the LAMMPS comparison (default "1"): for each R, LAMMPS on R
+#               MPI ranks (mpirun -np R) against rodpile on R threads, a ratio per R ("1 2": per
+#               core and for the whole 2-core machine)
 # Needs: cmake --build DIR --target rodpile_bench; LAMMPS (Debian package lammps, binary lmp)
 # for the comparison (skipped with a note when absent).
 set -euo pipefail
@@ -30,6 +33,7 @@ lammps_only=0
 steps_all=""
 lscale=1
 rounds=1
+ranks="1"
 while [ $# -gt 0 ]; do
   case "$1" in
     --quick) quick=1 ;;
@@ -43,6 +47,7 @@ while [ $# -gt 0 ]; do
     --steps) steps_all="$2"; shift ;;
     --lammps-scale) lscale="$2"; shift ;;
     --rounds) rounds="$2"; shift ;;
+    --ranks) ranks="$2"; shift ;;
     *) echo "run_bench.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -50,6 +55,12 @@ done
 case "$rounds" in
   '' | *[!0-9]* | 0*) echo "run_bench.sh: --rounds must be a positive integer (1, 2, ...), got '$rounds'" >&2; exit 2 ;;
 esac
+for r in $ranks; do
+  case "$r" in
+    '' | *[!0-9]* | 0*) echo "run_bench.sh: --ranks takes positive integers (\"1 2\"), got '$ranks'" >&2; exit 2 ;;
+  esac
+done
+[ -n "$ranks" ] || { echo "run_bench.sh: --ranks takes positive integers (\"1 2\"), got ''" >&2; exit 2; }
 bin="$build/rodpile_bench"
 [ -x "$bin" ] || { echo "run_bench.sh: $bin not found (cmake --build $build --target rodpile_bench)" >&2; exit 2; }
 lmp=""
@@ -134,51 +145,62 @@ elif [ "$lammps" = 1 ]; then
         multisphere) in="$here/lammps/in.multisphere"
           extra=(-var gn 1.0 -var gt 1.0 -var commcut "$(awk -v l="$l" 'BEGIN{print l + 4}')") ;;
       esac
-      log="$work/log.$s.$l"
       # rodpile on the same state right before and after LAMMPS (paired: the load of a shared
       # machine drifts over minutes); a round's ratio uses the mean of the two.
-      pair_run() { OMP_NUM_THREADS=1 "$bin" run --in "$f" --steps "$(steps_of "$l")" --threads 1 --label "paired-$s"; }
       rate_of() { sed -n 's/.* rod_steps_per_s=\([^ ]*\).*/\1/p' <<< "$1"; }
-      for round in $(seq "$rounds"); do
-        p1=$(pair_run); echo "$p1"; echo "$p1" >> "$results"
-        if timeout 900 "$lmp" -in "$in" -log "$log" -screen none -var data "$work/data.$s" -var nsteps "$ls" \
-          "${common[@]}" "${extra[@]}" >/dev/null 2>&1; then
-          loop=$(sed -n 's/^Loop time of \([0-9.e+-]*\) on.*/\1/p' "$log" | tail -1)
-          natoms=$(sed -n 's/^Loop time of .* with \([0-9]*\) atoms.*/\1/p' "$log" | tail -1)
-          nrod=$((natoms / per))
-          pairpct=$(awk '/^Pair  *\|/{print $NF}' "$log" | tail -1)
-          rps=$(awk -v n="$nrod" -v s="$ls" -v t="$loop" 'BEGIN{printf "%.4g", n*s/t}')
-          line="LAMMPS label=lammps-$s l=$l N=$nrod spheres=$natoms threads=1 steps=$ls loop_s=$loop rod_steps_per_s=$rps pair_pct=${pairpct:-?}"
-        else
-          rps=""
-          line="LAMMPS label=lammps-$s l=$l FAILED (see $(tail -3 "$log" 2>/dev/null | tr '\n' ' '))"
+      for nr in $ranks; do
+        log="$work/log.$s.$l.$nr"
+        pair_run() {
+          OMP_NUM_THREADS=$nr "$bin" run --in "$f" --steps "$(steps_of "$l")" --threads "$nr" --label "paired-$s"
+        }
+        launch=("$lmp")
+        # One rank runs lmp itself; more go through Open MPI's mpirun (root needs its consent).
+        if [ "$nr" != 1 ]; then
+          launch=(mpirun -np "$nr")
+          [ "$(id -u)" = 0 ] && launch+=(--allow-run-as-root)
+          launch+=("$lmp")
         fi
-        echo "$line"
-        echo "$line" >> "$results"
-        p2=$(pair_run); echo "$p2"; echo "$p2" >> "$results"
-        if [ -n "$rps" ]; then
-          awk -v l="$l" -v s="$s" -v r="$round" -v a="$(rate_of "$p1")" -v b="$(rate_of "$p2")" -v x="$rps" \
-            'BEGIN{m = (a + b) / 2; printf "ROUND l=%s vs=lammps-%s round=%s rodpile=%.4g lammps=%.4g ratio=%.3f\n", l, s, r, m, x, m / x}' \
-            | tee -a "$results"
-        fi
+        for round in $(seq "$rounds"); do
+          p1=$(pair_run); echo "$p1"; echo "$p1" >> "$results"
+          if timeout 900 "${launch[@]}" -in "$in" -log "$log" -screen none -var data "$work/data.$s" \
+            -var nsteps "$ls" "${common[@]}" "${extra[@]}" >/dev/null 2>&1; then
+            loop=$(sed -n 's/^Loop time of \([0-9.e+-]*\) on.*/\1/p' "$log" | tail -1)
+            natoms=$(sed -n 's/^Loop time of .* with \([0-9]*\) atoms.*/\1/p' "$log" | tail -1)
+            nrod=$((natoms / per))
+            pairpct=$(awk '/^Pair  *\|/{print $NF}' "$log" | tail -1)
+            rps=$(awk -v n="$nrod" -v s="$ls" -v t="$loop" 'BEGIN{printf "%.4g", n*s/t}')
+            line="LAMMPS label=lammps-$s l=$l N=$nrod spheres=$natoms ranks=$nr steps=$ls loop_s=$loop rod_steps_per_s=$rps pair_pct=${pairpct:-?}"
+          else
+            rps=""
+            line="LAMMPS label=lammps-$s l=$l ranks=$nr FAILED (see $(tail -3 "$log" 2>/dev/null | tr '\n' ' '))"
+          fi
+          echo "$line"
+          echo "$line" >> "$results"
+          p2=$(pair_run); echo "$p2"; echo "$p2" >> "$results"
+          if [ -n "$rps" ]; then
+            awk -v l="$l" -v s="$s" -v r="$round" -v c="$nr" -v a="$(rate_of "$p1")" -v b="$(rate_of "$p2")" -v x="$rps" \
+              'BEGIN{m = (a + b) / 2; printf "ROUND l=%s vs=lammps-%s cores=%s round=%s rodpile=%.4g lammps=%.4g ratio=%.3f\n", l, s, c, r, m, x, m / x}' \
+              | tee -a "$results"
+          fi
+        done
       done
     done
   done
-  # Ratios: rodpile on 1 thread (mean of the runs just before and after) over LAMMPS on 1 rank;
+  # Ratios: rodpile on R threads (mean of the runs just before and after) over LAMMPS on R ranks;
   # with several rounds the median round (and the range of the rounds' ratios).
-  echo "# ratio = rodpile rod-steps/s (1 thread, paired runs on the same state) / LAMMPS rod-steps/s (1 rank)"
+  echo "# ratio = rodpile rod-steps/s (R threads, paired runs on the same state) / LAMMPS rod-steps/s (R ranks), R = cores"
   awk '
     function val(k,   i, a) { for (i = 1; i <= NF; ++i) { split($i, a, "="); if (a[1] == k) return a[2] } return "" }
     function median(v, n,   i, j, t) {  # sorts v[1..n] in place
       for (i = 2; i <= n; ++i) { t = v[i]; for (j = i - 1; j >= 1 && v[j] > t; --j) v[j + 1] = v[j]; v[j + 1] = t }
       return n % 2 ? v[(n + 1) / 2] : (v[n / 2] + v[n / 2 + 1]) / 2
     }
-    /^ROUND/ { k = val("l") SUBSEP val("vs"); if (!(k in cnt)) order[++nk] = k; c = ++cnt[k]
+    /^ROUND/ { k = val("l") SUBSEP val("vs") SUBSEP val("cores"); if (!(k in cnt)) order[++nk] = k; c = ++cnt[k]
                ratio[k, c] = val("ratio") + 0; rod[k, c] = val("rodpile") + 0; lmp[k, c] = val("lammps") + 0 }
     END { for (q = 1; q <= nk; ++q) { k = order[q]; n = cnt[k]; split(k, kk, SUBSEP)
             for (i = 1; i <= n; ++i) { a[i] = ratio[k, i]; b[i] = rod[k, i]; c2[i] = lmp[k, i] }
             r = median(a, n); lo = a[1]; hi = a[n]
-            printf "RATIO l=%s vs=%s rodpile=%.4g lammps=%.4g ratio=%.3g", kk[1], kk[2], median(b, n), median(c2, n), r
+            printf "RATIO l=%s vs=%s cores=%s rodpile=%.4g lammps=%.4g ratio=%.3g", kk[1], kk[2], kk[3], median(b, n), median(c2, n), r
             if (n > 1) printf " rounds=%d range=%.3g-%.3g", n, lo, hi
             printf "\n" } }
 ' "$results"
