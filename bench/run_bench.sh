@@ -156,6 +156,8 @@ elif [ "$lammps" = 1 ]; then
         launch=("$lmp")
         # One rank runs lmp itself; more go through Open MPI's mpirun (root needs its consent).
         if [ "$nr" != 1 ]; then
+          command -v mpirun >/dev/null 2>&1 || {
+            echo "run_bench.sh: --ranks $nr needs Open MPI's mpirun (apt-get install openmpi-bin)" >&2; exit 2; }
           launch=(mpirun -np "$nr")
           [ "$(id -u)" = 0 ] && launch+=(--allow-run-as-root)
           launch+=("$lmp")
