@@ -61,6 +61,11 @@ for r in $ranks; do
   esac
 done
 [ -n "$ranks" ] || { echo "run_bench.sh: --ranks takes positive integers (\"1 2\"), got ''" >&2; exit 2; }
+# More than one rank goes through mpirun: checked before any run starts.
+if [ "$lammps" = 1 ] && [ -n "$(tr -d ' 1' <<< "$ranks")" ] && ! command -v mpirun >/dev/null 2>&1; then
+  echo "run_bench.sh: --ranks '$ranks' needs Open MPI's mpirun (apt-get install openmpi-bin), which is not on PATH" >&2
+  exit 2
+fi
 bin="$build/rodpile_bench"
 [ -x "$bin" ] || { echo "run_bench.sh: $bin not found (cmake --build $build --target rodpile_bench)" >&2; exit 2; }
 lmp=""
@@ -156,8 +161,6 @@ elif [ "$lammps" = 1 ]; then
         launch=("$lmp")
         # One rank runs lmp itself; more go through Open MPI's mpirun (root needs its consent).
         if [ "$nr" != 1 ]; then
-          command -v mpirun >/dev/null 2>&1 || {
-            echo "run_bench.sh: --ranks $nr needs Open MPI's mpirun (apt-get install openmpi-bin)" >&2; exit 2; }
           launch=(mpirun -np "$nr")
           [ "$(id -u)" = 0 ] && launch+=(--allow-run-as-root)
           launch+=("$lmp")
