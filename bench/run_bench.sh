@@ -17,7 +17,8 @@
 #               VM's speed drifts by tens of per cent within minutes
 #   --ranks     the core counts of the LAMMPS comparison (default "1"): for each R, LAMMPS on R
 #               MPI ranks (mpirun -np R) against rodpile on R threads, a ratio per R ("1 2": per
-#               core and for the whole 2-core machine)
+#               core and for the whole 2-core machine); R at most the number of cores (mpirun
+#               refuses more: the round then prints FAILED with mpirun's message)
 # Needs: cmake --build DIR --target rodpile_bench; LAMMPS (Debian package lammps, binary lmp)
 # for the comparison (skipped with a note when absent).
 set -euo pipefail
@@ -55,21 +56,30 @@ done
 case "$rounds" in
   '' | *[!0-9]* | 0*) echo "run_bench.sh: --rounds must be a positive integer (1, 2, ...), got '$rounds'" >&2; exit 2 ;;
 esac
-for r in $ranks; do
+read -ra rank_list <<< "$ranks"  # words only: no glob expansion of the user's text
+[ "${#rank_list[@]}" -gt 0 ] || { echo "run_bench.sh: --ranks takes positive integers (\"1 2\"), got '$ranks'" >&2; exit 2; }
+multi_rank=0
+for r in "${rank_list[@]}"; do
   case "$r" in
-    '' | *[!0-9]* | 0*) echo "run_bench.sh: --ranks takes positive integers (\"1 2\"), got '$ranks'" >&2; exit 2 ;;
+    *[!0-9]* | 0*) echo "run_bench.sh: --ranks takes positive integers (\"1 2\"), got '$ranks'" >&2; exit 2 ;;
   esac
+  [ "$r" = 1 ] || multi_rank=1
 done
-[ -n "$ranks" ] || { echo "run_bench.sh: --ranks takes positive integers (\"1 2\"), got ''" >&2; exit 2; }
-# More than one rank goes through mpirun: checked before any run starts.
-if [ "$lammps" = 1 ] && [ -n "$(tr -d ' 1' <<< "$ranks")" ] && ! command -v mpirun >/dev/null 2>&1; then
-  echo "run_bench.sh: --ranks '$ranks' needs Open MPI's mpirun (apt-get install openmpi-bin), which is not on PATH" >&2
-  exit 2
-fi
 bin="$build/rodpile_bench"
 [ -x "$bin" ] || { echo "run_bench.sh: $bin not found (cmake --build $build --target rodpile_bench)" >&2; exit 2; }
 lmp=""
 for c in lmp lmp_serial; do command -v "$c" >/dev/null 2>&1 && { lmp="$c"; break; }; done
+# More than one rank needs an MPI build of LAMMPS and Open MPI's mpirun: checked before any run.
+if [ "$lammps" = 1 ] && [ -n "$lmp" ] && [ "$multi_rank" = 1 ]; then
+  if [ "$lmp" = lmp_serial ]; then
+    echo "run_bench.sh: --ranks '$ranks' needs an MPI build of LAMMPS (lmp); only lmp_serial is on PATH" >&2
+    exit 2
+  fi
+  command -v mpirun >/dev/null 2>&1 || {
+    echo "run_bench.sh: --ranks '$ranks' needs Open MPI's mpirun (apt-get install openmpi-bin), which is not on PATH" >&2
+    exit 2
+  }
+fi
 cache="$build/bench-cache"
 mkdir -p "$cache"
 work="$(mktemp -d)"
@@ -126,7 +136,7 @@ for l in $cases; do
   done
 done
 
-# LAMMPS on the same states (N = 6144, or the quick packings), one MPI rank.
+# LAMMPS on the same states (N = 6144, or the quick packings), on each --ranks count of MPI ranks.
 if [ "$lammps" = 1 ] && [ -z "$lmp" ]; then
   echo "# LAMMPS not found (apt-get install lammps): comparison skipped"
 elif [ "$lammps" = 1 ]; then
@@ -153,7 +163,7 @@ elif [ "$lammps" = 1 ]; then
       # rodpile on the same state right before and after LAMMPS (paired: the load of a shared
       # machine drifts over minutes); a round's ratio uses the mean of the two.
       rate_of() { sed -n 's/.* rod_steps_per_s=\([^ ]*\).*/\1/p' <<< "$1"; }
-      for nr in $ranks; do
+      for nr in "${rank_list[@]}"; do
         log="$work/log.$s.$l.$nr"
         pair_run() {
           OMP_NUM_THREADS=$nr "$bin" run --in "$f" --steps "$(steps_of "$l")" --threads "$nr" --label "paired-$s"
@@ -168,7 +178,7 @@ elif [ "$lammps" = 1 ]; then
         for round in $(seq "$rounds"); do
           p1=$(pair_run); echo "$p1"; echo "$p1" >> "$results"
           if timeout 900 "${launch[@]}" -in "$in" -log "$log" -screen none -var data "$work/data.$s" \
-            -var nsteps "$ls" "${common[@]}" "${extra[@]}" >/dev/null 2>&1; then
+            -var nsteps "$ls" "${common[@]}" "${extra[@]}" >/dev/null 2>"$log.err"; then
             loop=$(sed -n 's/^Loop time of \([0-9.e+-]*\) on.*/\1/p' "$log" | tail -1)
             natoms=$(sed -n 's/^Loop time of .* with \([0-9]*\) atoms.*/\1/p' "$log" | tail -1)
             nrod=$((natoms / per))
@@ -177,7 +187,7 @@ elif [ "$lammps" = 1 ]; then
             line="LAMMPS label=lammps-$s l=$l N=$nrod spheres=$natoms ranks=$nr steps=$ls loop_s=$loop rod_steps_per_s=$rps pair_pct=${pairpct:-?}"
           else
             rps=""
-            line="LAMMPS label=lammps-$s l=$l ranks=$nr FAILED (see $(tail -3 "$log" 2>/dev/null | tr '\n' ' '))"
+            line="LAMMPS label=lammps-$s l=$l ranks=$nr FAILED (see $({ tail -3 "$log" 2>/dev/null || tail -3 "$log.err" 2>/dev/null || true; } | tr '\n' ' '))"
           fi
           echo "$line"
           echo "$line" >> "$results"
