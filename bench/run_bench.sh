@@ -53,16 +53,15 @@ while [ $# -gt 0 ]; do
   esac
   shift
 done
-case "$rounds" in
-  '' | *[!0-9]* | 0*) echo "run_bench.sh: --rounds must be a positive integer (1, 2, ...), got '$rounds'" >&2; exit 2 ;;
-esac
+is_positive_int() { case "$1" in '' | *[!0-9]* | 0*) return 1 ;; esac; }
+is_positive_int "$rounds" || {
+  echo "run_bench.sh: --rounds must be a positive integer (1, 2, ...), got '$rounds'" >&2; exit 2; }
 read -ra rank_list <<< "$ranks"  # words only: no glob expansion of the user's text
-[ "${#rank_list[@]}" -gt 0 ] || { echo "run_bench.sh: --ranks takes positive integers (\"1 2\"), got '$ranks'" >&2; exit 2; }
+bad_ranks() { echo "run_bench.sh: --ranks takes positive integers (\"1 2\"), got '$ranks'" >&2; exit 2; }
+[ "${#rank_list[@]}" -gt 0 ] || bad_ranks
 multi_rank=0
 for r in "${rank_list[@]}"; do
-  case "$r" in
-    *[!0-9]* | 0*) echo "run_bench.sh: --ranks takes positive integers (\"1 2\"), got '$ranks'" >&2; exit 2 ;;
-  esac
+  is_positive_int "$r" || bad_ranks
   [ "$r" = 1 ] || multi_rank=1
 done
 bin="$build/rodpile_bench"
@@ -163,11 +162,11 @@ elif [ "$lammps" = 1 ]; then
       # rodpile on the same state right before and after LAMMPS (paired: the load of a shared
       # machine drifts over minutes); a round's ratio uses the mean of the two.
       rate_of() { sed -n 's/.* rod_steps_per_s=\([^ ]*\).*/\1/p' <<< "$1"; }
+      pair_run() {  # on $1 threads
+        OMP_NUM_THREADS=$1 "$bin" run --in "$f" --steps "$(steps_of "$l")" --threads "$1" --label "paired-$s"
+      }
       for nr in "${rank_list[@]}"; do
         log="$work/log.$s.$l.$nr"
-        pair_run() {
-          OMP_NUM_THREADS=$nr "$bin" run --in "$f" --steps "$(steps_of "$l")" --threads "$nr" --label "paired-$s"
-        }
         launch=("$lmp")
         # One rank runs lmp itself; more go through Open MPI's mpirun (root needs its consent).
         if [ "$nr" != 1 ]; then
@@ -176,7 +175,7 @@ elif [ "$lammps" = 1 ]; then
           launch+=("$lmp")
         fi
         for round in $(seq "$rounds"); do
-          p1=$(pair_run); echo "$p1"; echo "$p1" >> "$results"
+          p1=$(pair_run "$nr"); echo "$p1"; echo "$p1" >> "$results"
           if timeout 900 "${launch[@]}" -in "$in" -log "$log" -screen none -var data "$work/data.$s" \
             -var nsteps "$ls" "${common[@]}" "${extra[@]}" >/dev/null 2>"$log.err"; then
             loop=$(sed -n 's/^Loop time of \([0-9.e+-]*\) on.*/\1/p' "$log" | tail -1)
@@ -191,7 +190,7 @@ elif [ "$lammps" = 1 ]; then
           fi
           echo "$line"
           echo "$line" >> "$results"
-          p2=$(pair_run); echo "$p2"; echo "$p2" >> "$results"
+          p2=$(pair_run "$nr"); echo "$p2"; echo "$p2" >> "$results"
           if [ -n "$rps" ]; then
             awk -v l="$l" -v s="$s" -v r="$round" -v c="$nr" -v a="$(rate_of "$p1")" -v b="$(rate_of "$p2")" -v x="$rps" \
               'BEGIN{m = (a + b) / 2; printf "ROUND l=%s vs=lammps-%s cores=%s round=%s rodpile=%.4g lammps=%.4g ratio=%.3f\n", l, s, c, r, m, x, m / x}' \
