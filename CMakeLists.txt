@@ -11,6 +11,18 @@ endif()
 option(RODPILE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(RODPILE_BENCH "Build Google Benchmark kernels" ON)
 option(RODPILE_NATIVE "Tune for the build machine (-march=native)" OFF)
+option(RODPILE_SLOW_TESTS "Build the long validations (val_*_slow, scripts/test.sh --full)" ON)
+
+# ccache, when installed, through the compiler launcher. Its cache lives outside the clone (its
+# default, under $HOME), and base_dir makes the compiler's paths relative to the source tree, so a
+# fresh clone in another folder compiles from the cache; hash_dir off lets the -g1 objects of the
+# sanitizer build hit too (their debug info then names the first clone's folder). For this to
+# work no absolute path may be compiled in: the tests get theirs at run time (tests/test_paths.hpp).
+find_program(RODPILE_CCACHE ccache)
+if(RODPILE_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${CMAKE_SOURCE_DIR}
+                                  CCACHE_NOHASHDIR=true ${RODPILE_CCACHE})
+endif()
 
 find_package(OpenMP REQUIRED)
 find_package(ZLIB REQUIRED)
@@ -47,6 +59,16 @@ endif()
 if(RODPILE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # -O1 -g1 instead of RelWithDebInfo's -O2 -g: the instrumented code compiles 2-4x faster
+  # (pair_batch.cpp 105 s -> 25 s, app/analyze.cpp 109 s -> 61 s on the 2-core VM), and line
+  # tables are all a sanitizer report needs for file:line. (-O2 for the vector kernels alone,
+  # where an instrumented run spends three quarters of its time, ran no faster.) GCC's
+  # -Wmaybe-uninitialized gives false positives on instrumented code (here inside libstdc++'s
+  # <regex>).
+  add_compile_options(-O1 -g1)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
 endif()
 
 file(GLOB_RECURSE RODPILE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
@@ -67,20 +89,36 @@ target_link_libraries(rodpile PRIVATE rodpile_core)
 set_target_properties(rodpile PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
 enable_testing()
+include(GoogleTest)
+# Per-test time limits of the CI tier (scripts/test.sh): 60 s in Release, 180 s under the
+# sanitizers. A check that needs longer belongs to the --full tier (label "slow", val_*_slow).
+if(RODPILE_SANITIZE)
+  set(RODPILE_TEST_TIMEOUT 180)
+else()
+  set(RODPILE_TEST_TIMEOUT 60)
+endif()
+# Where the tests find the sources and their scratch space: passed at run time (environment), not
+# compiled in, so that objects do not depend on the clone's folder (ccache, above).
+set(RODPILE_TEST_ENV "OMP_NUM_THREADS=2" "RODPILE_SOURCE_DIR=${CMAKE_SOURCE_DIR}"
+                     "RODPILE_BINARY_DIR=${CMAKE_BINARY_DIR}")
 file(GLOB RODPILE_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/test_*.cpp)
 foreach(t ${RODPILE_TESTS})
   get_filename_component(name ${t} NAME_WE)
   add_executable(${name} ${t})
   target_link_libraries(${name} PRIVATE rodpile_core GTest::gtest GTest::gtest_main)
-  target_compile_definitions(${name} PRIVATE RODPILE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-                                             RODPILE_BINARY_DIR="${CMAKE_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+  # gtest_add_tests reads the TEST() names from the source at configure time (and reconfigures
+  # when it changes), so the properties below can be lists, which gtest_discover_tests' PROPERTIES
+  # cannot carry, and no build step has to run the executable to list its tests.
+  gtest_add_tests(TARGET ${name} SOURCES ${t} TEST_LIST found)
+  set_tests_properties(${found} PROPERTIES ENVIRONMENT "${RODPILE_TEST_ENV}" TIMEOUT ${RODPILE_TEST_TIMEOUT})
 endforeach()
 # Script-level tests (CLI, third-party readers) live in tests/cli/*.sh and tests/py/*.py.
 file(GLOB RODPILE_SCRIPT_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/cli/test_*.sh)
 foreach(t ${RODPILE_SCRIPT_TESTS})
   get_filename_component(name ${t} NAME_WE)
   add_test(NAME cli.${name} COMMAND bash ${t} ${CMAKE_BINARY_DIR}/rodpile ${CMAKE_SOURCE_DIR})
+  set_tests_properties(cli.${name} PROPERTIES TIMEOUT ${RODPILE_TEST_TIMEOUT})
 endforeach()
 
 if(RODPILE_BENCH)

@@ -1,11 +1,57 @@
 #!/usr/bin/env bash
-# The whole test suite: set up, build (Release), run CTest; then the same under ASan/UBSan.
-# Usage: scripts/test.sh [--no-sanitize]
+# The test suite in two tiers (README, "Testing"):
+#   scripts/test.sh          the CI tier: every unit, CLI and bench-smoke test and the short form of
+#                            every validation, in Release, then the same again under ASan/UBSan.
+#                            Budget: 15 min from a fresh clone on the 2-core machine, 10 min with
+#                            a warm compiler cache (ccache).
+#   scripts/test.sh --full   the CI tier plus the long validations (label "slow", val_*_slow) in the
+#                            Release pass: for any change to the physics, engine, neighbour list,
+#                            protocol or prepare. Budget: 60 min.
+# --no-sanitize skips the sanitizer pass. Each pass prints its ten slowest tests and the wall time
+# so far before CTest's closing line.
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
-bash "$here/scripts/setup.sh" "$here/build"
-(cd "$here/build" && ctest --output-on-failure -j 2 --timeout 900)
-if [ "${1:-}" != "--no-sanitize" ]; then
-  bash "$here/scripts/setup.sh" "$here/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRODPILE_SANITIZE=ON -DRODPILE_BENCH=OFF
-  (cd "$here/build-asan" && ASAN_OPTIONS=detect_leaks=0 ctest --output-on-failure -j 2 --timeout 1800 -LE slow)
+start=$(date +%s)
+full=0
+sanitize=1
+for arg in "$@"; do
+  case "$arg" in
+    --full) full=1 ;;
+    --no-sanitize) sanitize=0 ;;
+    -h | --help)
+      sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'
+      exit 0
+      ;;
+    *)
+      echo "scripts/test.sh: unknown option '$arg' (allowed: --full, --no-sanitize)" >&2
+      exit 2
+      ;;
+  esac
+done
+if [ "$full" = 1 ]; then budget=3600; tier=full; slow=ON; select=(); else budget=900; tier=ci; slow=OFF; select=(-LE slow); fi
+
+# run_ctest DIR LABEL [ctest args...]: CTest through scripts/ctest_report.awk; CTest's exit status.
+run_ctest() {
+  local dir="$1" label="$2"
+  shift 2
+  set +e
+  (cd "$dir" && ctest --output-on-failure -j 2 "$@") 2>&1 |
+    awk -v start="$start" -v label="$label" -v budget="$budget" -f "$here/scripts/ctest_report.awk"
+  local rc=${PIPESTATUS[0]}
+  set -e
+  return "$rc"
+}
+
+t0=$(date +%s)
+bash "$here/scripts/setup.sh" "$here/build" -DRODPILE_SLOW_TESTS=$slow
+echo "[test.sh] Release build: $(($(date +%s) - t0)) s"
+run_ctest "$here/build" "Release, $tier tier" "${select[@]}"
+if [ "$sanitize" = 1 ]; then
+  t0=$(date +%s)
+  # -g1 (line tables) is all the sanitizers' reports need for file:line, at a fraction of -g's
+  # compile time; the slow validations are never run here, so they are not built either.
+  bash "$here/scripts/setup.sh" "$here/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRODPILE_SANITIZE=ON \
+    -DRODPILE_BENCH=OFF -DRODPILE_SLOW_TESTS=OFF
+  echo "[test.sh] ASan/UBSan build: $(($(date +%s) - t0)) s"
+  ASAN_OPTIONS=detect_leaks=0 run_ctest "$here/build-asan" "ASan/UBSan" -LE "slow|release"
 fi

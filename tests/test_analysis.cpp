@@ -28,6 +28,7 @@
 #include "analysis/run_analysis.hpp"
 #include "analysis/sideview.hpp"
 #include "analysis/strain.hpp"
+#include "test_paths.hpp"
 
 using namespace rodpile;
 using namespace rodpile::analysis;
@@ -46,7 +47,7 @@ State make_state(double l, Vec3 lo, Vec3 hi, std::array<bool, 3> periodic) {
 void add(State& st, std::int64_t id, Vec3 x, Vec3 u) { st.add_rod(id, x, quat_from_axis(u / norm(u))); }
 
 std::filesystem::path scratch_dir(const std::string& name) {
-  const auto d = std::filesystem::path(RODPILE_BINARY_DIR) / "test_analysis_out" / name;
+  const auto d = std::filesystem::path(rodpile::testing::binary_dir()) / "test_analysis_out" / name;
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d;
@@ -767,7 +768,7 @@ TEST(RunAnalyzer, SyntheticCollapseAndPlots) {
 
   if (std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") != 0)
     GTEST_SKIP() << "no /usr/bin/python3 with matplotlib";
-  const std::string scripts = std::string(RODPILE_SOURCE_DIR) + "/scripts/plots/";
+  const std::string scripts = rodpile::testing::source_dir() + "/scripts/plots/";
   const std::string run = root.string();
   const std::vector<std::pair<std::string, std::string>> figs = {
       {"fig4_fout.py", run + " " + run},

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "config/config.hpp"
+#include "test_paths.hpp"
 
 namespace rodpile {
 namespace {
@@ -363,7 +364,7 @@ TEST(Config, DefaultJobIsReducedAndValid) {
 
 TEST(Config, AllExamplesParse) {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::path(RODPILE_SOURCE_DIR) / "examples";
+  const fs::path dir = fs::path(rodpile::testing::source_dir()) / "examples";
   int n = 0;
   for (const auto& e : fs::recursive_directory_iterator(dir)) {
     if (e.path().extension() != ".toml") continue;
@@ -406,7 +407,7 @@ TEST(Config, AllExamplesParse) {
 }
 
 TEST(Config, DocsMentionEveryKey) {
-  std::ifstream in(std::filesystem::path(RODPILE_SOURCE_DIR) / "docs" / "config.md");
+  std::ifstream in(std::filesystem::path(rodpile::testing::source_dir()) / "docs" / "config.md");
   ASSERT_TRUE(in) << "docs/config.md missing";
   std::stringstream ss;
   ss << in.rdbuf();
@@ -415,7 +416,7 @@ TEST(Config, DocsMentionEveryKey) {
 }
 
 TEST(Config, DocsExamplesBehaveAsDocumented) {
-  std::ifstream in(std::filesystem::path(RODPILE_SOURCE_DIR) / "docs" / "config.md");
+  std::ifstream in(std::filesystem::path(rodpile::testing::source_dir()) / "docs" / "config.md");
   ASSERT_TRUE(in);
   std::vector<std::string> blocks;
   std::string line, cur;

@@ -17,6 +17,7 @@
 #include "io/contacts_dump.hpp"
 #include "io/dump.hpp"
 #include "io/vtk.hpp"
+#include "test_paths.hpp"
 
 using namespace rodpile;
 namespace fs = std::filesystem;
@@ -123,7 +124,7 @@ bool python_has(const std::string& module) {
 }
 
 nlohmann::json run_py(const std::string& script, const std::string& in, const std::string& out) {
-  const std::string cmd = "/usr/bin/python3 '" + std::string(RODPILE_SOURCE_DIR) + "/tests/py/" + script +
+  const std::string cmd = "/usr/bin/python3 '" + rodpile::testing::source_dir() + "/tests/py/" + script +
                           "' '" + in + "' '" + out + "'";
   const int rc = std::system(cmd.c_str());
   EXPECT_EQ(rc, 0) << cmd;

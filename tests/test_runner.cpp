@@ -11,6 +11,7 @@
 #include "config/config.hpp"
 #include "io/dump.hpp"
 #include "protocol/runner.hpp"
+#include "test_paths.hpp"
 
 using namespace rodpile;
 namespace fs = std::filesystem;
@@ -24,7 +25,7 @@ std::string slurp(const std::string& p) {
   return ss.str();
 }
 
-RunConfig tiny() { return parse_config_file(std::string(RODPILE_SOURCE_DIR) + "/tests/data/tiny.toml"); }
+RunConfig tiny() { return parse_config_file(rodpile::testing::source_dir() + "/tests/data/tiny.toml"); }
 
 std::string fresh_dir(const std::string& name) {
   const std::string d = (fs::temp_directory_path() / ("rodpile_test_" + name)).string();

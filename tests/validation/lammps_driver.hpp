@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "core/vec3.hpp"
+#include "test_paths.hpp"
 
 namespace rodpile::validation {
 
@@ -50,14 +51,14 @@ inline std::string lammps_binary() {
 
 /// A fresh scratch directory under the build tree.
 inline fs::path scratch_dir(const std::string& name) {
-  const fs::path d = fs::path(RODPILE_BINARY_DIR) / "validation_tmp" / name;
+  const fs::path d = fs::path(rodpile::testing::binary_dir()) / "validation_tmp" / name;
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
 }
 
 inline fs::path lammps_script(const std::string& name) {
-  return fs::path(RODPILE_SOURCE_DIR) / "tests" / "validation" / "lammps" / name;
+  return fs::path(rodpile::testing::source_dir()) / "tests" / "validation" / "lammps" / name;
 }
 
 /// Box [lo, hi] per axis and the atoms; diameter 1 and density 6/pi (mass 1; the scripts also

@@ -1,0 +1,40 @@
+// Validation part 2, short form for the CI tier: frictionless jamming of spherocylinders
+// (Heussinger, PRE 102, 022903 (2020); jamming.hpp; docs/validation.md), l = 5 with a coarser
+// bisection than the long form (val_jamming_slow.cpp, scripts/test.sh --full).
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <iostream>
+
+#include "jamming.hpp"
+
+using namespace rodpile;
+using namespace rodpile::validation;
+
+// l = 5, N = 320 as in the long form, but compressed from phi = 0.50 (the long form measured
+// phi_J = 0.536) with a first step of 0.01 and bisected to 2e-3 instead of 5e-4. Reference: the
+// isostatic count z = 8 + 2 f0 of the paper above, and phi_J of the long form. Tolerances as in
+// the long form: phi_J in [0.50, 0.58]; z within 0.6 of 8 + 2 f0 and below 10; f0 > 0.5; fewer
+// than 10 % rattlers.
+TEST(Jamming, ShortRodsL5Short) {
+  JamParams p;
+  p.length = 5.0;
+  p.n = 320;
+  p.seed = 1;
+  p.phi_start = 0.46;
+  p.dphi_min = 2e-3;
+  const auto t0 = std::chrono::steady_clock::now();
+  const JamResult r = find_jamming(p);
+  const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << "[jamming] l = 5, N = 320: phi_J in [" << r.phi_lo << ", " << r.phi_hi
+            << "], E/N = " << r.e_per_rod << ", rattlers " << r.n_rattlers << ", z = " << r.z
+            << ", f0 = " << r.f0 << ", 8 + 2 f0 = " << 8 + 2 * r.f0 << " | " << r.trials << " minimisations, "
+            << r.fire_steps << " FIRE steps, " << sec << " s\n";
+  EXPECT_GT(r.phi_lo, 0.50);
+  EXPECT_LT(r.phi_hi, 0.58);
+  EXPECT_GT(r.e_per_rod, p.e_jam);
+  EXPECT_LT(r.n_rattlers, p.n / 10);
+  EXPECT_GT(r.f0, 0.5);
+  EXPECT_NEAR(r.z, 8.0 + 2.0 * r.f0, 0.6);
+  EXPECT_LT(r.z, 10.0);
+}
