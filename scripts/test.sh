@@ -45,13 +45,32 @@ run_ctest() {
 t0=$(date +%s)
 bash "$here/scripts/setup.sh" "$here/build" -DRODPILE_SLOW_TESTS=$slow
 echo "[test.sh] Release build: $(($(date +%s) - t0)) s"
-run_ctest "$here/build" "Release, $tier tier" "${select[@]}"
+# The sanitizer build runs beside the Release tests, niced, so that it takes the CPU they leave
+# idle (their start-up, the tail of the last tests) and not the time they need (60 s limits).
+asan_pid=""
+asan_log="$here/build-asan/setup.log"
 if [ "$sanitize" = 1 ]; then
-  t0=$(date +%s)
-  # -g1 (line tables) is all the sanitizers' reports need for file:line, at a fraction of -g's
-  # compile time; the slow validations are never run here, so they are not built either.
-  bash "$here/scripts/setup.sh" "$here/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRODPILE_SANITIZE=ON \
-    -DRODPILE_BENCH=OFF -DRODPILE_SLOW_TESTS=OFF
-  echo "[test.sh] ASan/UBSan build: $(($(date +%s) - t0)) s"
+  mkdir -p "$here/build-asan"
+  t1=$(date +%s)
+  # -O1 -g1, not -O2 -g (CMakeLists.txt); the slow and the short validations are never run here,
+  # so they are not built either.
+  nice -n 15 bash "$here/scripts/setup.sh" "$here/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DRODPILE_SANITIZE=ON -DRODPILE_BENCH=OFF -DRODPILE_SLOW_TESTS=OFF >"$asan_log" 2>&1 &
+  asan_pid=$!
+fi
+rc=0
+run_ctest "$here/build" "Release, $tier tier" "${select[@]}" || rc=$?
+if [ -n "$asan_pid" ]; then
+  brc=0
+  wait "$asan_pid" || brc=$?
+  echo "[test.sh] ASan/UBSan build, beside the Release tests: done $(($(date +%s) - t1)) s after it started"
+  if [ "$brc" != 0 ]; then
+    tail -n 40 "$asan_log"
+    echo "[test.sh] the ASan/UBSan build failed (log: $asan_log)" >&2
+    exit "$brc"
+  fi
+fi
+[ "$rc" = 0 ] || exit "$rc"
+if [ "$sanitize" = 1 ]; then
   ASAN_OPTIONS=detect_leaks=0 run_ctest "$here/build-asan" "ASan/UBSan" -LE "slow|release"
 fi
