@@ -1,9 +1,9 @@
 #pragma once
 // Spheres settling under gravity onto a frictional floor, rodpile against LAMMPS (pair
-// gran/hooke/history + fix wall/gran hooke/history zplane), shared by the CI tier's short form
-// (val_lammps_settle_short.cpp) and the long form (val_lammps_settle_slow.cpp). Both codes start from the
-// same minimised random configuration; the trajectories diverge (the packing is chaotic), so only
-// the settled packing fraction is compared, within its seed-to-seed statistics.
+// gran/hooke/history + fix wall/gran hooke/history zplane), for val_lammps_settle_short.cpp; the
+// sizes, times and seeds are parameters (SettleCase). Both codes start from the same minimised
+// random configuration; the trajectories diverge (the packing is chaotic), so only the settled
+// packing fraction is compared, within its seed-to-seed statistics.
 //
 // Mapping (docs/validation.md): pair as in val_lammps.cpp (gamma_n = c_n / m_eff with m_eff = 1/2);
 // the floor acts on the sphere centre as one site in both codes, with m_eff = m = 1, so the wall's

@@ -1,5 +1,5 @@
 #pragma once
-// Seed statistics of the settle validations (val_lammps_settle_slow, val_timestep_slow): a settled
+// Seed statistics of the settle validations (val_lammps_settle_short, val_timestep_slow): a settled
 // packing fraction is measured once per seed, and two sets of seeds (two codes, two time steps) are
 // compared by their means within the combined standard error.
 #include <cmath>
