@@ -39,12 +39,19 @@ check "bad config names the unknown key" grep -q "unknown key 'frobs'" "$tmp/bad
 check "bad config names the type error" grep -q "integration.dt (line 5)" "$tmp/bad.out"
 
 # SIGTERM mid-run, then resume: the final state equals that of an uninterrupted run, byte for byte.
-sets=(--set settle.t_max=600 --set collapse.t_max=300 --progress off)
+# The signal goes when thermo.csv shows the settle under way (t >= 20 tau of 200; a line every 2 tau,
+# each appended and closed at once), not after a fixed sleep: so the runs can be short (a few
+# seconds under the sanitizers, where a fixed sleep had to leave room for a 40 s run) and the
+# signal still lands mid-run on a fast machine.
+sets=(--set settle.t_max=200 --set collapse.t_max=100 --progress off)
 "$rp" run "$src/tests/data/tiny.toml" --out "$tmp/straight" "${sets[@]}" >/dev/null 2>&1
 check "uninterrupted run finished" test -s "$tmp/straight/final.dump"
 "$rp" run "$src/tests/data/tiny.toml" --out "$tmp/killed" "${sets[@]}" >/dev/null 2>"$tmp/killed.err" &
 pid=$!
-sleep 2
+for _ in $(seq 1 1200); do
+  [ "$(wc -l <"$tmp/killed/thermo.csv" 2>/dev/null || echo 0)" -ge 12 ] && break
+  sleep 0.05
+done
 kill -TERM "$pid"
 wait "$pid"
 rc=$?
