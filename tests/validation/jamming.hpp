@@ -9,8 +9,10 @@
 // until the bracket [phi_lo, phi_hi] is narrower than dphi_min. Then, for the contact network,
 // the last unjammed state is compressed in steps of dphi_min / 2 until it jams (phi_hi is updated).
 #include <algorithm>
+#include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <iostream>
 #include <memory>
 #include <vector>
 
@@ -184,6 +186,19 @@ inline JamResult find_jamming(const JamParams& p) {
   res.phi_hi = phi_hi;
   if (jammed) contact_statistics(*jammed, p.overlap_min, res);
   return res;
+}
+
+/// find_jamming, with its result, counts and wall time printed on one "[jamming]" line.
+inline JamResult find_jamming_and_report(const JamParams& p) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const JamResult r = find_jamming(p);
+  const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << "[jamming] l = " << p.length << ", N = " << p.n << ", seed " << p.seed << ": phi_J in ["
+            << r.phi_lo << ", " << r.phi_hi << "], E/N = " << r.e_per_rod << ", rattlers " << r.n_rattlers
+            << ", z = " << r.z << " (all rods " << r.z_all << "), f0 = " << r.f0
+            << ", 8 + 2 f0 = " << 8 + 2 * r.f0 << ", z - (8 + 2 f0) = " << r.z - 8 - 2 * r.f0 << " | "
+            << r.trials << " minimisations, " << r.fire_steps << " FIRE steps, " << sec << " s\n";
+  return r;
 }
 
 }  // namespace rodpile::validation

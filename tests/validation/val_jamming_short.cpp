@@ -3,9 +3,6 @@
 // bisection than the long form (val_jamming_slow.cpp, scripts/test.sh --full).
 #include <gtest/gtest.h>
 
-#include <chrono>
-#include <iostream>
-
 #include "jamming.hpp"
 
 using namespace rodpile;
@@ -23,13 +20,7 @@ TEST(Jamming, ShortRodsL5Short) {
   p.seed = 1;
   p.phi_start = 0.46;
   p.dphi_min = 2e-3;
-  const auto t0 = std::chrono::steady_clock::now();
-  const JamResult r = find_jamming(p);
-  const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::cout << "[jamming] l = 5, N = 320: phi_J in [" << r.phi_lo << ", " << r.phi_hi
-            << "], E/N = " << r.e_per_rod << ", rattlers " << r.n_rattlers << ", z = " << r.z
-            << ", f0 = " << r.f0 << ", 8 + 2 f0 = " << 8 + 2 * r.f0 << " | " << r.trials << " minimisations, "
-            << r.fire_steps << " FIRE steps, " << sec << " s\n";
+  const JamResult r = find_jamming_and_report(p);
   EXPECT_GT(r.phi_lo, 0.50);
   EXPECT_LT(r.phi_hi, 0.58);
   // A regression guard besides the isostatic count, which alone let every mutation tried through

@@ -6,29 +6,10 @@
 // predicts z = 8 + 2 f0. Numbers measured: docs/validation.md.
 #include <gtest/gtest.h>
 
-#include <chrono>
-#include <iostream>
-
 #include "jamming.hpp"
 
 using namespace rodpile;
 using namespace rodpile::validation;
-
-namespace {
-
-JamResult run_and_report(const JamParams& p) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const JamResult r = find_jamming(p);
-  const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::cout << "[jamming] l = " << p.length << ", N = " << p.n << ", seed " << p.seed << ": phi_J in ["
-            << r.phi_lo << ", " << r.phi_hi << "], E/N = " << r.e_per_rod << ", rattlers " << r.n_rattlers
-            << ", z = " << r.z << " (all rods " << r.z_all << "), f0 = " << r.f0
-            << ", 8 + 2 f0 = " << 8 + 2 * r.f0 << ", z - (8 + 2 f0) = " << r.z - 8 - 2 * r.f0 << " | "
-            << r.trials << " minimisations, " << r.fire_steps << " FIRE steps, " << sec << " s\n";
-  return r;
-}
-
-}  // namespace
 
 // l = 5, N = 320 (the smallest N whose periodic box at phi_J still satisfies L >= 2 (l + d + skin)).
 // Measured: phi_J = 0.536, z = 9.31, f0 = 0.88, 8 + 2 f0 = 9.75: the packing is slightly
@@ -40,7 +21,7 @@ TEST(Jamming, ShortRodsL5) {
   p.n = 320;
   p.seed = 1;
   p.phi_start = 0.46;
-  const JamResult r = run_and_report(p);
+  const JamResult r = find_jamming_and_report(p);
   EXPECT_GT(r.phi_lo, 0.50);
   EXPECT_LT(r.phi_hi, 0.58);
   EXPECT_GT(r.e_per_rod, p.e_jam);
@@ -61,7 +42,7 @@ TEST(Jamming, LongRodsL10) {
   p.seed = 1;
   p.phi_start = 0.36;
   p.dphi_min = 1e-3;
-  const JamResult r = run_and_report(p);
+  const JamResult r = find_jamming_and_report(p);
   EXPECT_GT(r.phi_lo, 0.36);
   EXPECT_LT(r.phi_hi, 0.44);
   EXPECT_GT(r.e_per_rod, p.e_jam);
