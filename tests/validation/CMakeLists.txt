@@ -2,8 +2,9 @@
 # frictionless jamming of rods (Heussinger 2020), time-step convergence of a settle and of the
 # l = 40 columns. The file name says the tier:
 #   val_*_slow.cpp   the long forms: label "slow", run by scripts/test.sh --full only (Release);
-#   val_*_short.cpp  their short forms for the CI tier, each <= 60 s: label "release", run in the
-#                    Release pass only (under the sanitizers they would take minutes each);
+#   val_*_short.cpp  the CI tier's validations that run in its Release pass only (each <= 60 s
+#                    there, minutes under the sanitizers): label "release"; the short forms of the
+#                    slow ones, and the settle against LAMMPS, which now fits whole;
 #   val_*.cpp        the others: every pass, the sanitizer pass included.
 # Neither of the first two kinds is built for the sanitizer pass (RODPILE_SANITIZE).
 find_program(RODPILE_LAMMPS_EXE NAMES lmp lmp_serial lmp_stable DOC "LAMMPS binary for the validation tests")
