@@ -35,7 +35,9 @@ run_ctest() {
   local dir="$1" label="$2"
   shift 2
   set +e
-  (cd "$dir" && ctest --output-on-failure -j 2 "$@") 2>&1 |
+  # stdbuf: CTest's output is a pipe here, which it would buffer; line by line, each test's result
+  # shows when it ends (the long validations of --full take minutes each).
+  (cd "$dir" && stdbuf -oL ctest --output-on-failure -j 2 "$@") 2>&1 |
     awk -v start="$start" -v label="$label" -v budget="$budget" -f "$here/scripts/ctest_report.awk"
   local rc=${PIPESTATUS[0]}
   set -e
