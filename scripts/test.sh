@@ -56,8 +56,13 @@ if [ "$sanitize" = 1 ]; then
   t1=$(date +%s)
   # -O1 -g1, not -O2 -g (CMakeLists.txt); the slow and the short validations are never run here,
   # so they are not built either.
-  nice -n 15 bash "$here/scripts/setup.sh" "$here/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-    -DRODPILE_SANITIZE=ON -DRODPILE_BENCH=OFF -DRODPILE_SLOW_TESTS=OFF >"$asan_log" 2>&1 &
+  {
+    nice -n 15 bash "$here/scripts/setup.sh" "$here/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DRODPILE_SANITIZE=ON -DRODPILE_BENCH=OFF -DRODPILE_SLOW_TESTS=OFF
+    brc=$?
+    echo "[test.sh] ASan/UBSan build, beside the Release tests: $(($(date +%s) - t1)) s"
+    exit "$brc"
+  } >"$asan_log" 2>&1 &
   asan_pid=$!
 fi
 rc=0
@@ -65,7 +70,7 @@ run_ctest "$here/build" "Release, $tier tier" "${select[@]}" || rc=$?
 if [ -n "$asan_pid" ]; then
   brc=0
   wait "$asan_pid" || brc=$?
-  echo "[test.sh] ASan/UBSan build, beside the Release tests: done $(($(date +%s) - t1)) s after it started"
+  tail -n 1 "$asan_log"
   if [ "$brc" != 0 ]; then
     tail -n 40 "$asan_log"
     echo "[test.sh] the ASan/UBSan build failed (log: $asan_log)" >&2
