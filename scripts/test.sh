@@ -35,9 +35,10 @@ run_ctest() {
   local dir="$1" label="$2"
   shift 2
   set +e
-  # stdbuf: CTest's output is a pipe here, which it would buffer; line by line, each test's result
-  # shows when it ends (the long validations of --full take minutes each).
-  (cd "$dir" && stdbuf -oL ctest --output-on-failure -j 2 "$@") 2>&1 |
+  # Not under stdbuf -oL, which would show each result as it comes: its LD_PRELOAD reaches every
+  # test, and `rodpile ... | grep -q` checks then fail on SIGPIPE. CTest writes into the pipe in
+  # blocks, so results show a few dozen at a time.
+  (cd "$dir" && ctest --output-on-failure -j 2 "$@") 2>&1 |
     awk -v start="$start" -v label="$label" -v budget="$budget" -f "$here/scripts/ctest_report.awk"
   local rc=${PIPESTATUS[0]}
   set -e
