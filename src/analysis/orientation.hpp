@@ -30,4 +30,12 @@ OrientationStats orientation_stats(const std::vector<Vec3>& axes, int n_bins = 2
 OrientationStats orientation_stats(const State& st, int n_bins = 20, double z_lo = -1e300,
                                    double z_hi = 1e300);
 
+/// Nematic order parameter S: the largest eigenvalue of Q = <(3 u u - I) / 2> over the axes
+/// (1 all parallel, 0 isotropic; a finite isotropic sample gives S of order 1/sqrt(N)) [-].
+double nematic_order(const std::vector<Vec3>& axes);
+
+/// Pearson's chi^2 of the |cos theta| histogram against the uniform density of an isotropic
+/// set (n_bins - 1 degrees of freedom).
+double isotropy_chi2(const OrientationStats& s);
+
 }  // namespace rodpile::analysis

@@ -20,6 +20,8 @@
 #include <type_traits>
 #include <variant>
 
+#include "core/state.hpp"
+
 namespace rodpile {
 
 namespace {
@@ -154,8 +156,20 @@ void add_minimize(std::vector<Field>& f, const std::string& s, MinimizeSection& 
   f.push_back({s, "f_dec", &m.f_dec, open(0, 1), "-"});
   f.push_back({s, "alpha_start", &m.alpha_start, open(0, 1), "-"});
   f.push_back({s, "f_alpha", &m.f_alpha, gt_le(0, 1), "-"});
-  f.push_back({s, "grow_stages", &m.grow_stages, closed(0, 100), "stages"});
-  f.push_back({s, "grow_start", &m.grow_start, gt_le(0, 1), "-"});
+}
+
+const std::vector<std::string> kProtocols{"compress", "inflate"};
+
+void add_prepare(std::vector<Field>& f, PrepareSection& p) {
+  add_minimize(f, "prepare", p);
+  f.push_back({"prepare", "protocol", &p.protocol, one_of(kProtocols), ""});
+  f.push_back(
+      {"prepare", "phi_start", &p.phi_start, open(0, 0.74), "volume fraction; unset = from start_contacts"});
+  f.push_back({"prepare", "start_contacts", &p.start_contacts, gt_le(0, 20), "random overlaps per rod"});
+  f.push_back({"prepare", "growth", &p.growth, gt_le(0, 1), "relative phi step"});
+  f.push_back({"prepare", "step_max_steps", &p.step_max_steps, closed(1, 1e12), "iterations"});
+  f.push_back({"prepare", "grow_stages", &p.grow_stages, closed(0, 100), "stages"});
+  f.push_back({"prepare", "grow_start", &p.grow_start, gt_le(0, 1), "-"});
 }
 
 void add_rest(std::vector<Field>& f, const std::string& s, RestCriteria& r) {
@@ -206,7 +220,7 @@ std::vector<Field> fields(RunConfig& c) {
   f.push_back({"integration", "allow_large_dt", &c.integration.allow_large_dt, any(), ""});
   f.push_back({"integration", "max_overlap", &c.integration.max_overlap, gt_le(0, 1), "d"});
 
-  add_minimize(f, "prepare", c.prepare);
+  add_prepare(f, c.prepare);
 
   f.push_back({"settle", "t_max", &c.settle.t_max, gt(0), "tau"});
   add_rest(f, "settle", c.settle.rest);
@@ -618,6 +632,17 @@ void finalize_impl(RunConfig& c, const Locations& loc, std::vector<std::string>&
       c.system.rods = g->rods;
       c.system.phi0 = g->phi0;
       c.system.lx = g->lx;
+      // The compress protocol's RSA start: the random contact equation at start_contacts, never
+      // above phi0 (then the compression has nothing to do and only minimises).
+      if (!c.prepare.phi_start && !contains(bad, "prepare.start_contacts")) {
+        const RodShape shape = RodShape::uniform(1.0, c.system.length, 1.0);
+        c.prepare.phi_start = std::min(g->phi0, random_contact_phi(shape, c.prepare.start_contacts));
+      } else if (c.prepare.phi_start && !contains(bad, "prepare.phi_start") &&
+                 *c.prepare.phi_start > g->phi0) {
+        errors.push_back("prepare.phi_start = " + num(*c.prepare.phi_start) + at(loc, "prepare.phi_start") +
+                         " out of range: must be <= system.phi0 = " + num(g->phi0) +
+                         " (the compress protocol starts dilute and compresses to phi0)");
+      }
     }
   }
 }

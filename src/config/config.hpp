@@ -114,11 +114,22 @@ struct MinimizeSection {
   double f_dec = 0.5;               ///< dt shrink factor on uphill steps [-]
   double alpha_start = 0.1;         ///< initial velocity-mixing parameter [-]
   double f_alpha = 0.99;            ///< alpha decay factor [-]
-  /// prepare only: inflate the rods from grow_start * d to d in this many minimised steps before
-  /// the final minimisation (0 = minimise the random placement directly) [-]
-  std::int64_t grow_stages = 6;
-  double grow_start = 0.2;  ///< prepare only: starting diameter fraction of the inflation [-]
   bool operator==(const MinimizeSection&) const = default;
+};
+
+/// [prepare]: the FIRE keys plus the protocol that makes the packing (src/protocol/prepare.hpp).
+struct PrepareSection : MinimizeSection {
+  std::string protocol = "compress";  ///< "compress" (RSA + stepwise compression) or "inflate"
+  /// compress: RSA start density; unset = random_contact_phi(shape, start_contacts), capped at phi0 [-]
+  std::optional<double> phi_start;
+  double start_contacts = 3.0;          ///< compress: mean random overlaps per rod that sets phi_start [-]
+  double growth = 0.02;                 ///< compress: relative phi increase per step [-]
+  std::int64_t step_max_steps = 20000;  ///< compress: FIRE iterations per intermediate step [-]
+  /// inflate: grow the rods from grow_start * d to d in this many minimised stages before the
+  /// final minimisation (0 = minimise the random placement directly) [-]
+  std::int64_t grow_stages = 6;
+  double grow_start = 0.2;  ///< inflate: starting diameter fraction of the inflation [-]
+  bool operator==(const PrepareSection&) const = default;
 };
 
 /// The "at rest" test shared by the integrating stages: all criteria must hold continuously for
@@ -177,7 +188,7 @@ struct RunConfig {
   FloorSection floor;
   GravitySection gravity;
   IntegrationSection integration;
-  MinimizeSection prepare;
+  PrepareSection prepare;
   SettleSection settle;
   CollapseSection collapse;
   DynamicsSection dynamics;

@@ -9,6 +9,15 @@ double RodShape::volume() const {
   return pi * diameter * diameter * length / 4.0 + pi * diameter * diameter * diameter / 6.0;
 }
 
+double excluded_volume(const RodShape& shape) {
+  const double pi = std::numbers::pi, d = shape.diameter, l = shape.length;
+  return 4.0 * pi / 3.0 * d * d * d + 2.0 * pi * d * d * l + 0.5 * pi * d * l * l;
+}
+
+double random_contact_phi(const RodShape& shape, double contacts) {
+  return contacts * shape.volume() / excluded_volume(shape);
+}
+
 RodShape RodShape::uniform(double diameter, double length, double mass) {
   // Uniform density: cylinder (mass m_c) plus two hemispheres (mass m_h each).
   const double pi = std::numbers::pi;

@@ -28,6 +28,14 @@ struct RodShape {
   static RodShape uniform(double diameter, double length, double mass);
 };
 
+/// Exact excluded volume of two randomly oriented spherocylinders of diameter d and backbone l
+/// (Onsager): v_ex = (4 pi / 3) d^3 + 2 pi d^2 l + (pi / 2) d l^2 [d^3].
+double excluded_volume(const RodShape& shape);
+
+/// The density at which a rod placed at random overlaps `contacts` others on average,
+/// phi = contacts v_p / v_ex (the random contact equation, Philipse 1996) [-].
+double random_contact_phi(const RodShape& shape, double contacts);
+
 /// Structure-of-arrays state. Index i is the rod's slot; id[i] its stable identity (slots are
 /// never reordered, so today id[i] == i for generated systems, but files may carry any ids).
 struct State {

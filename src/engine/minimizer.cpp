@@ -52,7 +52,12 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
       r.max_overlap = std::max(r.max_overlap, o);
       r.energy += 0.5 * ff_.pair.kn * o * o;
     });
-    r.converged = r.max_overlap <= p.max_overlap && r.max_force <= p.force_tol && r.max_torque <= p.force_tol;
+    // The first criterion met, in the order of MinimizeParams' doc comment.
+    if (r.max_overlap <= p.max_overlap)
+      r.stop = MinimizeStop::overlap;
+    else if (r.max_force <= p.force_tol && r.max_torque <= p.force_tol)
+      r.stop = MinimizeStop::force;
+    r.converged = r.stop != MinimizeStop::none;
   };
 
   const auto evaluate = [&] {
@@ -104,6 +109,7 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
     if (progress && r.steps % 1000 == 0) progress(r);
   }
 
+  if (!r.converged) r.stop = MinimizeStop::steps;
   for (std::size_t i = 0; i < n; ++i) st_.vel[i] = st_.angmom[i] = Vec3{};
   in_stale_ = true;
   for (auto& s : pl_.pdat) s.xi = Vec3{};

@@ -67,9 +67,12 @@ struct Thermo {
 };
 
 /// FIRE minimiser settings (Bitzek et al., PRL 97, 170201 (2006)); defaults are the paper's values.
+/// The minimisation stops at the first of: the largest overlap <= max_overlap (the overlaps are
+/// removed), every |F| and |tau| <= force_tol (a local minimum: a jammed state keeps its overlaps),
+/// max_steps iterations.
 struct MinimizeParams {
-  double max_overlap = 1e-3;  ///< stop when the largest overlap is below this [d] ...
-  double force_tol = 1e-6;    ///< ... and every |F| and |tau| below this [k_n d]
+  double max_overlap = 1e-3;  ///< overlap criterion [d]; 0 = only when no rods touch
+  double force_tol = 1e-6;    ///< force criterion on every |F| [k_n d] and |tau| [k_n d^2]
   std::int64_t max_steps = 200000;
   double dt_start = 0.02;  ///< initial FIRE step [tau]
   double dt_max = 0.2;     ///< largest FIRE step [tau]
@@ -78,9 +81,13 @@ struct MinimizeParams {
   double f_inc = 1.1, f_dec = 0.5, alpha_start = 0.1, f_alpha = 0.99;
 };
 
+/// Which criterion ended a minimisation.
+enum class MinimizeStop { none, overlap, force, steps };
+
 struct MinimizeResult {
   std::int64_t steps = 0;
-  bool converged = false;
+  bool converged = false;  ///< stopped by the overlap or the force criterion (not the step cap)
+  MinimizeStop stop = MinimizeStop::none;
   double energy = 0;       ///< elastic energy at the end [k_n d^2]
   double max_overlap = 0;  ///< [d]
   double max_force = 0;    ///< largest |F| [k_n d]

@@ -14,6 +14,7 @@
 #include <memory>
 #include <sstream>
 
+#include "analysis/orientation.hpp"
 #include "analysis/outside.hpp"
 #include "analysis/packing.hpp"
 #include "core/version.hpp"
@@ -24,6 +25,7 @@
 #include "io/dump.hpp"
 #include "io/vtk.hpp"
 #include "protocol/generate.hpp"
+#include "protocol/prepare.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -310,28 +312,165 @@ class Runner {
     return p;
   }
 
-  /// prepare: random placement at phi0 (unless a state is given) plus FIRE; minimize: FIRE only.
-  /// Not resumable mid-way: a run killed inside the minimiser restarts it from the last checkpoint.
+  /// prepare: a packing at phi0 by prepare.protocol (unless a state is given: then FIRE only);
+  /// minimize: FIRE only. Not resumable mid-way: a run killed inside restarts the stage from the
+  /// last checkpoint.
   json stage_prepare(const MinimizeSection& m, bool generate) {
-    if (generate && !sim_) {
-      State st = initial_state();
-      sim_ = std::make_unique<Simulation>(std::move(st), force_field("prepare"), engine_options());
-    }
-    ensure_sim("minimize");
-    sim_->set_force_field(force_field("prepare"));
     const double w0 = wall_now();
     const std::string label = generate ? "prepare" : "minimize";
     auto progress = [&](const MinimizeResult& x) {
       char b[160];
-      std::snprintf(b, sizeof b, "FIRE step %lld of at most %lld  max overlap %.3g  max |F| %.3g",
-                    static_cast<long long>(x.steps), static_cast<long long>(m.max_steps), x.max_overlap,
-                    x.max_force);
+      std::snprintf(b, sizeof b, "FIRE step %lld  max overlap %.3g  max |F| %.3g",
+                    static_cast<long long>(x.steps), x.max_overlap, x.max_force);
       progress_.update(label, 0, 0, x.steps / std::max(1e-9, wall_now() - w0), b, false);
       if (g_stop.load()) throw Interrupted("interrupted during " + label);
     };
+    const bool build = generate && !sim_ && cfg_.system.from.empty();
+    const PrepareSection& pp = cfg_.prepare;
+    json j;
+    MinimizeResult r;
+    if (build && pp.protocol == "compress") {
+      r = prepare_compress(progress, j);
+    } else if (build) {
+      r = prepare_inflate(progress, j);
+    } else {
+      ensure_sim("minimize");
+      sim_->set_force_field(force_field("prepare"));
+      r = sim_->minimize(minimize_params(m), progress);
+      stage_step_ = r.steps;
+      if (generate) j["protocol"] = "minimise the given state";
+    }
+    const State& st = sim_->state();
+    j["minimizer_steps"] = stage_step_;
+    j["converged"] = r.converged;
+    j["stop"] = stop_name(r.stop);
+    j["max_overlap"] = r.max_overlap;
+    j["energy"] = r.energy;
+    j["max_force"] = r.max_force;
+    j["max_torque"] = r.max_torque;
+    j["N"] = st.size();
+    j["overlaps"] = overlap_report();
+    if (generate) {
+      j["phi0"] = static_cast<double>(st.size()) * st.shape.volume() / st.box.volume();
+      j["box"] = {st.box.length(0), st.box.length(1), st.box.length(2)};
+      j["orientation"] = orientation_report(st);
+    }
+    if (r.max_overlap > m.max_overlap) {
+      char b[320];
+      std::snprintf(b, sizeof b,
+                    "warning: %s ended (%s criterion) with overlaps it could not remove: largest %.3g d "
+                    "(target %.3g d), energy %.3g k_n d^2; phi0 is above what it can reach without "
+                    "overlaps. Continuing, as the paper did (overlaps removed as much as possible)",
+                    label.c_str(), stop_name(r.stop), r.max_overlap, m.max_overlap, r.energy);
+      log(b);
+      j["overlaps_removed"] = false;
+    } else {
+      j["overlaps_removed"] = true;
+    }
+    return j;
+  }
+
+  /// Largest overlap and quantiles of the overlaps of the touching pairs [d].
+  json overlap_report() const {
+    std::vector<double> o;
+    for (const ContactRecord& c : sim_->contacts())
+      if (c.id_j >= 0 && c.overlap > 0) o.push_back(c.overlap);
+    std::sort(o.begin(), o.end());
+    auto q = [&](double p) {
+      return o.empty() ? 0.0 : o[std::min(o.size() - 1, static_cast<std::size_t>(p * (o.size() - 1) + 0.5))];
+    };
+    return json{{"touching_pairs", o.size()},
+                {"per_rod", static_cast<double>(o.size()) / std::max<std::size_t>(1, sim_->state().size())},
+                {"q50", q(0.5)},
+                {"q90", q(0.9)},
+                {"q99", q(0.99)},
+                {"max", o.empty() ? 0.0 : o.back()}};
+  }
+
+  /// Isotropy of the axes: 1 - 3 <cos^2 theta> (theta to z) with its standard error, nematic S,
+  /// P(|cos theta|) in 10 bins and its chi^2 against uniform (9 degrees of freedom).
+  static json orientation_report(const State& st) {
+    const analysis::OrientationStats o = analysis::orientation_stats(st, 10);
+    std::vector<Vec3> axes(st.size());
+    for (std::size_t i = 0; i < st.size(); ++i) axes[i] = st.axis(i);
+    json dens = json::array();
+    for (int k = 0; k < o.n_bins; ++k) dens.push_back(o.density(k));
+    return json{{"order_parameter", o.order_parameter()},
+                {"order_parameter_error", o.order_parameter_error()},
+                {"nematic_S", analysis::nematic_order(axes)},
+                {"nematic_S_isotropic_scale", 1.0 / std::sqrt(std::max<std::size_t>(1, st.size()))},
+                {"p_abs_cos", dens},
+                {"chi2_uniform", analysis::isotropy_chi2(o)},
+                {"chi2_dof", o.n_bins - 1}};
+  }
+
+  /// compress: RSA at phi_start in the box scaled up from the configured one, then compression.
+  MinimizeResult prepare_compress(const std::function<void(const MinimizeResult&)>& progress, json& j) {
+    const PrepareSection& pp = cfg_.prepare;
+    const SystemGeometry g = resolve_system(cfg_);
+    scalars_["phi0"] = g.phi0;
+    const RodShape shape = RodShape::uniform(cfg_.system.diameter, cfg_.system.length, cfg_.system.mass);
+    // Resolved by the config (prepare.phi_start, from start_contacts when not given).
+    const double phi_start =
+        std::min(g.phi0, pp.phi_start ? *pp.phi_start : random_contact_phi(shape, pp.start_contacts));
+    const double s = std::cbrt(g.phi0 / phi_start);
+    std::int64_t trials = 0;
+    const double w0 = wall_now();
+    State st = rsa_rods(g.rods, s * g.lx, s * g.ly, s * g.lz, shape, cfg_.run.seed, 1000000, &trials);
+    char b[320];
+    std::snprintf(b, sizeof b,
+                  "prepare: %lld rods of l = %g placed by random sequential addition at phi = %.4g "
+                  "(%.3g trials per rod, %.1f s); compressing to phi0 = %.4g in steps of %.3g %%",
+                  static_cast<long long>(g.rods), cfg_.system.length, phi_start,
+                  static_cast<double>(trials) / static_cast<double>(std::max<std::int64_t>(1, g.rods)),
+                  wall_now() - w0, g.phi0, 100 * pp.growth);
+    log(b);
+    sim_ = std::make_unique<Simulation>(std::move(st), force_field("prepare"), engine_options());
+    CompressSettings cs;
+    cs.phi_target = g.phi0;
+    cs.growth = pp.growth;
+    cs.step = minimize_params(pp);
+    cs.step.max_steps = pp.step_max_steps;
+    cs.final_ = minimize_params(pp);
+    cs.target_lengths = Vec3{g.lx, g.ly, g.lz};
+    int k = 0;
+    const CompressReport rep = compress_to(
+        *sim_, cs,
+        [&](const CompressStepResult& x) {
+          if (x.r.stop != MinimizeStop::overlap || ++k % 10 == 0 || x.phi >= g.phi0) {
+            char c[240];
+            std::snprintf(
+                c, sizeof c, "prepare: phi = %.5f  %lld FIRE steps (%s)  largest overlap %.3g d  E = %.3g",
+                x.phi, static_cast<long long>(x.r.steps), stop_name(x.r.stop), x.r.max_overlap, x.r.energy);
+            log(c);
+          }
+        },
+        progress);
+    stage_step_ = rep.fire_steps;
+    j["protocol"] = "compress";
+    j["phi_start"] = phi_start;
+    j["rsa_trials_per_rod"] =
+        static_cast<double>(trials) / static_cast<double>(std::max<std::int64_t>(1, g.rods));
+    j["compression_steps"] = rep.steps.size();
+    j["growth"] = pp.growth;
+    if (rep.phi_jam > 0) {
+      j["phi_jam"] = rep.phi_jam;
+      log("prepare: the overlaps could not be removed from phi = " + std::to_string(rep.phi_jam) +
+          " on (this protocol's jamming density for this packing)");
+    } else {
+      j["phi_jam"] = nullptr;
+    }
+    return rep.final_;
+  }
+
+  /// inflate: uniform random placement at phi0, rods grown from grow_start d, then FIRE at d.
+  MinimizeResult prepare_inflate(const std::function<void(const MinimizeResult&)>& progress, json& j) {
+    const PrepareSection& m = cfg_.prepare;
+    sim_ = std::make_unique<Simulation>(initial_state(), force_field("prepare"), engine_options());
     std::int64_t grow_steps = 0;
-    if (generate && m.grow_stages > 0) {
-      // Inflate: thin rods untangle the deep crossings of a random placement, then grow to d.
+    json stages = json::array();
+    if (m.grow_stages > 0) {
+      // Thin rods untangle the deep crossings of a random placement, then grow to d.
       const double d = sim_->state().shape.diameter;
       MinimizeParams gp = minimize_params(m);
       gp.max_steps = std::max<std::int64_t>(1000, m.max_steps / (4 * m.grow_stages));
@@ -344,31 +483,25 @@ class Runner {
         gp.force_tol = 1e-4;
         const MinimizeResult g = sim_->minimize(gp, progress);
         grow_steps += g.steps;
-        log("prepare: inflated to d = " + std::to_string(frac * d) + " in " + std::to_string(g.steps) +
-            " FIRE steps, largest overlap " + std::to_string(g.max_overlap));
+        stages.push_back(json{{"diameter", frac * d},
+                              {"steps", g.steps},
+                              {"stop", stop_name(g.stop)},
+                              {"max_overlap", g.max_overlap},
+                              {"energy", g.energy}});
+        char b[200];
+        std::snprintf(b, sizeof b,
+                      "prepare: inflated to d = %.4f in %lld FIRE steps (%s), largest overlap %.3g, E = %.3g",
+                      frac * d, static_cast<long long>(g.steps), stop_name(g.stop), g.max_overlap, g.energy);
+        log(b);
       }
       sim_->mutable_state().shape.diameter = d;
       sim_->invalidate();
     }
     MinimizeResult r = sim_->minimize(minimize_params(m), progress);
-    r.steps += grow_steps;
-    stage_step_ = r.steps;
-    const State& st = sim_->state();
-    json j{{"minimizer_steps", r.steps},
-           {"converged", r.converged},
-           {"max_overlap", r.max_overlap},
-           {"energy", r.energy},
-           {"max_force", r.max_force},
-           {"max_torque", r.max_torque},
-           {"N", st.size()}};
-    if (generate) {
-      j["phi0"] = static_cast<double>(st.size()) * st.shape.volume() / st.box.volume();
-      j["box"] = {st.box.length(0), st.box.length(1), st.box.length(2)};
-    }
-    if (!r.converged)
-      log("warning: the minimiser stopped after " + std::to_string(r.steps) +
-          " steps without meeting the tolerances (phi0 may be above jamming); continuing");
-    return j;
+    stage_step_ = r.steps + grow_steps;
+    j["protocol"] = "inflate";
+    j["inflation"] = stages;
+    return r;
   }
 
   struct RestState {

@@ -123,7 +123,7 @@ inline JamResult find_jamming(const JamParams& p) {
   opt.threads = 1;
   opt.skin = 0.3;
   MinimizeParams mp;
-  mp.max_overlap = 1.0;  // converge on forces alone: a jammed state keeps its overlaps
+  mp.max_overlap = 0.0;  // stop on forces (or no contact at all): a jammed state keeps its overlaps
   mp.force_tol = p.force_tol;
   mp.max_steps = p.max_steps;
 

@@ -1,0 +1,77 @@
+#pragma once
+// The preparation protocols of step 1 (Paper, Procedure): a random, isotropic, overlap-free packing
+// at phi0 in a fully periodic box, frictionless, without gravity or floor.
+//
+//  - compress (default): random sequential addition (RSA) of non-overlapping rods in a box
+//    expanded to a dilute phi_start, then affine compression of box and centres in small relative
+//    steps, each followed by a FIRE minimisation that removes the overlaps the step made. An affine
+//    step of relative size e moves the line-line distance of two crossing rods by e times that
+//    distance (< d), so it creates overlaps below e d and no crossings: the minimiser never meets
+//    the interlocked deep crossings of a random placement. Above the protocol's jamming density the
+//    overlaps cannot be removed; the compression still goes on to phi0 and ends in a jammed state
+//    with its residual overlaps (the paper: overlaps removed "as much as possible").
+//  - inflate: uniform random placement at phi0, rods inflated from grow_start d to d in grow_stages
+//    minimised stages, then a final minimisation (the protocol of earlier versions).
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/state.hpp"
+#include "engine/simulation.hpp"
+
+namespace rodpile {
+
+/// Random sequential addition: N rods inserted one after another at uniform random centres in
+/// [0,lx)x[0,ly)x[0,lz) with isotropic axes; a trial that comes closer than d to a rod already
+/// placed (backbone distance, minimum image) is drawn again. At rest, ids 0..N-1, fully periodic.
+/// Deterministic for a seed. Throws std::runtime_error when one rod needs more than
+/// max_trials_per_rod trials (phi is then above what RSA can reach; lower prepare.phi_start).
+State rsa_rods(std::int64_t n, double lx, double ly, double lz, const RodShape& shape, std::uint64_t seed,
+               std::int64_t max_trials_per_rod = 1000000, std::int64_t* trials = nullptr);
+
+/// Smallest backbone distance minus d over all pairs (minimum image), brute force O(N^2) with a
+/// cell grid; negative = the deepest overlap [d]. For tests and the prepare report.
+double smallest_gap(const State& st);
+
+/// Why a minimisation ended (the first criterion met, checked in this order).
+const char* stop_name(MinimizeStop s);
+
+struct CompressSettings {
+  double phi_target = 0.1;  ///< phi0 [-]
+  double growth = 0.02;     ///< relative increase of phi per compression step [-]
+  MinimizeParams step;      ///< each intermediate minimisation
+  MinimizeParams final_;    ///< the minimisation at phi_target
+  /// Box edges at phi_target [d]; the last step scales each axis onto them exactly (so the box
+  /// is the configured one to the last bit). All zero: the last step scales like the others.
+  Vec3 target_lengths{0, 0, 0};
+};
+
+struct CompressStepResult {
+  double phi = 0;
+  MinimizeResult r;
+};
+
+struct CompressReport {
+  std::vector<CompressStepResult> steps;  ///< one per compression step; the last is at phi_target
+  /// First phi at which a step's minimisation did not bring the largest overlap down to its
+  /// max_overlap (the protocol's jamming density for this packing); 0 when none did [-].
+  double phi_jam = 0;
+  std::int64_t fire_steps = 0;  ///< over all steps
+  MinimizeResult final_;        ///< the last minimisation (at phi_target)
+};
+
+/// Compress the periodic state held by `sim` affinely (box and centres about the box's lower
+/// corner, axes unchanged) from its current phi to s.phi_target in steps phi <- phi (1 + growth),
+/// the last one landing on phi_target, minimising after each; after the first step that cannot
+/// remove its overlaps (phi_jam) the next step goes to phi_target directly. `on_step` is called after every
+/// step (for logs and progress; it may throw to abort). The box keeps its aspect ratio.
+CompressReport compress_to(Simulation& sim, const CompressSettings& s,
+                           const std::function<void(const CompressStepResult&)>& on_step = {},
+                           const std::function<void(const MinimizeResult&)>& progress = {});
+
+/// Affine rescaling of a periodic state to packing fraction phi (box and centres about the box's
+/// lower corner).
+void rescale_to_phi(State& st, double phi);
+
+}  // namespace rodpile
