@@ -182,6 +182,22 @@ TEST(Config, OtherCrossChecks) {
                   {"minimize.dt_max = 0.001 (line 2)", ">= minimize.dt_init"}));
   EXPECT_TRUE(has(error_of("[system]\nrods = 0\n"),
                   {"system.rods = 0 (line 2) out of range: must be in [1, 5e+07]"}));
+  EXPECT_TRUE(
+      has(error_of("[prepare]\nprotocol = \"squeeze\"\n"),
+          {"prepare.protocol = \"squeeze\" (line 2) is not allowed: must be one of: compress, inflate"}));
+  EXPECT_TRUE(has(error_of("[system]\nphi0 = 0.3\n[prepare]\nphi_start = 0.4\n"),
+                  {"prepare.phi_start = 0.4 (line 4) out of range: must be <= system.phi0 = 0.3"}));
+}
+
+// prepare.phi_start resolves to min(phi0, start_contacts v_p / v_ex) (random contact equation,
+// v_ex = 4 pi/3 + 2 pi l + pi l^2 / 2 for d = 1): l = 40, 3 contacts -> 3 x 31.9395 / 2768.79.
+TEST(Config, PhiStartFromTheRandomContactEquation) {
+  const RunConfig c =
+      parse_config_string("[system]\nlength = 40.0\nphi0 = 0.1\nrods = 2000\naspect = 1.0\n", "x");
+  ASSERT_TRUE(c.prepare.phi_start.has_value());
+  EXPECT_NEAR(*c.prepare.phi_start, 3 * 31.93953 / 2768.786, 1e-6);
+  const RunConfig s = parse_config_string("[system]\nlength = 0.0\nphi0 = 0.3\nrods = 200\n", "x");
+  EXPECT_DOUBLE_EQ(*s.prepare.phi_start, 0.3);  // spheres: 3 v_p / v_ex = 3/8 > phi0, capped
 }
 
 TEST(Config, AllErrorsCollectedAtOnce) {

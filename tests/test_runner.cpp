@@ -104,6 +104,17 @@ TEST(Runner, ProtocolInvariantsOnATinyColumn) {
   EXPECT_EQ(prep["name"], "prepare");
   EXPECT_NEAR(prep["phi0"].get<double>(), 0.2, 1e-3);  // N rounding only
   EXPECT_LT(prep["max_overlap"].get<double>(), cfg.prepare.max_overlap);
+  // Issue 31: the report of the compress protocol (docs/config.md, [prepare]).
+  EXPECT_EQ(prep["protocol"], "compress");
+  EXPECT_EQ(prep["stop"], "overlap");
+  EXPECT_TRUE(prep["overlaps_removed"].get<bool>());
+  EXPECT_LE(prep["overlaps"]["max"].get<double>(), cfg.prepare.max_overlap);
+  EXPECT_LE(prep["overlaps"]["q50"].get<double>(), prep["overlaps"]["q99"].get<double>());
+  EXPECT_NEAR(prep["phi_start"].get<double>(), *cfg.prepare.phi_start, 1e-15);
+  EXPECT_TRUE(prep["phi_jam"].is_null());
+  EXPECT_EQ(prep["orientation"]["p_abs_cos"].size(), 10u);
+  EXPECT_LT(std::fabs(prep["orientation"]["order_parameter"].get<double>()),
+            3 * prep["orientation"]["order_parameter_error"].get<double>());
   const auto& settle = s["stages"][1];
   EXPECT_TRUE(settle["at_rest"].get<bool>()) << settle.dump();
   // At rest the floor carries the whole weight: sum of floor normal forces = N m g (1e-3 rel.).
