@@ -11,75 +11,13 @@
 #include "geometry/segment_distance.hpp"
 #include "protocol/generate.hpp"
 #include "protocol/prepare.hpp"
+#include "validation/prepare_cube.hpp"
 
 using namespace rodpile;
+using namespace rodpile::testing;
 
 namespace {
-
 constexpr double kPi = 3.14159265358979323846;
-
-/// Independent O(N^2) reference: min over pairs of backbone distance - d, minimum image by an
-/// explicit search over the 27 periodic images (no Box::minimum_image).
-double brute_smallest_gap(const State& st) {
-  const double h = st.shape.half_length();
-  double best = 1e300;
-  for (std::size_t i = 0; i < st.size(); ++i)
-    for (std::size_t j = i + 1; j < st.size(); ++j)
-      for (int a = -1; a <= 1; ++a)
-        for (int b = -1; b <= 1; ++b)
-          for (int c = -1; c <= 1; ++c) {
-            const Vec3 shift{a * st.box.length(0), b * st.box.length(1), c * st.box.length(2)};
-            const SegmentClosest q =
-                closest_points(st.pos[i], st.axis(i), h, st.pos[j] + shift, st.axis(j), h);
-            best = std::min(best, std::sqrt(q.dist2) - st.shape.diameter);
-          }
-  return best;
-}
-
-double phi_of(const State& st) {
-  return static_cast<double>(st.size()) * st.shape.volume() / st.box.volume();
-}
-
-bool same_bits(const State& a, const State& b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    const double va[7] = {a.pos[i].x,  a.pos[i].y,  a.pos[i].z, a.quat[i].w,
-                          a.quat[i].x, a.quat[i].y, a.quat[i].z};
-    const double vb[7] = {b.pos[i].x,  b.pos[i].y,  b.pos[i].z, b.quat[i].w,
-                          b.quat[i].x, b.quat[i].y, b.quat[i].z};
-    if (std::memcmp(va, vb, sizeof va) != 0) return false;
-  }
-  return true;
-}
-
-/// The runner's compress protocol on the library calls: RSA at phi_start in the box scaled up from
-/// the cube of edge L at phi_target, then compress_to.
-struct Prepared {
-  State state;
-  CompressReport rep;
-};
-Prepared compress_cube(double l, std::int64_t n, double phi_target, std::uint64_t seed, int threads,
-                       std::int64_t step_max_steps = 20000, std::int64_t max_steps = 200000) {
-  const RodShape shape = RodShape::uniform(1.0, l, 1.0);
-  const double L = std::cbrt(static_cast<double>(n) * shape.volume() / phi_target);
-  const double phi_start = std::min(phi_target, random_contact_phi(shape, 3.0));
-  const double s = std::cbrt(phi_target / phi_start);
-  ForceField ff;
-  ff.pair = ContactParams{1.0, 2.0 / 7.0, 0.5, 0.5, 0.1, 0.01, true};  // minimize() drops all but k_n
-  EngineOptions opt;
-  opt.threads = threads;
-  Simulation sim(rsa_rods(n, s * L, s * L, s * L, shape, seed), ff, opt);
-  CompressSettings cs;
-  cs.phi_target = phi_target;
-  cs.step.max_steps = step_max_steps;
-  cs.final_.max_steps = max_steps;
-  cs.target_lengths = Vec3{L, L, L};
-  Prepared p;
-  p.rep = compress_to(sim, cs);
-  p.state = sim.state();
-  return p;
-}
-
 }  // namespace
 
 // Onsager's excluded volume: spheres (l = 0) exclude a sphere of radius d, (4 pi / 3) d^3;
@@ -147,41 +85,15 @@ TEST(Prepare, NematicOrderAnalyticCases) {
   EXPECT_NEAR(analysis::nematic_order({{c, s, 0}, {-s, c, 0}}), 0.25, 1e-12);
 }
 
-// Issue 31's test case: l = 40 at the paper's phi0 = 0.1 at the smallest N the minimum image
-// allows (L >= 2 (l + d) = 82: N = 1800 gives L = 83.2), largest overlap <= 1e-3 d, checked by the
-// brute-force gap; the state is isotropic and the same for 1 and 2 threads, bit for bit.
-TEST(Prepare, CompressReachesPaperDensityForL40WithoutOverlaps) {
-  const Prepared p = compress_cube(40.0, 1800, 0.1, 11, 2);
-  EXPECT_NEAR(phi_of(p.state), 0.1, 1e-12);
+// The compress protocol under every build (the sanitizers included): l = 5 at phi0 = 0.45, a
+// modest density, N = 250 (L = 13.5 >= 2 (l + d + skin)); no overlap above 1e-3 d (brute force), same bits for 1 and 2 threads.
+// The paper's densities are in tests/validation/val_prepare_short.cpp (Release) and _slow.
+TEST(Prepare, CompressSmallCaseIsCleanAndThreadInvariant) {
+  const Prepared p = compress_cube(5.0, 250, 0.45, 3, 2);
+  EXPECT_NEAR(phi_of(p.state), 0.45, 1e-12);
   EXPECT_EQ(p.rep.final_.stop, MinimizeStop::overlap);
   EXPECT_EQ(p.rep.phi_jam, 0.0);
-  EXPECT_LE(p.rep.final_.max_overlap, 1e-3);
   EXPECT_GE(brute_smallest_gap(p.state), -1e-3);
-  const analysis::OrientationStats o = analysis::orientation_stats(p.state, 10);
-  EXPECT_LT(std::fabs(o.order_parameter()), 3 * o.order_parameter_error()) << o.order_parameter();
-  // chi^2 of 10 bins against uniform, 9 degrees of freedom: 27.9 is its 0.999 quantile.
-  EXPECT_LT(analysis::isotropy_chi2(o), 27.9);
-  EXPECT_TRUE(same_bits(p.state, compress_cube(40.0, 1800, 0.1, 11, 1).state));
-}
-
-// l = 10 at phi0 = 0.36 (the highest density this protocol reaches without overlaps at small N
-// with a margin over the seed spread; docs/validation.md, jamming curve): overlaps <= 1e-3 d.
-TEST(Prepare, CompressReachesHighDensityForL10) {
-  const Prepared p = compress_cube(10.0, 600, 0.36, 5, 2);
-  EXPECT_EQ(p.rep.final_.stop, MinimizeStop::overlap);
-  EXPECT_GE(brute_smallest_gap(p.state), -1e-3);
-  const analysis::OrientationStats o = analysis::orientation_stats(p.state, 10);
-  EXPECT_LT(std::fabs(o.order_parameter()), 3 * o.order_parameter_error()) << o.order_parameter();
-}
-
-// Above jamming the protocol still ends at phi_target, in a jammed state that keeps its overlaps,
-// and says where it jammed: no failure, no hang (the final minimisation is capped).
-TEST(Prepare, CompressAboveJammingEndsWithItsResidual) {
-  const Prepared p = compress_cube(5.0, 300, 0.62, 2, 2, 5000, 5000);
-  EXPECT_NEAR(phi_of(p.state), 0.62, 1e-12);
-  EXPECT_GT(p.rep.phi_jam, 0.4);
-  EXPECT_LT(p.rep.phi_jam, 0.62);
-  EXPECT_GT(p.rep.final_.max_overlap, 1e-3);
-  EXPECT_GT(p.rep.final_.energy, 0.0);
-  EXPECT_NE(p.rep.final_.stop, MinimizeStop::overlap);
+  EXPECT_GT(p.rep.steps.size(), 10u);  // from phi_start = 3 v_p / v_ex = 0.16 in 2 % steps
+  EXPECT_TRUE(same_bits(p.state, compress_cube(5.0, 250, 0.45, 3, 1).state));
 }
