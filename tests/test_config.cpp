@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "config/config.hpp"
+#include "config/jamming_table.hpp"
 #include "test_paths.hpp"
 
 namespace rodpile {
@@ -297,7 +298,38 @@ TEST(Config, WarnsBelowThreeRodLengths) {
   const auto w = config_warnings(c);
   ASSERT_FALSE(w.empty());
   EXPECT_TRUE(has(w[0], {"system.lx = 90", "3 * length = 120"}));
-  EXPECT_TRUE(config_warnings(parse_config_string("")).empty());
+  // The defaults (l = 10, phi0 = 0.42, the paper's Table 1) warn only that 0.42 is above the
+  // compress protocol's measured jamming density for l = 10 (about 0.41).
+  const auto d = config_warnings(parse_config_string(""));
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_TRUE(has(d[0], {"system.phi0 = 0.42", "measured jamming density"}));
+}
+
+// Issue 31, item 7: phi0 above the measured jamming density of the protocol (the table in
+// src/config/jamming_table.cpp, from results/jamming/) is a warning, not an error: the paper too
+// prepares "as much as possible". l = 40: compress jams near 0.13, inflate near 0.09.
+TEST(Config, WarnsAbovePrepareJamming) {
+  auto warns = [](const std::string& toml) {
+    for (const auto& w : config_warnings(parse_config_string(toml)))
+      if (w.find("measured jamming density") != std::string::npos) return w;
+    return std::string();
+  };
+  const std::string sys = "[system]\nlength = 40\nrods = 2600\naspect = 1\n";
+  EXPECT_TRUE(
+      has(warns(sys + "phi0 = 0.14\n"), {"system.phi0 = 0.14", "prepare.protocol = \"compress\"", "l = 40"}));
+  EXPECT_EQ(warns(sys + "phi0 = 0.1\n"), "");
+  EXPECT_TRUE(has(warns(sys + "phi0 = 0.1\n[prepare]\nprotocol = \"inflate\"\n"), {"\"inflate\""}));
+  // A given state is not prepared by the protocol: no warning.
+  EXPECT_EQ(warns(sys + "phi0 = 0.14\n[run]\nstages = [\"settle\"]\n"), "");
+  EXPECT_GT(measured_jamming_phi("compress", 40.0), measured_jamming_phi("inflate", 40.0));
+  // Beyond the table: the random contact number of l = 40 is kept, so phi_J falls like 1/l.
+  // phi v_ex / v_p equal at l = 40 and 80: the ratio is (v_p / v_ex)(80) / (v_p / v_ex)(40) = 0.5203.
+  const auto vp_over_vex = [](double l) {
+    const double pi = std::numbers::pi;
+    return (pi * l / 4 + pi / 6) / (4 * pi / 3 + 2 * pi * l + pi * l * l / 2);
+  };
+  EXPECT_NEAR(measured_jamming_phi("compress", 80.0) / measured_jamming_phi("compress", 40.0),
+              vp_over_vex(80) / vp_over_vex(40), 1e-12);
 }
 
 // ----- overrides, serialisation ------------------------------------------------------------
@@ -355,7 +387,7 @@ TEST(Config, JsonHasEverySectionAndDerived) {
   const RunConfig c = default_job();
   const nlohmann::json j = to_json(c);
   EXPECT_EQ(j["contact"]["mu"], 0.1);
-  EXPECT_EQ(j["system"]["rods"], 1200);
+  EXPECT_EQ(j["system"]["rods"], 1400);
   EXPECT_EQ(j["run"]["stages"].size(), 3u);
   EXPECT_NEAR(j["derived"]["lz"].get<double>(), *c.system.lx * c.system.aspect, 1e-12);
   for (const auto& k : config_keys()) {

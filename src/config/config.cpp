@@ -20,6 +20,7 @@
 #include <type_traits>
 #include <variant>
 
+#include "config/jamming_table.hpp"
 #include "core/state.hpp"
 
 namespace rodpile {
@@ -36,6 +37,13 @@ std::string num(double v) {
   char buf[64];
   auto res = std::to_chars(buf, buf + sizeof buf, v);
   return std::string(buf, res.ptr);
+}
+
+/// A few significant digits (for measured or derived values in messages).
+std::string num3(double v, int digits = 3) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return buf;
 }
 
 /// A TOML float literal: shortest round-trip digits, always recognisable as a float.
@@ -756,6 +764,14 @@ std::vector<std::string> config_warnings(const RunConfig& cfg) {
       w.push_back("run.stages has collapse but no settle and no system.from: the column is not settled");
     if (c.integration.allow_large_dt)
       w.push_back("integration.allow_large_dt = true: the engine's time-step stability check is overridden");
+    if (c.system.from.empty() && contains(st, "prepare")) {
+      const double pj = measured_jamming_phi(c.prepare.protocol, c.system.length);
+      if (std::isfinite(pj) && g.phi0 > pj)
+        w.push_back("system.phi0 = " + num3(g.phi0, 4) + " is above the measured jamming density " + num3(pj) +
+                    " of prepare.protocol = \"" + c.prepare.protocol + "\" for l = " + num(c.system.length) +
+                    " (docs/validation.md, \"Preparation and jamming\"): the prepared packing will keep "
+                    "overlaps (removed as much as possible, as in the paper)");
+    }
   } catch (const ConfigError&) {
     // An invalid config has errors, not warnings.
   }
@@ -847,8 +863,10 @@ RunConfig default_job() {
   c.run.seed = 1;
   c.system.length = 10.0;  // l = 10: the paper's shortest rods with a sharp collapse (Fig. 10)
   c.system.aspect = 1.0;   // a = 1, as in the paper's f(mu) scan
-  c.system.rods = 1200;    // lx = cbrt(N v_p / (phi0 a)) = 30.6 > 3 l
-  c.system.phi0 = 0.35;    // below phi_J(l=10) ~ 0.42, so the minimiser converges fast
+  c.system.rods = 1400;    // lx = cbrt(N v_p / (phi0 a)) = 30.8 > 3 l
+  // Just below the compress protocol's phi_J(l = 10) = 0.40-0.41 (docs/validation.md): the paper's
+  // 0.41-0.42 lie at or above it; 0.40 is prepared without overlaps (13600 FIRE steps).
+  c.system.phi0 = 0.40;
   c.contact.mu = 0.1;
   c.settle.t_max = 1500.0;    // free fall from the top of a 31 d column takes ~250 tau at g = 1e-3
   c.collapse.t_max = 1500.0;  // the paper: an l = 10, mu = 0.1 collapse is over by t ~ 1000

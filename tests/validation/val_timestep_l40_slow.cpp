@@ -37,7 +37,8 @@ struct Outcome {
   double runout = 0;             ///< run-out of the foot [d]
 };
 
-/// A shipped reduced job at phi0 = 0.08 (phi0 = 0.1 jams in the prepare, docs/results.md),
+/// A shipped reduced job at phi0 = 0.08, the density of docs/timestep.md's measurements (made when
+/// the prepare of that time jammed at 0.1; the compress protocol no longer does),
 /// settled for at most 1500 tau (the fall takes ~430 tau) and collapsed for `collapse` tau,
 /// without frames. The blow-up guard is that of the full-size examples (their falls make transient
 /// overlaps beyond d/2).
