@@ -190,7 +190,7 @@ TEST(Config, OtherCrossChecks) {
                   {"prepare.phi_start = 0.4 (line 4) out of range: must be <= system.phi0 = 0.3"}));
 }
 
-// prepare.phi_start resolves to min(phi0, start_contacts v_p / v_ex) (random contact equation,
+// prepare.phi_start resolves to min(phi0, start_contacts v_p / v_ex, 0.25) (random contact equation,
 // v_ex = 4 pi/3 + 2 pi l + pi l^2 / 2 for d = 1): l = 40, 3 contacts -> 3 x 31.9395 / 2768.79.
 TEST(Config, PhiStartFromTheRandomContactEquation) {
   const RunConfig c =
@@ -198,7 +198,7 @@ TEST(Config, PhiStartFromTheRandomContactEquation) {
   ASSERT_TRUE(c.prepare.phi_start.has_value());
   EXPECT_NEAR(*c.prepare.phi_start, 3 * 31.93953 / 2768.786, 1e-6);
   const RunConfig s = parse_config_string("[system]\nlength = 0.0\nphi0 = 0.3\nrods = 200\n", "x");
-  EXPECT_DOUBLE_EQ(*s.prepare.phi_start, 0.3);  // spheres: 3 v_p / v_ex = 3/8 > phi0, capped
+  EXPECT_DOUBLE_EQ(*s.prepare.phi_start, 0.25);  // spheres: 3 v_p / v_ex = 3/8, capped at 0.25
 }
 
 TEST(Config, AllErrorsCollectedAtOnce) {

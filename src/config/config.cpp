@@ -28,6 +28,9 @@ namespace rodpile {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+/// Highest default RSA start density: random sequential addition of spheres saturates at
+/// phi = 0.382 (Torquato et al.), and near it each rod needs thousands of trials.
+constexpr double kRsaPhiMax = 0.25;
 
 // ---------------------------------------------------------------------------------------------
 // Number formatting
@@ -641,10 +644,12 @@ void finalize_impl(RunConfig& c, const Locations& loc, std::vector<std::string>&
       c.system.phi0 = g->phi0;
       c.system.lx = g->lx;
       // The compress protocol's RSA start: the random contact equation at start_contacts, never
-      // above phi0 (then the compression has nothing to do and only minimises).
+      // above phi0 (then the compression has nothing to do and only minimises), nor above
+      // kRsaPhiMax (near-spheres: RSA saturates at 0.38).
       if (!c.prepare.phi_start && !contains(bad, "prepare.start_contacts")) {
         const RodShape shape = RodShape::uniform(1.0, c.system.length, 1.0);
-        c.prepare.phi_start = std::min(g->phi0, random_contact_phi(shape, c.prepare.start_contacts));
+        c.prepare.phi_start =
+            std::min({g->phi0, random_contact_phi(shape, c.prepare.start_contacts), kRsaPhiMax});
       } else if (c.prepare.phi_start && !contains(bad, "prepare.phi_start") &&
                  *c.prepare.phi_start > g->phi0) {
         errors.push_back("prepare.phi_start = " + num(*c.prepare.phi_start) + at(loc, "prepare.phi_start") +
@@ -767,8 +772,9 @@ std::vector<std::string> config_warnings(const RunConfig& cfg) {
     if (c.system.from.empty() && contains(st, "prepare")) {
       const double pj = measured_jamming_phi(c.prepare.protocol, c.system.length);
       if (std::isfinite(pj) && g.phi0 > pj)
-        w.push_back("system.phi0 = " + num3(g.phi0, 4) + " is above the measured jamming density " + num3(pj) +
-                    " of prepare.protocol = \"" + c.prepare.protocol + "\" for l = " + num(c.system.length) +
+        w.push_back("system.phi0 = " + num3(g.phi0, 4) + " is above the measured jamming density " +
+                    num3(pj) + " of prepare.protocol = \"" + c.prepare.protocol +
+                    "\" for l = " + num(c.system.length) +
                     " (docs/validation.md, \"Preparation and jamming\"): the prepared packing will keep "
                     "overlaps (removed as much as possible, as in the paper)");
     }

@@ -13,6 +13,7 @@
 #include <iostream>
 #include <memory>
 #include <sstream>
+#include <stdexcept>
 
 #include "analysis/orientation.hpp"
 #include "analysis/outside.hpp"
@@ -410,9 +411,9 @@ class Runner {
     const SystemGeometry g = resolve_system(cfg_);
     scalars_["phi0"] = g.phi0;
     const RodShape shape = RodShape::uniform(cfg_.system.diameter, cfg_.system.length, cfg_.system.mass);
-    // Resolved by the config (prepare.phi_start, from start_contacts when not given).
-    const double phi_start =
-        std::min(g.phi0, pp.phi_start ? *pp.phi_start : random_contact_phi(shape, pp.start_contacts));
+    // finalize_config resolves prepare.phi_start (from start_contacts when not given).
+    if (!pp.phi_start) throw std::logic_error("prepare.phi_start is not resolved");
+    const double phi_start = std::min(g.phi0, *pp.phi_start);
     const double s = std::cbrt(g.phi0 / phi_start);
     std::int64_t trials = 0;
     const double w0 = wall_now();

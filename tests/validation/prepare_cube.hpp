@@ -55,7 +55,7 @@ inline Prepared compress_cube(double l, std::int64_t n, double phi_target, std::
                               std::int64_t step_max_steps = 20000, std::int64_t max_steps = 200000) {
   const RodShape shape = RodShape::uniform(1.0, l, 1.0);
   const double L = std::cbrt(static_cast<double>(n) * shape.volume() / phi_target);
-  const double phi_start = std::min(phi_target, random_contact_phi(shape, 3.0));
+  const double phi_start = std::min({phi_target, random_contact_phi(shape, 3.0), 0.25});  // as the config
   const double s = std::cbrt(phi_target / phi_start);
   ForceField ff;
   ff.pair = ContactParams{1.0, 2.0 / 7.0, 0.5, 0.5, 0.1, 0.01, true};  // minimize() drops all but k_n

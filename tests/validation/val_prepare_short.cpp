@@ -26,10 +26,10 @@ TEST(Prepare, CompressReachesPaperDensityForL40WithoutOverlaps) {
   EXPECT_TRUE(same_bits(p.state, compress_cube(40.0, 1800, 0.1, 11, 1).state));
 }
 
-// l = 10 at phi0 = 0.36 (the highest density this protocol reaches without overlaps at small N
-// with a margin over the seed spread; docs/validation.md, jamming curve): overlaps <= 1e-3 d.
+// l = 10 at phi0 = 0.40, N = 700, seed 1: just below the lowest seed's phi_J = 0.403 at this N
+// (docs/validation.md, section 5, the jamming curve): overlaps <= 1e-3 d.
 TEST(Prepare, CompressReachesHighDensityForL10) {
-  const Prepared p = compress_cube(10.0, 600, 0.36, 5, 2);
+  const Prepared p = compress_cube(10.0, 700, 0.40, 1, 2);
   EXPECT_EQ(p.rep.final_.stop, MinimizeStop::overlap);
   EXPECT_GE(brute_smallest_gap(p.state), -1e-3);
   const analysis::OrientationStats o = analysis::orientation_stats(p.state, 10);

@@ -1,5 +1,6 @@
 // The prepare stage at the paper's size (issue 31): every phi0 of Table 1 that lies below the
-// compress protocol's jamming density, N = 18432, a = 3, through the runner as a user runs it.
+// compress protocol's jamming density (all but l = 10 at 0.42; 0.23 is between 0.22 and 0.24),
+// N = 18432, a = 3, through the runner as a user runs it.
 // The prepared state (prepare.dump) is checked independently: the largest overlap by the cell-grid
 // gap search (tests/test_prepare.cpp checks it against brute force), isotropy within 3 standard
 // errors, and the wall time against the 10-minute budget of the issue (2 threads). --full tier.
@@ -61,3 +62,5 @@ TEST(PrepareFullSize, L40AtPhi0_09) { prepare_at(40.0, 0.09); }
 TEST(PrepareFullSize, L40AtPhi0_08) { prepare_at(40.0, 0.08); }
 TEST(PrepareFullSize, L20AtPhi0_24) { prepare_at(20.0, 0.24); }
 TEST(PrepareFullSize, L20AtPhi0_22) { prepare_at(20.0, 0.22); }
+// The paper's lower l = 10 value, within about 1 % of this protocol's jamming density (0.42 is above).
+TEST(PrepareFullSize, L10AtPhi0_41) { prepare_at(10.0, 0.41); }
