@@ -15,8 +15,9 @@ struct Point {
 
 // results/jamming/ (scripts/plots/jamming_curve.py prints this table): backbone length, mean phi_J.
 constexpr std::array<Point, 6> kCompress{
-    {{0.1, 0.6664}, {2, 0.6495}, {5, 0.5466}, {10, 0.4092}, {20, 0.2507}, {40, 0.1297}}};
-constexpr std::array<Point, 2> kInflate{{{20, 0.2139}, {40, 0.0883}}};
+    {{0.1, 0.6704}, {2, 0.6495}, {5, 0.5466}, {10, 0.4092}, {20, 0.2507}, {40, 0.1297}}};
+constexpr std::array<Point, 6> kInflate{
+    {{0.1, 0.6707}, {2, 0.6568}, {5, 0.5409}, {10, 0.3918}, {20, 0.2143}, {40, 0.0883}}};
 
 template <std::size_t K>
 double lookup(const std::array<Point, K>& t, double l) {
