@@ -107,9 +107,10 @@ TEST(TimeStep, PaperCaseL40ConvergedAtTwoAndThreeTimesTheDefaultDt) {
       << "some rods must leave the box for f to test anything";
 }
 
-// Fig. 3: the column that collapses, for 1000 tau (f passes 0.3 by then and still rises slowly,
-// docs/results.md), so that the comparison covers the flow itself.
+// Fig. 3: the column that collapses, for 1000 tau, so that the comparison covers the flow itself.
+// With the inflate prepare of docs/results.md f passed 0.3 by then (0.375 at dt = 0.01); the
+// compress prepare's columns, at the same phi0 = 0.08, flow less: f = 0.19 at t = 1000 (3 seeds,
+// 2026-12-21, docs/validation.md section 5). f > 0.1 still means some 200 rods have flowed out.
 TEST(TimeStep, CollapsingColumnL40Mu004ConvergedAtTwoAndThreeTimesTheDefaultDt) {
-  EXPECT_GT(compare_time_steps("fig3_l40_mu0.04.toml", 1000.0), 0.25)
-      << "the column must collapse (f > 0.25)";
+  EXPECT_GT(compare_time_steps("fig3_l40_mu0.04.toml", 1000.0), 0.1) << "the column must flow (f > 0.1)";
 }

@@ -40,7 +40,13 @@ State prepared(std::uint64_t seed, double& floor_z) {
   EngineOptions opt;
   opt.threads = 1;
   Simulation sim(random_rods(kN, kL, kL, lz, s, seed), ForceField{}, opt);
-  EXPECT_TRUE(sim.minimize(MinimizeParams{}).converged);
+  // Forces to 1e-6 (max_overlap = 0: the overlap criterion only ends it with no contact left), the
+  // start of docs/timestep.md's measurements, made when FIRE needed both criteria; the default
+  // first-of rule stops at overlaps <= 1e-3 and gives other states (seed 101 then still had a
+  // rod at 0.015 d/tau when the settle ended).
+  MinimizeParams mp;
+  mp.max_overlap = 0.0;
+  EXPECT_TRUE(sim.minimize(mp).converged);
   State st = sim.state();
   st.box.periodic[2] = false;
   for (auto& im : st.image) im[2] = 0;
