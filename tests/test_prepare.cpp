@@ -86,14 +86,15 @@ TEST(Prepare, NematicOrderAnalyticCases) {
 }
 
 // The compress protocol under every build (the sanitizers included): l = 5 at phi0 = 0.45, a
-// modest density, N = 250 (L = 13.5 >= 2 (l + d + skin)); no overlap above 1e-3 d (brute force), same bits for 1 and 2 threads.
-// The paper's densities are in tests/validation/val_prepare_short.cpp (Release) and _slow.
+// modest density, N = 300 (L = 14.4 >= 2 (l + d + skin); above the engine's serial cut-off of 256 rods, so 2
+// threads really run); no overlap above 1e-3 d (brute force), same bits for 1 and 2 threads. The paper's
+// densities are in tests/validation/val_prepare_short.cpp (Release) and _slow.
 TEST(Prepare, CompressSmallCaseIsCleanAndThreadInvariant) {
-  const Prepared p = compress_cube(5.0, 250, 0.45, 3, 2);
+  const Prepared p = compress_cube(5.0, 300, 0.45, 3, 2);
   EXPECT_NEAR(phi_of(p.state), 0.45, 1e-12);
   EXPECT_EQ(p.rep.final_.stop, MinimizeStop::overlap);
   EXPECT_EQ(p.rep.phi_jam, 0.0);
   EXPECT_GE(brute_smallest_gap(p.state), -1e-3);
   EXPECT_GT(p.rep.steps.size(), 10u);  // from phi_start = 3 v_p / v_ex = 0.16 in 2 % steps
-  EXPECT_TRUE(same_bits(p.state, compress_cube(5.0, 250, 0.45, 3, 1).state));
+  EXPECT_TRUE(same_bits(p.state, compress_cube(5.0, 300, 0.45, 3, 1).state));
 }

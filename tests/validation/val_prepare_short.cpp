@@ -9,6 +9,10 @@
 using namespace rodpile;
 using namespace rodpile::testing;
 
+// The l = 10 and above-jamming cases run on 1 thread: beside other tests under ctest -j 2, two
+// spinning OpenMP threads per small system stalled them past the 60 s limit (docs/validation.md,
+// "Notes for the engine owners"); the l = 40 case keeps its 1-against-2-threads check.
+
 // Issue 31's test case: l = 40 at the paper's phi0 = 0.1 at the smallest N the minimum image
 // allows (L >= 2 (l + d) = 82: N = 1800 gives L = 83.2), largest overlap <= 1e-3 d, checked by the
 // brute-force gap; the state is isotropic and the same for 1 and 2 threads, bit for bit.
@@ -29,7 +33,7 @@ TEST(Prepare, CompressReachesPaperDensityForL40WithoutOverlaps) {
 // l = 10 at phi0 = 0.40, N = 700, seed 1: just below the lowest seed's phi_J = 0.403 at this N
 // (docs/validation.md, section 5, the jamming curve): overlaps <= 1e-3 d.
 TEST(Prepare, CompressReachesHighDensityForL10) {
-  const Prepared p = compress_cube(10.0, 700, 0.40, 1, 2);
+  const Prepared p = compress_cube(10.0, 700, 0.40, 1, 1);
   EXPECT_EQ(p.rep.final_.stop, MinimizeStop::overlap);
   EXPECT_GE(brute_smallest_gap(p.state), -1e-3);
   const analysis::OrientationStats o = analysis::orientation_stats(p.state, 10);
@@ -39,7 +43,7 @@ TEST(Prepare, CompressReachesHighDensityForL10) {
 // Above jamming the protocol still ends at phi_target, in a jammed state that keeps its overlaps,
 // and says where it jammed: no failure, no hang (the final minimisation is capped).
 TEST(Prepare, CompressAboveJammingEndsWithItsResidual) {
-  const Prepared p = compress_cube(5.0, 300, 0.62, 2, 2, 5000, 5000);
+  const Prepared p = compress_cube(5.0, 300, 0.62, 2, 1, 5000, 5000);
   EXPECT_NEAR(phi_of(p.state), 0.62, 1e-12);
   EXPECT_GT(p.rep.phi_jam, 0.4);
   EXPECT_LT(p.rep.phi_jam, 0.62);
