@@ -18,6 +18,7 @@
 
 #include "engine/simulation.hpp"
 #include "protocol/generate.hpp"
+#include "protocol/prepare.hpp"
 
 namespace rodpile::validation {
 
@@ -103,14 +104,10 @@ inline void contact_statistics(const Simulation& sim, double overlap_min, JamRes
   out.f0 = left > 0 ? static_cast<double>(both) / left : 0.0;
 }
 
-/// Affine rescaling of a periodic state to packing fraction phi (box and centres about the box's lower
-/// corner).
+/// Affine rescaling of a periodic state to packing fraction phi (protocol/prepare.hpp).
 inline State rescaled(const State& ref, double phi) {
   State st = ref;
-  const double phi_ref = static_cast<double>(ref.size()) * ref.shape.volume() / ref.box.volume();
-  const double s = std::cbrt(phi_ref / phi);
-  for (int k = 0; k < 3; ++k) st.box.hi[k] = ref.box.lo[k] + s * ref.box.length(k);
-  for (auto& x : st.pos) x = ref.box.lo + s * (x - ref.box.lo);
+  rescale_to_phi(st, phi);
   return st;
 }
 

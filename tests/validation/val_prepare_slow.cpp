@@ -29,8 +29,8 @@ void prepare_at(double l, double phi0) {
        << "\nphi0 = " << phi0 << "\nrods = 18432\naspect = 3.0\n[output]\nprogress = \"off\"\n";
   const RunConfig cfg = parse_config_string(toml.str(), "val_prepare_slow");
   RunOptions o;
-  o.out_dir = (std::filesystem::temp_directory_path() / ("rodpile_val_prepare_" + std::to_string(l) + "_" +
-                                                          std::to_string(phi0)))
+  o.out_dir = (std::filesystem::temp_directory_path() /
+               ("rodpile_val_prepare_" + std::to_string(l) + "_" + std::to_string(phi0)))
                   .string();
   std::filesystem::remove_all(o.out_dir);
   const auto t0 = std::chrono::steady_clock::now();
@@ -40,11 +40,12 @@ void prepare_at(double l, double phi0) {
   const State st = io::read_dump(o.out_dir + "/prepare.dump");
   const double gap = smallest_gap(st);
   const analysis::OrientationStats os = analysis::orientation_stats(st, 10);
-  std::printf("[prepare] l = %g, phi0 = %g, N = 18432: %.1f s, %lld FIRE steps, stop %s, largest overlap %.3g "
-              "(dump: %.3g), 1 - 3<cos^2> = %.4f +- %.4f, S = %.4f\n",
-              l, phi0, wall, static_cast<long long>(prep["minimizer_steps"].get<std::int64_t>()),
-              prep["stop"].get<std::string>().c_str(), prep["max_overlap"].get<double>(), -gap,
-              os.order_parameter(), os.order_parameter_error(), prep["orientation"]["nematic_S"].get<double>());
+  std::printf(
+      "[prepare] l = %g, phi0 = %g, N = 18432: %.1f s, %lld FIRE steps, stop %s, largest overlap %.3g "
+      "(dump: %.3g), 1 - 3<cos^2> = %.4f +- %.4f, S = %.4f\n",
+      l, phi0, wall, static_cast<long long>(prep["minimizer_steps"].get<std::int64_t>()),
+      prep["stop"].get<std::string>().c_str(), prep["max_overlap"].get<double>(), -gap, os.order_parameter(),
+      os.order_parameter_error(), prep["orientation"]["nematic_S"].get<double>());
   EXPECT_EQ(prep["stop"], "overlap");
   EXPECT_TRUE(prep["overlaps_removed"].get<bool>());
   EXPECT_GE(gap, -1e-3 - 1e-9);  // the dump's 17 digits: the same state to rounding
