@@ -70,6 +70,8 @@ const char* kAnalyzeHelp =
     "  --no-movie           no movie of the collapse\n"
     "  --keep-going         exit 0 even if a plot script fails (the failure is still reported)\n"
     "  --strain-cutoff X    neighbour radius of the local strain [d] (default: ~30 neighbours)\n"
+    "  --slip-threshold X   a contact slips when its slip over the run's output.slip_window exceeds\n"
+    "                       X [d] (default 1e-3)\n"
     "  --movie-frames N     at most N movie frames (default 400; frames are strided)\n"
     "  --width PX           width of snapshots and movie frames (default 800)\n"
     "  --threads N          OpenMP threads (default: all cores or OMP_NUM_THREADS)\n"
@@ -88,6 +90,7 @@ struct Options {
   std::string out, config, progress = "auto";
   bool average = false, plots = true, render = true, movie = true, keep_going = false;
   double strain_cutoff = 0;
+  double slip_threshold = 1e-3;
   int movie_frames = 400;
   int width = 800;
   int threads = -1;
@@ -133,6 +136,8 @@ Options parse_options(const std::vector<std::string>& a) {
       o.keep_going = true;
     else if (s == "--strain-cutoff")
       o.strain_cutoff = number(0);
+    else if (s == "--slip-threshold")
+      o.slip_threshold = number(0);
     else if (s == "--movie-frames")
       o.movie_frames = static_cast<int>(number(1));
     else if (s == "--width")
@@ -238,8 +243,9 @@ fs::path find_scripts_dir() {
 // ---------------------------------------------------------------------------------------------
 // Contacts
 
-ContactParams law(double kn, double kt, double cn, double ct, double mu, double gamma, bool clip) {
-  return ContactParams{kn, kt, cn, ct, mu, gamma, clip};
+ContactParams law(double kn, double kt, double cn, double ct, double mu, double gamma, bool clip,
+                  const std::string& rule) {
+  return ContactParams{kn, kt, cn, ct, mu, gamma, clip, coulomb_rule_named(rule)};
 }
 
 /// Contacts of a state evaluated by the engine from scratch: normal forces exact, tangential
@@ -248,8 +254,8 @@ ContactList engine_contacts(const State& st, const RunConfig& cfg, double z0) {
   ForceField ff;
   const auto& c = cfg.contact;
   const auto& w = cfg.floor;
-  ff.pair = law(c.kn, c.kt, c.cn, c.ct, c.mu, c.gamma, c.clip_normal);
-  ff.floor = law(w.kn, w.kt, w.cn, w.ct, w.mu, w.gamma, w.clip_normal);
+  ff.pair = law(c.kn, c.kt, c.cn, c.ct, c.mu, c.gamma, c.clip_normal, c.coulomb_rule);
+  ff.floor = law(w.kn, w.kt, w.cn, w.ct, w.mu, w.gamma, w.clip_normal, w.coulomb_rule);
   ff.floor_enabled = cfg.floor.enabled && std::isfinite(z0) && !st.box.periodic[2];
   ff.floor_z = ff.floor_enabled ? z0 : 0.0;
   const auto& d = cfg.gravity.direction;
@@ -446,6 +452,9 @@ RunInfo load_run(const fs::path& dir, const Options& o) {
   // Parameters of the run.
   AnalysisParams& p = r.params;
   p.mu = r.cfg.contact.mu;
+  p.kt = r.cfg.contact.kt;
+  p.slip_threshold = o.slip_threshold;
+  p.slip_window = r.cfg.output.slip_window;
   p.g = r.cfg.gravity.g;
   p.z0 = json_number(settle, "floor_z");
   p.phi0 = json_number(settle, "phi0");
@@ -845,6 +854,9 @@ int analyze_state(const fs::path& file, const Options& o) {
   }
   AnalysisParams p;
   p.mu = cfg.contact.mu;
+  p.kt = cfg.contact.kt;
+  p.slip_threshold = o.slip_threshold;
+  p.slip_window = cfg.output.slip_window;
   p.g = cfg.gravity.g;
   p.strain.cutoff = o.strain_cutoff;
   p.label = stem;

@@ -41,6 +41,7 @@ const char* kMainHelp =
 const char* kRunHelp =
     "usage: rodpile run [CONFIG.toml] [options]\n"
     "       rodpile run --resume DIR [options]\n"
+    "       rodpile run --branch CHECKPOINT --out DIR [--set key=value]... [--zero-velocities]\n"
     "\n"
     "Runs the stages of CONFIG.toml (default: prepare, settle, collapse). Without CONFIG.toml the\n"
     "built-in default job runs: a reduced column collapse that takes a few minutes on 2 cores.\n"
@@ -52,6 +53,11 @@ const char* kRunHelp =
     "  --resume DIR       continue the run in DIR from its checkpoint (bitwise identical)\n"
     "  --progress MODE    auto | tty | plain | off\n"
     "  --overwrite        start afresh even if DIR holds a checkpoint\n"
+    "  --branch CKPT      a new run in --out DIR from the checkpoint CKPT (a checkpoint file or a run\n"
+    "                     directory) with its config changed by --set: the stage in progress goes on\n"
+    "                     at its stage time, with the checkpoint's springs and forces (unchanged, it\n"
+    "                     continues bitwise as the parent run would)\n"
+    "  --zero-velocities  with --branch: every velocity and angular momentum set to zero first\n"
     "\n"
     "The run directory holds config.toml (resolved), log.txt, thermo.csv, traj/ (frames for OVITO),\n"
     "checkpoint.bin, <stage>.dump, final.dump and summary.json. SIGINT/SIGTERM write a checkpoint.\n";
@@ -71,9 +77,9 @@ bool has_flag(const std::vector<std::string>& a, const char* f) {
 struct Args {
   std::vector<std::string> positional;
   std::vector<std::string> sets;
-  std::string out, resume, progress;
+  std::string out, resume, progress, branch;
   int threads = -1;
-  bool overwrite = false;
+  bool overwrite = false, zero_velocities = false;
 };
 
 Args parse_args(const std::vector<std::string>& a) {
@@ -88,6 +94,10 @@ Args parse_args(const std::vector<std::string>& a) {
       r.out = value("--out");
     else if (s == "--resume")
       r.resume = value("--resume");
+    else if (s == "--branch")
+      r.branch = value("--branch");
+    else if (s == "--zero-velocities")
+      r.zero_velocities = true;
     else if (s == "--progress")
       r.progress = value("--progress");
     else if (s == "--set")
@@ -145,6 +155,18 @@ int cmd_run(const std::vector<std::string>& argv) {
   opt.threads = a.threads;
   opt.progress = a.progress;
   opt.overwrite = a.overwrite;
+  if (a.zero_velocities && a.branch.empty())
+    throw std::invalid_argument("--zero-velocities needs --branch (it edits the checkpoint's state)");
+  if (!a.branch.empty()) {
+    if (!a.positional.empty() || !a.resume.empty())
+      throw std::invalid_argument(
+          "--branch takes a checkpoint (file or run directory), not a config file or --resume");
+    if (a.out.empty()) throw std::invalid_argument("--branch needs --out DIR (the new run directory)");
+    opt.out_dir = a.out;
+    branch_job(a.branch, overrides(a), opt, a.zero_velocities);
+    std::printf("run finished: %s/summary.json\n", opt.out_dir.c_str());
+    return 0;
+  }
   if (!a.resume.empty()) {
     if (!a.positional.empty())
       throw std::invalid_argument("--resume takes the run directory, not a config file");

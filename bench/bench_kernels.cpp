@@ -154,7 +154,8 @@ void BM_PairBatch(benchmark::State& state) {
     epos.push_back({2 * k, 2 * k + 1});
   }
   std::vector<pair::GatherEntry> gout(2 * static_cast<std::size_t>(n));
-  const pair::PairArrays arrays{kin.data(), pdat.data(), pact.data(), epos.data(), gout.data()};
+  std::vector<double> pslip(static_cast<std::size_t>(n), 0.0);
+  const pair::PairArrays arrays{kin.data(), pdat.data(), pact.data(), epos.data(), gout.data(), pslip.data()};
   Box open;
   open.periodic = {false, false, false};
   const pair::MinImage mi(open);

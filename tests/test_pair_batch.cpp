@@ -88,7 +88,7 @@ std::vector<Case> random_cases(double h, int count, std::uint64_t seed, const Bo
 }
 
 struct Tally {
-  int touching = 0, apart = 0, sliding = 0, special = 0;
+  int touching = 0, apart = 0, sliding = 0, special = 0, damping_cap = 0, opening = 0;
 };
 
 bool same(const Vec3& a, const Vec3& b) { return same(a, b.x, b.y, b.z); }
@@ -103,6 +103,7 @@ struct Arrays {
   std::vector<std::uint8_t> pact;
   std::vector<PairIdx> epos;
   std::vector<GatherEntry> gout;
+  std::vector<double> pslip;
   explicit Arrays(const std::vector<Case>& cases) {
     const std::size_t n = cases.size();
     std::vector<std::int32_t> perm(2 * n);
@@ -113,11 +114,12 @@ struct Arrays {
       kin.push_back(cases[c].b);
       pdat.push_back({cases[c].xi, 0.25});
       pact.push_back(c % 2 == 0 ? kInContact : 0);
+      pslip.push_back(c % 2 == 0 ? 0.375 : 0.0);  // slip accumulated before this step
       epos.push_back({perm[2 * c], perm[2 * c + 1]});
     }
     gout.assign(2 * n, GatherEntry{{7, 7, 7}, {7, 7, 7}});
   }
-  PairArrays view() { return {kin.data(), pdat.data(), pact.data(), epos.data(), gout.data()}; }
+  PairArrays view() { return {kin.data(), pdat.data(), pact.data(), epos.data(), gout.data(), pslip.data()}; }
 };
 
 /// Runs the cases through the kernel in batches of `chunk` lanes (a last partial batch pads) and
@@ -151,6 +153,7 @@ Tally check(const std::vector<Case>& cases, double h, const ContactParams& p, do
         EXPECT_TRUE(same(pd.xi, Vec3{}) && pd.overlap == 0.0 && arr.pact[c] == 0) << "case " << c;
         EXPECT_TRUE(same(gi.f, Vec3{}) && same(gi.t, Vec3{}) && same(gj.f, Vec3{}) && same(gj.t, Vec3{}))
             << "case " << c;
+        EXPECT_EQ(arr.pslip[c], 0.0) << "an opened contact's slip starts again, case " << c;
       } else {  // was apart: untouched
         EXPECT_TRUE(same(pd.xi, cases[c].xi) && pd.overlap == 0.25 && arr.pact[c] == 0) << "case " << c;
         EXPECT_TRUE(same(gi.f, Vec3{7, 7, 7}) && same(gj.t, Vec3{7, 7, 7})) << "case " << c;
@@ -159,9 +162,13 @@ Tally check(const std::vector<Case>& cases, double h, const ContactParams& p, do
     }
     ++t.touching;
     t.sliding += e.cf.sliding;
+    t.damping_cap += e.cf.sliding && !e.cf.spring_cap;
+    t.opening += e.cf.opening;
     worst = std::max(worst, e.overlap);
     EXPECT_EQ(bits(pd.overlap), bits(e.overlap)) << "case " << c;
-    EXPECT_EQ(arr.pact[c], e.cf.sliding ? kInContact | kSliding : kInContact) << "case " << c;
+    EXPECT_EQ(arr.pact[c], state_bits(e.cf)) << "case " << c;
+    const double slip0 = c % 2 == 0 ? 0.375 : 0.0;
+    EXPECT_EQ(bits(arr.pslip[c]), bits(e.cf.slip > 0.0 ? slip0 + e.cf.slip : slip0)) << "slip, case " << c;
     EXPECT_TRUE(same(pd.xi, xi)) << "spring, case " << c;
     EXPECT_TRUE(same(gi.f, e.f)) << "force on i, case " << c;
     EXPECT_TRUE(same(gi.t, e.ti)) << "torque on i, case " << c;
@@ -201,23 +208,33 @@ TEST(PairBatch, RandomPairsGiveTheScalarBits) {
   noclip.clip_normal = false;
   noclip.mu = 0.5;
   noclip.cn = 2.0;
+  ContactParams lammps = noclip;  // the other Coulomb rule, with clipping
+  lammps.clip_normal = true;
+  lammps.coulomb = CoulombRule::lammps;
   for (const double h : {0.0, 0.5, 5.0, 20.0}) {
     for (const Box& box : boxes()) {
       const std::vector<Case> cases = random_cases(h, 6000, 17 + static_cast<std::uint64_t>(h), box);
       for (const BatchIsa isa : isas()) {
-        for (const ContactParams& p : {clip, noclip}) {
+        for (const ContactParams& p : {clip, noclip, lammps}) {
           for (const double dt : {0.01, 0.0}) {
             // 64 lanes per batch, and 37 so that every batch ends in a padded group.
             for (const int chunk : {PairBatch::kCap, 37}) {
-              SCOPED_TRACE(testing::Message() << "h = " << h << ", periodic " << box.periodic[0] << ", isa "
-                                              << batch_isa_name(isa) << ", clip " << p.clip_normal << ", dt "
-                                              << dt << ", chunk " << chunk);
+              SCOPED_TRACE(testing::Message()
+                           << "h = " << h << ", periodic " << box.periodic[0] << ", isa "
+                           << batch_isa_name(isa) << ", clip " << p.clip_normal << ", rule "
+                           << static_cast<int>(p.coulomb) << ", dt " << dt << ", chunk " << chunk);
               const Tally t = check(cases, h, p, dt, isa, chunk, box);
               // The sample must exercise both outcomes (one case in eight is out of reach) and
               // the Coulomb cap.
               EXPECT_GT(t.touching, 100);
               EXPECT_GT(t.sliding, 30);
               EXPECT_GT(t.apart, 300);
+              // and the three kinds of flagged contact: spring over the cap, damping over it, opening
+              EXPECT_GT(t.sliding - t.damping_cap, 10);
+              EXPECT_GT(t.damping_cap, 10);
+              if (p.clip_normal) {
+                EXPECT_GT(t.opening, 3);
+              }
               EXPECT_EQ(t.special, 0);  // random axes are never within 1e-6 rad of parallel
             }
           }
@@ -320,7 +337,8 @@ TEST(PairBatch, SkipFilterKeepsExactlyThePairsThatMayTouch) {
           pact[q] = q % 3 == 0 ? kInContact : 0;
           epos[q] = {2 * q, 2 * q + 1};
         }
-        const PairArrays a{nullptr, pdat.data(), pact.data(), epos.data(), gout.data()};
+        std::vector<double> pslip(kPairs, 0.5);
+        const PairArrays a{nullptr, pdat.data(), pact.data(), epos.data(), gout.data(), pslip.data()};
         const std::size_t room = static_cast<std::size_t>(len + kFilterSlack);
         std::vector<std::int32_t> cq(room, -1), ci(room, -1), cj(room, -1);
         const int nc = skip_filter(a, pij.data(), gap0.data(), disp.data(), margin, q0, q1,
@@ -335,6 +353,7 @@ TEST(PairBatch, SkipFilterKeepsExactlyThePairsThatMayTouch) {
           EXPECT_EQ(pact[q], open || q % 3 != 0 ? 0 : kInContact) << "pair " << q;
           const double expect_overlap = open ? 0.0 : 0.5;
           EXPECT_EQ(pdat[q].overlap, expect_overlap) << "pair " << q;
+          EXPECT_EQ(pslip[q], open ? 0.0 : 0.5) << "pair " << q;  // an opened pair's slip is dropped
           if (open) {
             EXPECT_TRUE(same(gout[2 * q].f, Vec3{}) && same(gout[2 * q + 1].t, Vec3{})) << "pair " << q;
           } else {
@@ -408,7 +427,8 @@ TEST(PairBatch, StageInReachStagesExactlyThePairsWithinReach) {
         pact[q] = q % 3 == 0 ? kInContact : 0;
         epos[q] = {2 * q, 2 * q + 1};
       }
-      const PairArrays a{kin.data(), pdat.data(), pact.data(), epos.data(), gout.data()};
+      std::vector<double> pslip(kPairs, 0.5);
+      const PairArrays a{kin.data(), pdat.data(), pact.data(), epos.data(), gout.data(), pslip.data()};
       std::vector<std::array<std::int32_t, 3>> staged;
       PairBatch b;
       int calls = 0;

@@ -105,6 +105,25 @@ FrameAnalysis analyze_frame(const State& st, const ContactList& contacts, const 
   put(s, "contacts_floor", static_cast<double>(fl.contacts));
   put(s, "floor_fn_mean", fl.fn_mean);
   put(s, "floor_sliding_fraction", fl.sliding_fraction);
+  {  // the Coulomb cap: the kinds of flagged contact, and slip over the slip window
+    const SlipSummary sl = slip_summary(contacts, prm.mu, prm.kt, prm.slip_threshold);
+    put(s, "spring_cap_fraction", sl.fraction(sl.spring_cap));
+    put(s, "damping_cap_fraction", sl.fraction(sl.damping_cap));
+    put(s, "opening_fraction", sl.fraction(sl.opening));
+    put(s, "slipping_fraction", sl.fraction(sl.slipping));
+    put(s, "strong_sliding_fraction", sl.strong_fraction(sl.strong_sliding));
+    put(s, "strong_slipping_fraction", sl.strong_fraction(sl.strong_slipping));
+    put(s, "strong_contact_fraction", sl.fraction(sl.strong));
+    put(s, "slip_mean", sl.slip_mean);
+    put(s, "slip_q50", sl.slip_q50);
+    put(s, "slip_q90", sl.slip_q90);
+    put(s, "slip_q99", sl.slip_q99);
+    put(s, "slip_max", sl.slip_max);
+    put(s, "mobilisation_mean", sl.mobilisation_mean);
+    put(s, "slip_threshold", prm.slip_threshold);
+    put(s, "slip_window", prm.slip_window);
+    fa.mobilisation = mobilisation_histogram(contacts, prm.mu, prm.kt);
+  }
   put(s, "floor_overlap_max", fl.overlap_max);
   const double weight = static_cast<double>(st.size()) * st.shape.mass * prm.g;
   put(s, "floor_load_over_weight", weight > 0 ? fl.fn_total_z / weight : nan());
@@ -115,7 +134,7 @@ FrameAnalysis analyze_frame(const State& st, const ContactList& contacts, const 
     double zmax = prm.z_max;
     if (!(zmax > 0)) zmax = std::max(dz, std::ceil((h_max + st.shape.half_length() + 1.0) / dz) * dz);
     const int nz = std::max(1, static_cast<int>(std::lround(zmax / dz)));
-    fa.sliding_z = sliding_profile_z(contacts, z0, BinAxis{"z", "d", 0.0, nz * dz, nz});
+    fa.sliding_z = sliding_profile_z(contacts, z0, BinAxis{"z", "d", 0.0, nz * dz, nz}, prm.slip_threshold);
   }
 
   // Fig. 11 and run-out
@@ -149,6 +168,7 @@ void merge_frames(FrameAnalysis& into, const FrameAnalysis& from) {
   into.forces.merge(from.forces);
   into.pressure.merge(from.pressure);
   into.sliding_z.merge(from.sliding_z);
+  into.mobilisation.merge(from.mobilisation);
   into.orientation.merge(from.orientation);
   merge_scalars(into.scalars, from.scalars);
   into.time = std::max(into.time, from.time);
@@ -273,6 +293,7 @@ void write_frame_analysis(const std::filesystem::path& dir, const FrameAnalysis&
   write_profile_csv(dir / "forces_profile.csv", fa.forces);
   write_profile_csv(dir / "pressure_profile.csv", fa.pressure);
   write_profile_csv(dir / "sliding_z.csv", fa.sliding_z);
+  write_profile_csv(dir / "mobilisation.csv", fa.mobilisation);
   if (!fa.com.empty()) {
     std::ofstream f = open_out(dir / "com.csv");
     f << "id,x,y,z\n";

@@ -32,8 +32,11 @@ struct AnalysisParams {
   double y_hi = std::numeric_limits<double>::quiet_NaN();
   /// Floor height [d]. NaN: estimate_floor_z() of the reference (else of this state).
   double z0 = std::numeric_limits<double>::quiet_NaN();
-  double mu = 0;    ///< inter-particle friction coefficient (for f_t / mu)
-  double g = 1e-3;  ///< gravity magnitude [k_n d / m]
+  double mu = 0;                 ///< inter-particle friction coefficient (for f_t / mu)
+  double kt = 2.0 / 7.0;         ///< tangential stiffness [k_n] (for the mobilisation k_t |xi| / (mu |f_n|))
+  double slip_threshold = 1e-3;  ///< a contact slips when its slip over the window exceeds this [d]
+  double slip_window = 10.0;     ///< the run's output.slip_window [tau] (0: slip since each contact formed)
+  double g = 1e-3;               ///< gravity magnitude [k_n d / m]
   double phi0 = std::numeric_limits<double>::quiet_NaN();  ///< initial volume fraction, for compaction
   int n_bins = 20;                                         ///< bins of h/h_max on [0, 1]
   int orientation_bins = 20;                               ///< bins of |cos theta| on [0, 1]
@@ -56,6 +59,7 @@ struct FrameAnalysis {
   Profile forces;                           ///< Figs. 9, 12 and network statistics, per contact
   Profile pressure;                         ///< Fig. 9, contact stress per slab
   Profile sliding_z;                        ///< Fig. 12, bins of absolute height z - z0
+  Profile mobilisation;                     ///< k_t |xi| / (mu |f_n|) of the rod-rod contacts
   // Per-rod data (single frames only; dropped by merge_frames):
   std::vector<SideViewPoint> com;      ///< Fig. 11
   std::optional<StrainResult> strain;  ///< Fig. 10, with a reference
@@ -78,8 +82,8 @@ FrameAnalysis average_frames(const std::vector<FrameAnalysis>& frames);
 std::map<std::string, double> scalar_row(const FrameAnalysis& fa);
 
 /// Write every file of one frame into `dir` (created): summary.json, orientation.csv,
-/// contacts_profile.csv, forces_profile.csv, pressure_profile.csv, sliding_z.csv, com.csv and,
-/// with a reference, strain.csv.
+/// contacts_profile.csv, forces_profile.csv, pressure_profile.csv, sliding_z.csv, mobilisation.csv, com.csv
+/// and, with a reference, strain.csv.
 void write_frame_analysis(const std::filesystem::path& dir, const FrameAnalysis& fa);
 
 /// Profile as CSV: <axis>_lo, <axis>_hi, <axis>, one column per profile column, samples.

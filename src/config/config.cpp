@@ -17,6 +17,7 @@
 #include <map>
 #include <numbers>
 #include <sstream>
+#include <tuple>
 #include <type_traits>
 #include <variant>
 
@@ -170,6 +171,7 @@ void add_minimize(std::vector<Field>& f, const std::string& s, MinimizeSection& 
 }
 
 const std::vector<std::string> kProtocols{"compress", "inflate"};
+const std::vector<std::string> kCoulombRules{"spring", "lammps"};
 
 void add_prepare(std::vector<Field>& f, PrepareSection& p) {
   add_minimize(f, "prepare", p);
@@ -213,6 +215,7 @@ std::vector<Field> fields(RunConfig& c) {
   f.push_back({"contact", "mu", &c.contact.mu, ge(0), "-"});
   f.push_back({"contact", "gamma", &c.contact.gamma, ge(0), "k_n d^2 tau"});
   f.push_back({"contact", "clip_normal", &c.contact.clip_normal, any(), "no attractive normal force"});
+  f.push_back({"contact", "coulomb_rule", &c.contact.coulomb_rule, one_of(kCoulombRules), ""});
 
   f.push_back({"floor", "enabled", &c.floor.enabled, any(), ""});
   f.push_back({"floor", "kn", &c.floor.kn, gt(0), "k_n"});
@@ -222,6 +225,7 @@ std::vector<Field> fields(RunConfig& c) {
   f.push_back({"floor", "mu", &c.floor.mu, ge(0), "-"});
   f.push_back({"floor", "gamma", &c.floor.gamma, ge(0), "k_n d^2 tau"});
   f.push_back({"floor", "clip_normal", &c.floor.clip_normal, any(), "no attractive normal force"});
+  f.push_back({"floor", "coulomb_rule", &c.floor.coulomb_rule, one_of(kCoulombRules), ""});
 
   f.push_back({"gravity", "g", &c.gravity.g, ge(0), "k_n d / m"});
   f.push_back({"gravity", "direction", &c.gravity.direction, any(), "unit vector"});
@@ -255,6 +259,7 @@ std::vector<Field> fields(RunConfig& c) {
   f.push_back(
       {"output", "checkpoint_interval", &c.output.checkpoint_interval, ge(0), "wall seconds; 0 = off"});
   f.push_back({"output", "checkpoint_every", &c.output.checkpoint_every, ge(0), "tau; 0 = off"});
+  f.push_back({"output", "slip_window", &c.output.slip_window, ge(0), "tau; 0 = since each contact formed"});
   f.push_back({"output", "progress", &c.output.progress, one_of(kProgress), ""});
   return f;
 }
@@ -623,6 +628,15 @@ void finalize_impl(RunConfig& c, const Locations& loc, std::vector<std::string>&
                        at(loc, "gravity.direction") + " out of range: must be a non-zero vector");
     else if (std::fabs(norm - 1.0) > 1e-12)
       for (double& x : d) x /= norm;
+  }
+
+  // The lammps rule sets the spring from the damping term divided by k_t.
+  for (const auto& [sec, rule, kt] : {std::tuple{"contact", c.contact.coulomb_rule, c.contact.kt},
+                                      std::tuple{"floor", c.floor.coulomb_rule, c.floor.kt}}) {
+    const std::string s(sec);
+    if (rule == "lammps" && !contains(bad, s + ".kt") && !(kt > 0.0))
+      errors.push_back(s + ".kt = " + num(kt) + at(loc, s + ".kt") + " out of range: must be > 0 with " + s +
+                       ".coulomb_rule = \"lammps\" (it divides the damping term by k_t)");
   }
 
   for (const auto* sec : {"prepare", "minimize"}) {

@@ -61,26 +61,28 @@ struct SystemSection {
 
 /// [contact]: rod-rod spring-dashpot contact with Coulomb friction and viscous rolling torque.
 struct ContactSection {
-  double kn = 1.0;          ///< normal stiffness k_n [k_n] (defines the unit)
-  double kt = 2.0 / 7.0;    ///< tangential stiffness k_t [k_n]
-  double cn = 0.5;          ///< normal damping c_n [sqrt(m k_n)]
-  double ct = 0.5;          ///< tangential damping c_t [sqrt(m k_n)]
-  double mu = 0.1;          ///< Coulomb friction coefficient [-]
-  double gamma = 0.01;      ///< rolling + twisting viscosity gamma [k_n d^2 tau]
-  bool clip_normal = true;  ///< never let the normal force become attractive
+  double kn = 1.0;                      ///< normal stiffness k_n [k_n] (defines the unit)
+  double kt = 2.0 / 7.0;                ///< tangential stiffness k_t [k_n]
+  double cn = 0.5;                      ///< normal damping c_n [sqrt(m k_n)]
+  double ct = 0.5;                      ///< tangential damping c_t [sqrt(m k_n)]
+  double mu = 0.1;                      ///< Coulomb friction coefficient [-]
+  double gamma = 0.01;                  ///< rolling + twisting viscosity gamma [k_n d^2 tau]
+  bool clip_normal = true;              ///< never let the normal force become attractive
+  std::string coulomb_rule = "spring";  ///< "spring" or "lammps" (physics/contact_law.hpp, CoulombRule)
   bool operator==(const ContactSection&) const = default;
 };
 
 /// [floor]: cap-floor contact (only the two end caps interact with the plane z = floor).
 struct FloorSection {
-  bool enabled = true;      ///< floor present in settle / collapse / dynamics
-  double kn = 1.0;          ///< normal stiffness [k_n]
-  double kt = 2.0 / 7.0;    ///< tangential stiffness [k_n]
-  double cn = 2.0;          ///< normal damping [sqrt(m k_n)] (paper: "overdamped")
-  double ct = 2.0;          ///< tangential damping [sqrt(m k_n)]
-  double mu = 10.0;         ///< wall friction mu_W [-] (paper: large-friction limit)
-  double gamma = 0.01;      ///< rolling + twisting viscosity [k_n d^2 tau]
-  bool clip_normal = true;  ///< never let the normal force become attractive
+  bool enabled = true;                  ///< floor present in settle / collapse / dynamics
+  double kn = 1.0;                      ///< normal stiffness [k_n]
+  double kt = 2.0 / 7.0;                ///< tangential stiffness [k_n]
+  double cn = 2.0;                      ///< normal damping [sqrt(m k_n)] (paper: "overdamped")
+  double ct = 2.0;                      ///< tangential damping [sqrt(m k_n)]
+  double mu = 10.0;                     ///< wall friction mu_W [-] (paper: large-friction limit)
+  double gamma = 0.01;                  ///< rolling + twisting viscosity [k_n d^2 tau]
+  bool clip_normal = true;              ///< never let the normal force become attractive
+  std::string coulomb_rule = "spring";  ///< "spring" or "lammps", as contact.coulomb_rule
   bool operator==(const FloorSection&) const = default;
 };
 
@@ -175,6 +177,8 @@ struct OutputSection {
   bool contacts = true;                ///< write a contact dump with each dump
   double checkpoint_interval = 600.0;  ///< checkpoint every this many wall-clock seconds [s]; 0 = off
   double checkpoint_every = 0.0;       ///< checkpoint every this much simulated time [tau]; 0 = off
+  double slip_window = 10.0;           ///< contacts' slip accumulates over this long before each frame [tau];
+                                       ///< 0 = since each contact formed
   std::string progress = "auto";       ///< auto | tty | plain | off
   bool operator==(const OutputSection&) const = default;
 };

@@ -12,12 +12,14 @@ namespace rodpile {
 struct PairHistory {
   std::int64_t id_i = 0, id_j = 0;  ///< stable ids, id_i < id_j
   Vec3 xi;                          ///< tangential spring [d]
+  double slip = 0;                  ///< slip accumulated in the current window [d] (section PSLP)
 };
 
 struct FloorHistory {
   std::int64_t id = 0;  ///< rod id
   int cap = 0;          ///< 0: end at s = -l/2, 1: end at s = +l/2 (single site 0 for spheres)
   Vec3 xi;              ///< tangential spring [d]
+  double slip = 0;      ///< slip accumulated in the current window [d] (section FSLP)
 };
 
 struct CheckpointData {

@@ -18,9 +18,13 @@ struct ContactRecord {
   Vec3 fn;                  ///< normal force on i [k_n d]
   Vec3 ft;                  ///< tangential force on i [k_n d]
   Vec3 xi;                  ///< tangential spring (history) [d]
-  bool sliding = false;     ///< Coulomb cap active
-  bool end_i = false;       ///< closest point at a backbone end of i (an "end contact" for i)
-  bool end_j = false;       ///< same for j
+  bool sliding = false;     ///< Coulomb cap active (last step)
+  bool spring_cap =
+      false;             ///< the trial spring alone over the cap (sliding without it: damping over the cap)
+  bool opening = false;  ///< f_n <= 0: a separating contact (zero cap)
+  double slip = 0;       ///< slip since the last slip-window reset or since the contact formed [d]
+  bool end_i = false;    ///< closest point at a backbone end of i (an "end contact" for i)
+  bool end_j = false;    ///< same for j
 };
 
 using ContactList = std::vector<ContactRecord>;

@@ -25,6 +25,7 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
   const bool saved_check = opt_.check_overlap;
   opt_.check_overlap = false;
   for (auto& s : pl_.pdat) s.xi = Vec3{};
+  std::fill(pl_.pslip.begin(), pl_.pslip.end(), 0.0);
   for (auto& f : floor_) f = FloorSlot{};
 
   const std::size_t n = st_.size();
@@ -113,6 +114,7 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
   for (std::size_t i = 0; i < n; ++i) st_.vel[i] = st_.angmom[i] = Vec3{};
   in_stale_ = true;
   for (auto& s : pl_.pdat) s.xi = Vec3{};
+  std::fill(pl_.pslip.begin(), pl_.pslip.end(), 0.0);  // mu = 0 above: nothing slipped, nothing kept
   ff_ = saved;
   opt_.check_overlap = saved_check;
   forces_valid_ = false;

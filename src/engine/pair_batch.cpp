@@ -97,7 +97,8 @@ void scalar_lane(PairBatch& b, int k, const PairArrays& a, const MinImage& mi, c
     return;
   }
   pd.overlap = e.overlap;
-  a.pact[q] = e.cf.sliding ? kInContact | kSliding : kInContact;
+  a.pact[q] = state_bits(e.cf);
+  if (e.cf.slip > 0.0) a.pslip[q] += e.cf.slip;
   a.gout[a.epos[q].i] = {e.f, e.ti};
   a.gout[a.epos[q].j] = {-e.f, e.tj};
   b.worst = std::max(b.worst, e.overlap);
@@ -187,17 +188,35 @@ RODPILE_ALWAYS_INLINE void group(PairBatch& b, int k, const PairArrays& a, const
   xi = xi + S(dt) * vt;
   const F cap = S(p.mu) * simd::fabs(fn_mag);
   const F spring2 = S(p.kt * p.kt) * norm2(xi);
-  const M slide1 = spring2 > cap * cap;
-  xi = select(slide1, (cap / lanes::sqrt<kAvx>(spring2)) * xi, xi);
-  V ft = S(-p.kt) * xi - S(p.ct) * vt;
-  const F ft2 = norm2(ft);
-  const M slide2 = ft2 > cap * cap;
-  ft = select(slide2, (cap / lanes::sqrt<kAvx>(ft2)) * ft, ft);
+  const M spring_cap = spring2 > cap * cap;
+  V ft;
+  M sliding;
+  F slip;
+  if (p.coulomb == CoulombRule::lammps) {
+    ft = S(-p.kt) * xi - S(p.ct) * vt;
+    const F ft2 = norm2(ft);
+    sliding = ft2 > cap * cap;
+    const F mag = lanes::sqrt<kAvx>(ft2);
+    const F scale = cap / mag;
+    const V damp = S(p.ct / p.kt) * vt;
+    xi = select(sliding, scale * (xi + damp) - damp, xi);
+    ft = select(sliding, scale * ft, ft);
+    slip = select(sliding, (mag - cap) / S(p.kt), zero);
+  } else {
+    const F mag = lanes::sqrt<kAvx>(spring2);
+    xi = select(spring_cap, (cap / mag) * xi, xi);
+    slip = select(spring_cap, (mag - cap) / S(p.kt), zero);
+    ft = S(-p.kt) * xi - S(p.ct) * vt;
+    const F ft2 = norm2(ft);
+    const M slide2 = ft2 > cap * cap;
+    ft = select(slide2, (cap / lanes::sqrt<kAvx>(ft2)) * ft, ft);
+    sliding = spring_cap | slide2;
+  }
+  const M opening = fn_mag <= zero;
   const V f = fn + ft;
   const V roll = S(-p.gamma) * (aw - bw);
   const V ti = cross(ai, f) + roll;
   const V tj = -cross(aj, f) - roll;
-  const M sliding = slide1 | slide2;
   const int lanes_here = std::min(kW, b.m - k);
   // The stores, four lanes at a time and transposed: per lane one 32-byte pair record
   // {xi, overlap} and two gather entries of 32 + 16 bytes ({f, t.x} and {t.y, t.z}).
@@ -214,7 +233,9 @@ RODPILE_ALWAYS_INLINE void group(PairBatch& b, int k, const PairArrays& a, const
     const f64x4 tj_hi = __builtin_shuffle(tjy, tjz, m64x4{2, 6, 3, 7});
     const f64x4 ov = Q(overlap);
     const m64x4 special_g = quarter(special, g), touching_g = quarter(touching, g);
-    const m64x4 sliding_g = quarter(sliding, g);
+    const m64x4 flags_g = (quarter(sliding, g) & kSliding) | (quarter(spring_cap, g) & kSpringCap) |
+                          (quarter(opening, g) & kOpening);
+    const f64x4 slip_g = Q(slip);
     for (int l = 0; l < std::min(4, lanes_here - 4 * g); ++l) {
       const int lane = 4 * g + l;
       if (special_g[l]) [[unlikely]] {
@@ -227,7 +248,8 @@ RODPILE_ALWAYS_INLINE void group(PairBatch& b, int k, const PairArrays& a, const
         continue;
       }
       simd::store(&a.pdat[q].xi.x, rec[l]);
-      a.pact[q] = sliding_g[l] ? kInContact | kSliding : kInContact;
+      a.pact[q] = static_cast<std::uint8_t>(kInContact | flags_g[l]);
+      if (slip_g[l] > 0.0) a.pslip[q] += slip_g[l];
       double* const ei = &a.gout[a.epos[q].i].f.x;
       double* const ej = &a.gout[a.epos[q].j].f.x;
       simd::store(ei, gi[l]);

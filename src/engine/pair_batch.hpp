@@ -29,8 +29,16 @@ struct alignas(32) PairData {
 };
 static_assert(sizeof(PairData) == 32);
 
-/// Bits of a pair's state byte (PairArrays::pact): in contact, and at the Coulomb cap.
-inline constexpr std::uint8_t kInContact = 1, kSliding = 2;
+/// Bits of a pair's state byte (PairArrays::pact): in contact; at the Coulomb cap (sliding); the
+/// trial spring alone over the cap (kSpringCap; a sliding contact without it has its damping
+/// over the cap); f_n <= 0 (kOpening: a separating contact, zero cap).
+inline constexpr std::uint8_t kInContact = 1, kSliding = 2, kSpringCap = 4, kOpening = 8;
+
+/// The state byte of a contact in touch.
+inline std::uint8_t state_bits(const ContactForce& cf) {
+  return static_cast<std::uint8_t>(kInContact | (cf.sliding ? kSliding : 0) |
+                                   (cf.spring_cap ? kSpringCap : 0) | (cf.opening ? kOpening : 0));
+}
 
 /// One pair's force and torque on one of its rods (the gather sums a rod's entries).
 struct GatherEntry {
@@ -42,9 +50,10 @@ static_assert(sizeof(GatherEntry) == 48);
 struct PairArrays {
   const RodKin* kin = nullptr;    ///< rod records (32-byte aligned)
   PairData* pdat = nullptr;       ///< per pair: spring and overlap
-  std::uint8_t* pact = nullptr;   ///< per pair: kInContact | kSliding, 0 while apart
+  std::uint8_t* pact = nullptr;   ///< per pair: kInContact | kSliding ..., 0 while apart
   const PairIdx* epos = nullptr;  ///< per pair: the positions of its two gather entries in gout
   GatherEntry* gout = nullptr;    ///< gather entries; those of pairs not in contact hold zeros
+  double* pslip = nullptr;        ///< per pair: slip accumulated while in contact [d] (ContactForce::slip)
 };
 
 /// What a pair that does not touch leaves behind: a zero spring, no flags, zero gather entries.
@@ -52,6 +61,7 @@ inline void open_pair(const PairArrays& a, std::int32_t q) {
   if (!a.pact[q]) return;
   a.pdat[q] = PairData{};
   a.pact[q] = 0;
+  a.pslip[q] = 0.0;
   a.gout[a.epos[q].i] = a.gout[a.epos[q].j] = GatherEntry{};
 }
 
@@ -128,7 +138,7 @@ int stage_in_reach(PairBatch& b, const PairArrays& a, const Candidates& cand, in
 
 /// Lanes [0, b.m), each pair q = b.q[k] of rods b.i[k], b.j[k] exactly as
 ///   e = eval_pair(kin[i], kin[j], h, d, mi, p, pdat[q].xi, dt);
-///   touching: pdat[q] = {spring, overlap}, pact[q] = kInContact | (sliding ? kSliding : 0),
+///   touching: pdat[q] = {spring, overlap}, pact[q] = state_bits(e.cf), pslip[q] += e.cf.slip,
 ///             gout[epos[q].i] = {f, ti}, gout[epos[q].j] = {-f, tj};
 ///   otherwise open_pair(a, q).
 /// Sets b.m to 0 and raises b.worst to the largest overlap written. isa must be available.

@@ -227,6 +227,7 @@ void Simulation::sync_in() {
     pl_.pij.clear();  // histories of another rod count cannot be carried over
     pl_.pact.clear();
     pl_.pdat.clear();
+    pl_.pslip.clear();
     floor_.assign(2 * n, FloorSlot{});
     layout_build_ = -1;
   }
@@ -313,9 +314,11 @@ void Simulation::relayout() {
   std::vector<PairIdx>& pij = lay_.pij;
   std::vector<std::uint8_t>& pact = lay_.pact;
   std::vector<PairData>& pdat = lay_.pdat;
+  std::vector<double>& pslip = lay_.pslip;
   resize_with_slack(pij, np);
   assign_with_slack(pact, np, std::uint8_t{0});
   assign_with_slack(pdat, np, PairData{});
+  assign_with_slack(pslip, np, 0.0);
   for (std::size_t q = 0; q < np; ++q) pij[q] = {pl_.rank[pairs[at[q]].first], pl_.rank[pairs[at[q]].second]};
   std::size_t o = 0;
   for (std::size_t p = 0; p < np; ++p) {
@@ -324,11 +327,13 @@ void Simulation::relayout() {
     if (o < open.size() && open[o].a == a && open[o].b == b) {
       pdat[slot_of[p]] = pl_.pdat[open[o].q];
       pact[slot_of[p]] = pl_.pact[open[o].q];
+      pslip[slot_of[p]] = pl_.pslip[open[o].q];
     }
   }
   pl_.pij.swap(pij);
   pl_.pact.swap(pact);
   pl_.pdat.swap(pdat);
+  pl_.pslip.swap(pslip);
   // Reference configuration and gaps for the pair skipping of compute_forces: the list's own
   // build configuration and its distances then (so they agree even if the rods moved since).
   const double d = st_.shape.diameter;
@@ -417,6 +422,7 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
   const PairIdx* const pij = pl_.pij.data();
   std::uint8_t* const pact = pl_.pact.data();
   PairData* const pdat = pl_.pdat.data();
+  double* const pslip = pl_.pslip.data();
   const std::int32_t* const perm = pl_.perm.data();
   const PairIdx* const epos = epos_.data();
   GatherEntry* const gout = gout_.data();
@@ -440,9 +446,10 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
   // One parallel region for the pair loop and the per-rod gather. The arrays' addresses are
   // private copies (firstprivate): shared ones live in OpenMP's frame, and the loop's byte stores
   // (pact) may alias any memory, so each would be reloaded after every such store.
-#pragma omp parallel if (n > kParallelMin) firstprivate(kin, disp, pij, pact, pdat, epos, gout, gap0, perm)
+#pragma omp parallel if (n > kParallelMin) \
+    firstprivate(kin, disp, pij, pact, pdat, epos, gout, gap0, perm, pslip)
   {
-    const pair::PairArrays arrays{kin, pdat, pact, epos, gout};
+    const pair::PairArrays arrays{kin, pdat, pact, epos, gout, pslip};
     pair::PairBatch batch;
     const auto flush = [&] {
       if (batch.m > 0) pair::eval_pair_batch(batch, arrays, mi, pp, h, d, dt_spring, isa);
@@ -529,7 +536,10 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
           }
           fs.active = true;
           fs.sliding = e.cf.sliding;
+          fs.spring_cap = e.cf.spring_cap;
+          fs.opening = e.cf.opening;
           fs.overlap = e.overlap;
+          if (e.cf.slip > 0.0) fs.slip += e.cf.slip;
           f += e.f;
           t += e.t;
         }
@@ -556,12 +566,24 @@ void Simulation::recompute_forces() {
   // copies line up with the pairs evaluated).
   ensure_neighbors();
   const auto saved = pl_.pdat;
+  const auto saved_slip = pl_.pslip;
   auto saved_floor = floor_;
   compute_forces(0.0);
   for (std::size_t q = 0; q < pl_.pdat.size(); ++q)
-    if (pl_.pact[q]) pl_.pdat[q].xi = saved[q].xi;
+    if (pl_.pact[q]) {
+      pl_.pdat[q].xi = saved[q].xi;
+      pl_.pslip[q] = saved_slip[q];
+    }
   for (std::size_t k = 0; k < floor_.size(); ++k)
-    if (floor_[k].active) floor_[k].xi = saved_floor[k].xi;
+    if (floor_[k].active) {
+      floor_[k].xi = saved_floor[k].xi;
+      floor_[k].slip = saved_floor[k].slip;
+    }
+}
+
+void Simulation::reset_slip() {
+  std::fill(pl_.pslip.begin(), pl_.pslip.end(), 0.0);
+  for (FloorSlot& f : floor_) f.slip = 0.0;
 }
 
 void Simulation::check_health(std::int64_t bad) {
@@ -595,6 +617,7 @@ void Simulation::PairLists::copy_from(const PairLists& o) {
   copy_with_slack(pij, o.pij);
   copy_with_slack(pact, o.pact);
   copy_with_slack(pdat, o.pdat);
+  copy_with_slack(pslip, o.pslip);
   copy_with_slack(csr_off, o.csr_off);
   copy_with_slack(csr, o.csr);
 }
@@ -665,12 +688,14 @@ Thermo Simulation::thermo() const {
   t.time = st_.time;
   t.ke_trans = st_.kinetic_translational();
   t.ke_rot = st_.kinetic_rotational();
-  std::int64_t sliding = 0;
+  std::int64_t sliding = 0, spring_cap = 0, opening = 0;
   visit_pairs_in_order([&](std::int32_t q) {
     if (!pl_.pact[q]) return;
     const PairData& s = pl_.pdat[q];
     ++t.contacts;
     if (pl_.pact[q] & pair::kSliding) ++sliding;
+    if (pl_.pact[q] & pair::kSpringCap) ++spring_cap;
+    if (pl_.pact[q] & pair::kOpening) ++opening;
     t.max_overlap = std::max(t.max_overlap, s.overlap);
     t.elastic += contact_energy(ff_.pair, s.overlap, s.xi);
   });
@@ -681,7 +706,12 @@ Thermo Simulation::thermo() const {
       ++t.floor_contacts;
       t.elastic += contact_energy(ff_.floor, f.overlap, f.xi);
     }
-  t.sliding_fraction = t.contacts > 0 ? static_cast<double>(sliding) / static_cast<double>(t.contacts) : 0.0;
+  const auto frac = [&](std::int64_t k) {
+    return t.contacts > 0 ? static_cast<double>(k) / static_cast<double>(t.contacts) : 0.0;
+  };
+  t.sliding_fraction = frac(sliding);
+  t.spring_cap_fraction = frac(spring_cap);
+  t.opening_fraction = frac(opening);
   for (std::size_t i = 0; i < st_.size(); ++i) {
     t.max_speed = std::max(t.max_speed, norm(st_.vel[i]));
     t.potential_grav -= st_.shape.mass * dot(ff_.gravity, st_.unwrapped(i));
@@ -711,6 +741,9 @@ ContactList Simulation::contacts() const {
     r.ft = e.cf.ft;
     r.xi = s.xi;
     r.sliding = (pl_.pact[q] & pair::kSliding) != 0;
+    r.spring_cap = (pl_.pact[q] & pair::kSpringCap) != 0;
+    r.opening = (pl_.pact[q] & pair::kOpening) != 0;
+    r.slip = pl_.pslip[q];
     const double h = st_.shape.half_length();
     r.end_i = at_backbone_end(e.si, h);
     r.end_j = at_backbone_end(e.sj, h);
@@ -740,6 +773,9 @@ ContactList Simulation::contacts() const {
         r.ft = e.cf.ft;
         r.xi = fs.xi;
         r.sliding = fs.sliding;
+        r.spring_cap = fs.spring_cap;
+        r.opening = fs.opening;
+        r.slip = fs.slip;
         r.end_i = true;
         out.push_back(r);
       }
@@ -757,12 +793,12 @@ CheckpointData Simulation::checkpoint() const {
   visit_pairs_in_order([&](std::int32_t q) {
     if (pl_.pact[q])
       c.pair_history.push_back(
-          {st_.id[pl_.perm[pl_.pij[q].i]], st_.id[pl_.perm[pl_.pij[q].j]], pl_.pdat[q].xi});
+          {st_.id[pl_.perm[pl_.pij[q].i]], st_.id[pl_.perm[pl_.pij[q].j]], pl_.pdat[q].xi, pl_.pslip[q]});
   });
   for (std::size_t i = 0; i < st_.size(); ++i)
     for (int cap = 0; cap < 2; ++cap) {
       const FloorSlot& fs = floor_slot(i, cap);
-      if (fs.active) c.floor_history.push_back({st_.id[i], cap, fs.xi});
+      if (fs.active) c.floor_history.push_back({st_.id[i], cap, fs.xi, fs.slip});
     }
   return c;
 }
@@ -780,6 +816,7 @@ void Simulation::restore(const CheckpointData& c) {
   pl_.pij.clear();
   pl_.pact.clear();
   pl_.pdat.clear();
+  pl_.pslip.clear();
   nbr_.invalidate();
   ensure_neighbors();
   std::unordered_map<std::int64_t, std::int32_t> index;
@@ -799,6 +836,7 @@ void Simulation::restore(const CheckpointData& c) {
     auto it = slot_of.find(key(i, j));
     if (it == slot_of.end()) throw InputError("checkpoint contact between rods not in contact");
     pl_.pdat[it->second].xi = h.xi;
+    pl_.pslip[it->second] = h.slip;
     pl_.pact[it->second] = pair::kInContact;
   }
   for (const FloorHistory& h : c.floor_history) {
@@ -806,6 +844,7 @@ void Simulation::restore(const CheckpointData& c) {
     if (a == index.end() || h.cap < 0 || h.cap > 1) throw InputError("checkpoint floor contact is invalid");
     FloorSlot& fs = floor_slot(static_cast<std::size_t>(a->second), h.cap);
     fs.xi = h.xi;
+    fs.slip = h.slip;
     fs.active = true;
   }
   // Refresh overlap/active bookkeeping without touching springs or the saved forces.

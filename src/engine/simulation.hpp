@@ -61,9 +61,11 @@ struct Thermo {
   double potential_grav = 0;  ///< -sum m g.x (relative to the origin)
   std::int64_t contacts = 0;  ///< rod-rod contacts
   std::int64_t floor_contacts = 0;
-  double sliding_fraction = 0;  ///< of rod-rod contacts
-  double max_overlap = 0;       ///< [d]
-  double max_speed = 0;         ///< largest |v| [d/tau]
+  double sliding_fraction = 0;     ///< of rod-rod contacts: at the Coulomb cap (last step)
+  double spring_cap_fraction = 0;  ///< of rod-rod contacts: trial spring alone over the cap
+  double opening_fraction = 0;     ///< of rod-rod contacts: f_n <= 0
+  double max_overlap = 0;          ///< [d]
+  double max_speed = 0;            ///< largest |v| [d/tau]
 };
 
 /// FIRE minimiser settings (Bitzek et al., PRL 97, 170201 (2006)); defaults are the paper's values.
@@ -161,6 +163,11 @@ class Simulation {
   /// Re-evaluate forces at the current state without advancing springs (e.g. after editing).
   void recompute_forces();
 
+  /// Start a new slip window: every contact's accumulated slip (ContactRecord::slip) is set to 0.
+  /// Slip then accumulates, step by step, the length the Coulomb cap removes from each trial
+  /// spring (ContactForce::slip), until the next reset or until the contact opens.
+  void reset_slip();
+
  private:
   // A listed pair by internal index (see pl_.perm), its spring and overlap (read only while in
   // contact: pl_.pact), and one of its two gather entries (engine/pair_batch.hpp).
@@ -170,8 +177,11 @@ class Simulation {
   struct FloorSlot {
     Vec3 xi;
     double overlap = 0;
+    double slip = 0;  // accumulated while in contact since the last reset_slip() [d]
     bool active = false;
     bool sliding = false;
+    bool spring_cap = false;
+    bool opening = false;
   };
 
   void validate() const;
@@ -222,11 +232,12 @@ class Simulation {
   struct PairLists {
     std::vector<std::int32_t> perm, rank;  // perm[k]: state index of internal rod k; rank: inverse
     std::vector<PairIdx> pij;              // listed pairs, sorted by (smaller, larger) internal index
-    std::vector<std::uint8_t> pact;        // pair q's pair::kInContact | pair::kSliding bits, 0 while apart
-    std::vector<PairData> pdat;            // spring and overlap of pair q
-    std::vector<std::int32_t> csr_off;     // per internal rod: its pairs, 2q + (1 if it is j), ordered
-    std::vector<std::int32_t> csr;         //   by the partner's state index (fixed summation order)
-    void copy_from(const PairLists& o);    // = o, keeping capacity (see core/reserve.hpp)
+    std::vector<std::uint8_t> pact;      // pair q's pair::kInContact | pair::kSliding ... bits, 0 while apart
+    std::vector<PairData> pdat;          // spring and overlap of pair q
+    std::vector<double> pslip;           // slip of pair q since it touched or the last reset_slip() [d]
+    std::vector<std::int32_t> csr_off;   // per internal rod: its pairs, 2q + (1 if it is j), ordered
+    std::vector<std::int32_t> csr;       //   by the partner's state index (fixed summation order)
+    void copy_from(const PairLists& o);  // = o, keeping capacity (see core/reserve.hpp)
   } pl_;
   std::vector<FloorSlot> floor_;    // 2 per rod (caps at -l/2, +l/2; one used for spheres), internal order:
                                     // rod k's at 2k, 2k + 1 (rod i's at 2 pl_.rank[i] + cap)
@@ -249,6 +260,7 @@ class Simulation {
     std::vector<PairIdx> pij;
     std::vector<std::uint8_t> pact;
     std::vector<PairData> pdat;
+    std::vector<double> pslip;
     std::vector<std::int32_t> old_rank;
     std::vector<FloorSlot> floor;
   } lay_;

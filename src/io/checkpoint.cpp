@@ -190,6 +190,18 @@ std::vector<std::uint8_t> encode_checkpoint(const CheckpointData& d) {
     }
     add_section(payload, sections, "FHIS", std::move(b));
   }
+  {  // the slip windows' accumulators, in PHIS and FHIS order (absent in files before them: 0)
+    ByteWriter b;
+    b.put(static_cast<std::uint64_t>(d.pair_history.size()));
+    for (const auto& h : d.pair_history) b.put(h.slip);
+    add_section(payload, sections, "PSLP", std::move(b));
+  }
+  {
+    ByteWriter b;
+    b.put(static_cast<std::uint64_t>(d.floor_history.size()));
+    for (const auto& h : d.floor_history) b.put(h.slip);
+    add_section(payload, sections, "FSLP", std::move(b));
+  }
   {
     ByteWriter b;
     b.put(static_cast<std::uint64_t>(d.rng_state.size()));
@@ -267,6 +279,7 @@ CheckpointData decode_checkpoint(const std::vector<std::uint8_t>& bytes, const s
 
   CheckpointData d;
   State& s = d.state;
+  std::vector<double> slips[2];  // PSLP, FSLP: matched to the histories once all sections are read
   bool have_meta = false, have_box = false, have_shape = false, have_rods = false;
   std::size_t off = 0;
   for (std::uint32_t k = 0; k < nsections; ++k) {
@@ -335,6 +348,9 @@ CheckpointData decode_checkpoint(const std::vector<std::uint8_t>& bytes, const s
         (void)r.get<std::int32_t>();
         fh.xi = r.get_vec3();
       }
+    } else if (tag == "PSLP" || tag == "FSLP") {
+      slips[tag == "PSLP" ? 0 : 1].resize(r.get_count(8));
+      for (auto& x : slips[tag == "PSLP" ? 0 : 1]) x = r.get<double>();
     } else if (tag == "RNG_") {
       d.rng_state.resize(r.get_count(8));
       for (auto& w : d.rng_state) w = r.get<std::uint64_t>();
@@ -352,6 +368,14 @@ CheckpointData decode_checkpoint(const std::vector<std::uint8_t>& bytes, const s
     r.expect_end();
   }
   if (off != have) throw fail("payload holds data beyond its last section");
+  if (!slips[0].empty() && slips[0].size() != d.pair_history.size())
+    throw fail("section PSLP has " + std::to_string(slips[0].size()) + " entries for " +
+               std::to_string(d.pair_history.size()) + " pair histories");
+  for (std::size_t k = 0; k < slips[0].size(); ++k) d.pair_history[k].slip = slips[0][k];
+  if (!slips[1].empty() && slips[1].size() != d.floor_history.size())
+    throw fail("section FSLP has " + std::to_string(slips[1].size()) + " entries for " +
+               std::to_string(d.floor_history.size()) + " floor histories");
+  for (std::size_t k = 0; k < slips[1].size(); ++k) d.floor_history[k].slip = slips[1][k];
   if (!have_meta || !have_box || !have_shape || !have_rods)
     throw fail("missing a required section (META, BOX_, SHAP and RODS are required)");
   if (!d.force.empty() && d.force.size() != s.size())

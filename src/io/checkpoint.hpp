@@ -14,7 +14,9 @@
 //          44  payload:  sections, each  char[4] tag | uint64 length | bytes
 // Sections of version 1: META (step, time, stage index/step), BOX_, SHAP (RodShape), RODS (ids,
 // positions, quaternions, velocities, angular momenta, images), FORC, TORQ, PHIS (pair
-// histories), FHIS (floor histories), RNG_, CONF (config TOML), SCAL (named scalars).
+// histories), FHIS (floor histories), RNG_, CONF (config TOML), SCAL (named scalars); since
+// 2026-12-21 also PSLP and FSLP (count, then one double per pair / floor history, in their order:
+// the slip windows' accumulators; a file without them reads as zero slip).
 // Readers skip sections with unknown tags, so later writers can add sections without a version bump.
 #include <cstdint>
 #include <string>

@@ -16,9 +16,9 @@ using detail::split_ws;
 
 const std::vector<std::string>& contact_dump_columns() {
   static const std::vector<std::string> cols = {
-      "id_i",    "id_j",    "cap", "pointx", "pointy", "pointz",  "normalx", "normaly",
-      "normalz", "overlap", "s_i", "s_j",    "fnx",    "fny",     "fnz",     "ftx",
-      "fty",     "ftz",     "xix", "xiy",    "xiz",    "sliding", "end_i",   "end_j"};
+      "id_i",    "id_j", "cap", "pointx",  "pointy", "pointz", "normalx",    "normaly", "normalz",
+      "overlap", "s_i",  "s_j", "fnx",     "fny",    "fnz",    "ftx",        "fty",     "ftz",
+      "xix",     "xiy",  "xiz", "sliding", "end_i",  "end_j",  "spring_cap", "opening", "slip"};
   return cols;
 }
 
@@ -54,7 +54,11 @@ std::string format_contacts_frame(const ContactFrame& f) {
     vec(c.xi);
     o += c.sliding ? " 1" : " 0";
     o += c.end_i ? " 1" : " 0";
-    o += c.end_j ? " 1\n" : " 0\n";
+    o += c.end_j ? " 1" : " 0";
+    o += c.spring_cap ? " 1" : " 0";
+    o += c.opening ? " 1" : " 0";
+    num(c.slip);
+    o += '\n';
   }
   return o;
 }
@@ -123,6 +127,7 @@ struct ContactDumpReader::Impl {
     const auto cpt = f3("point"), cnr = f3("normal"), cfn = f3("fn"), cft = f3("ft"), cxi = f3("xi");
     const int cov = find("overlap"), csi = find("s_i"), csj = find("s_j");
     const int csl = find("sliding"), cei = find("end_i"), cej = find("end_j");
+    const int csc = find("spring_cap"), cop = find("opening"), csp = find("slip");  // since 2026-12-21
 
     f.contacts.resize(n);
     for (std::size_t r = 0; r < n; ++r) {
@@ -173,6 +178,9 @@ struct ContactDumpReader::Impl {
       flag(csl, c.sliding);
       flag(cei, c.end_i);
       flag(cej, c.end_j);
+      flag(csc, c.spring_cap);
+      flag(cop, c.opening);
+      num(csp, c.slip);
     }
   }
 };

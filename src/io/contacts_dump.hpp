@@ -3,7 +3,8 @@
 // takes). One frame:
 //   ITEM: TIME / ITEM: TIMESTEP / ITEM: NUMBER OF ENTRIES / ITEM: BOX BOUNDS pp pp ff
 //   ITEM: ENTRIES id_i id_j cap pointx pointy pointz normalx normaly normalz overlap s_i s_j
-//                 fnx fny fnz ftx fty ftz xix xiy xiz sliding end_i end_j
+//                 fnx fny fnz ftx fty ftz xix xiy xiz sliding end_i end_j spring_cap opening slip
+//   (dumps written before spring_cap, opening and slip existed read with those false / 0)
 // Reals use 17 significant digits (exact round trip); booleans are 0/1; a ".gz" path is gzipped.
 #include <cstdint>
 #include <memory>

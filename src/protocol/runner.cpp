@@ -117,11 +117,17 @@ void truncate_csv_after(const std::string& path, double limit) {
   write_file_atomic(path, std::string_view(out));
 }
 
+constexpr const char* kThermoHeader =
+    "step,time,stage,ke_trans,ke_rot,elastic,contacts,floor_contacts,sliding_fraction,spring_cap_fraction,"
+    "opening_fraction,max_overlap,max_speed,wall_s\n";
+
 ContactParams contact_params(const ContactSection& c) {
-  return ContactParams{c.kn, c.kt, c.cn, c.ct, c.mu, c.gamma, c.clip_normal};
+  return ContactParams{c.kn, c.kt,    c.cn,          c.ct,
+                       c.mu, c.gamma, c.clip_normal, coulomb_rule_named(c.coulomb_rule)};
 }
 ContactParams floor_params(const FloorSection& c) {
-  return ContactParams{c.kn, c.kt, c.cn, c.ct, c.mu, c.gamma, c.clip_normal};
+  return ContactParams{c.kn, c.kt,    c.cn,          c.ct,
+                       c.mu, c.gamma, c.clip_normal, coulomb_rule_named(c.coulomb_rule)};
 }
 
 class Runner {
@@ -144,10 +150,81 @@ class Runner {
     summary_["git"] = kGitHash;
     summary_["config"] = to_json(cfg_);
     summary_["stages"] = json::array();
-    std::ofstream(opt_.out_dir + "/thermo.csv")
-        << "step,time,stage,ke_trans,ke_rot,elastic,contacts,floor_contacts,sliding_fraction,max_overlap,"
-           "max_speed,wall_s\n";
+    std::ofstream(opt_.out_dir + "/thermo.csv") << kThermoHeader;
     std::ofstream(opt_.out_dir + "/log.txt") << "rodpile " << kVersion << " (" << kGitHash << ")\n";
+    return loop();
+  }
+
+  /// A new run in out_dir that starts from another run's checkpoint `c` under this Runner's
+  /// config (the checkpoint's own, with overrides): the stage and stage step continue, the
+  /// histories and forces are the checkpoint's, the files are new. `parent` lists the finished
+  /// stages of the parent run (from its summary.json, may be empty); `info` goes to summary.json.
+  json branch(CheckpointData c, const json& parent, json info, bool zero_velocities) {
+    fs::create_directories(opt_.out_dir);
+    if (fs::exists(ckpt_path()) && !opt_.overwrite)
+      throw std::runtime_error("run directory " + opt_.out_dir +
+                               " already holds a checkpoint; continue it with `rodpile run --resume " +
+                               opt_.out_dir + "` or choose another --out");
+    const RunConfig parent_cfg = parse_config_string(c.config_toml, "the checkpoint's config");
+    const auto& st0 = parent_cfg.run.stages;
+    const auto& st1 = cfg_.run.stages;
+    if (c.stage_index >= static_cast<int>(st1.size()))
+      throw InputError("the checkpoint is past the last of run.stages (" + std::to_string(st1.size()) +
+                       " stages): nothing to continue; add a stage, e.g. --set 'run.stages=[" +
+                       [&] {
+                         std::string l;
+                         for (const auto& x : st0) l += "\"" + x + "\", ";
+                         return l;
+                       }() +
+                       "\"dynamics\"]'");
+    for (int k = 0; k <= c.stage_index && k < static_cast<int>(st0.size()); ++k)
+      if (st0[k] != st1[k])
+        throw InputError("run.stages[" + std::to_string(k) + "] = \"" + st1[k] +
+                         "\": a branch keeps the stages up to the checkpoint's (\"" + st0[k] + "\")");
+    stage_index_ = c.stage_index;
+    stage_step_ = c.stage_step;
+    const double dt0 = parent_cfg.integration.dt, dt1 = cfg_.integration.dt;
+    if (dt1 != dt0) {  // the stage's step count in the new step, so its clock (stage time) carries on
+      const double k = static_cast<double>(stage_step_) * dt0 / dt1;
+      if (std::fabs(k - std::round(k)) > 1e-6)
+        throw InputError("integration.dt = " + std::to_string(dt1) + ": the checkpoint's stage time " +
+                         std::to_string(static_cast<double>(stage_step_) * dt0) +
+                         " is not a whole number of the new steps");
+      stage_step_ = std::llround(k);
+    }
+    scalars_ = c.scalars;
+    scalars_["rest_since"] = -1;  // the rest timer starts again
+    scalars_.erase("stage_wall_s");
+    scalars_.erase("run_wall_s");
+    summary_ = json::object();
+    summary_["version"] = kVersion;
+    summary_["git"] = kGitHash;
+    summary_["config"] = to_json(cfg_);
+    summary_["stages"] = parent.is_array() ? parent : json::array();
+    info["time"] = c.state.time;
+    info["step"] = c.state.step;
+    info["stage"] = st1[c.stage_index];
+    info["stage_time"] = static_cast<double>(stage_step_) * dt1;
+    info["zero_velocities"] = zero_velocities;
+    summary_["branch"] = info;
+    write_file_atomic(opt_.out_dir + "/config.toml", std::string_view(to_toml(cfg_)));
+    fs::create_directories(opt_.out_dir + "/traj");
+    std::ofstream(opt_.out_dir + "/thermo.csv") << kThermoHeader;
+    std::ofstream(opt_.out_dir + "/log.txt") << "rodpile " << kVersion << " (" << kGitHash << ")\n";
+    if (st1[c.stage_index] == "collapse" && stage_step_ > 0)
+      std::ofstream(opt_.out_dir + "/collapse_nout.csv") << "step,time,stage_time,n_out,f\n";
+    log("branch of " + info.value("from", std::string("a checkpoint")) + " at stage " + st1[c.stage_index] +
+        " t = " + std::to_string(c.state.time) + (zero_velocities ? ", velocities set to zero" : ""));
+    const State st = c.state;
+    sim_ = std::make_unique<Simulation>(st, force_field(stage_name()), engine_options());
+    sim_->restore(c);
+    if (zero_velocities) {
+      State& m = sim_->mutable_state();
+      for (std::size_t i = 0; i < m.size(); ++i) m.vel[i] = m.angmom[i] = Vec3{};
+      sim_->invalidate();  // forces again at rest (the damping terms change)
+    }
+    resumed_ = true;
+    write_summary();
     return loop();
   }
 
@@ -525,6 +602,15 @@ class Runner {
     const std::int64_t ckpt_every = steps_of(cfg_.output.checkpoint_every);
     const std::int64_t extra_every = steps_of(extra_interval);
     const std::int64_t window = steps_of(rest.window);
+    // Slip windows: the contacts' slip accumulators are zeroed slip_window before each frame on
+    // the dump grid (at the frame itself when the window is the whole interval), so each contact
+    // dump holds the slip of the last slip_window (docs/analysis.md). 0: never zeroed.
+    const std::int64_t slip_w = dump_every > 0 ? std::min(steps_of(cfg_.output.slip_window), dump_every) : 0;
+    const std::int64_t slip_offset = slip_w > 0 ? (dump_every - slip_w) % dump_every : -1;
+    const auto next_slip_reset = [&](std::int64_t s0) {  // first reset step > s0
+      std::int64_t r = s0 / dump_every * dump_every + slip_offset;
+      return r > s0 ? r : r + dump_every;
+    };
     const std::int64_t chunk_max = 200;
     if (stage_step_ == 0) {
       scalars_["rest_since"] = -1;
@@ -539,6 +625,7 @@ class Runner {
       std::int64_t next = std::min(nmax, stage_step_ + chunk_max);
       for (std::int64_t e : {thermo_every, dump_every, rest_every, ckpt_every, extra_every})
         if (e > 0) next = std::min(next, (stage_step_ / e + 1) * e);
+      if (slip_offset >= 0) next = std::min(next, next_slip_reset(stage_step_));
       std::int64_t n = next - stage_step_;
       const long long after = g_stop_after.load();
       if (after >= 0 && after < n) n = std::max<long long>(after, 0);
@@ -551,6 +638,7 @@ class Runner {
       auto hit = [&](std::int64_t e) { return e > 0 && stage_step_ % e == 0; };
       if (hit(thermo_every)) thermo_line(name);
       if (hit(dump_every)) write_frame();
+      if (slip_offset >= 0 && stage_step_ % dump_every == slip_offset) sim_->reset_slip();
       if (hit(extra_every) && extra) extra();
       if (hit(rest_every) || stage_step_ == nmax) {
         const State& st = sim_->state();
@@ -630,10 +718,11 @@ class Runner {
     const Thermo t = sim_->thermo();
     std::ofstream f(opt_.out_dir + "/thermo.csv", std::ios::app);
     char b[512];
-    std::snprintf(b, sizeof b, "%lld,%.10g,%s,%.10g,%.10g,%.10g,%lld,%lld,%.6g,%.6g,%.6g,%.3f\n",
+    std::snprintf(b, sizeof b, "%lld,%.10g,%s,%.10g,%.10g,%.10g,%lld,%lld,%.6g,%.6g,%.6g,%.6g,%.6g,%.3f\n",
                   static_cast<long long>(t.step), t.time, name.c_str(), t.ke_trans, t.ke_rot, t.elastic,
                   static_cast<long long>(t.contacts), static_cast<long long>(t.floor_contacts),
-                  t.sliding_fraction, t.max_overlap, t.max_speed, run_wall());
+                  t.sliding_fraction, t.spring_cap_fraction, t.opening_fraction, t.max_overlap, t.max_speed,
+                  run_wall());
     f << b;
   }
 
@@ -751,6 +840,29 @@ json run_job(const RunConfig& cfg, const RunOptions& opt) {
   g_stop.store(false);
   Runner r(cfg, opt);
   return r.start();
+}
+
+json branch_job(const std::string& from, const std::vector<std::string>& overrides, const RunOptions& opt,
+                bool zero_velocities) {
+  g_stop.store(false);
+  const fs::path src = fs::is_directory(from) ? fs::path(from) / "checkpoint.bin" : fs::path(from);
+  CheckpointData c = read_checkpoint(src.string());
+  const RunConfig cfg =
+      parse_config_string(c.config_toml, "the checkpoint's config (" + src.string() + ")", overrides);
+  // The parent's finished stages, when its summary.json lies beside the checkpoint.
+  json parent = json::array();
+  const fs::path sj = src.parent_path() / "summary.json";
+  if (fs::exists(sj)) {
+    std::ifstream in(sj);
+    const json s = json::parse(in, nullptr, false);
+    if (s.is_object() && s.contains("stages"))
+      for (const json& x : s["stages"])
+        if (x.value("status", "") == "done" && x.value("end_time", 1e300) <= c.state.time)
+          parent.push_back(x);
+  }
+  json info{{"from", src.string()}, {"set", overrides}};
+  Runner r(cfg, opt);
+  return r.branch(std::move(c), parent, info, zero_velocities);
 }
 
 json resume_job(const std::string& dir, RunOptions opt) {

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "config/config.hpp"
 
@@ -24,6 +25,14 @@ struct Interrupted : std::runtime_error {
 
 /// Start a run from scratch. Returns the summary (also written to out_dir/summary.json).
 nlohmann::json run_job(const RunConfig& cfg, const RunOptions& opt);
+
+/// A new run in opt.out_dir from the checkpoint `from` (a checkpoint file, or a run directory's
+/// checkpoint.bin) with its config changed by `overrides` ("key = value" TOML lines, as --set):
+/// the stage in progress continues at its stage time with the springs, slip accumulators and
+/// forces of the checkpoint. With the checkpoint's own config it continues bitwise as its run
+/// would. zero_velocities sets every velocity and angular momentum to zero first.
+nlohmann::json branch_job(const std::string& from, const std::vector<std::string>& overrides,
+                          const RunOptions& opt, bool zero_velocities = false);
 
 /// Continue the run in dir from its checkpoint; bitwise identical to an uninterrupted run.
 nlohmann::json resume_job(const std::string& dir, RunOptions opt);
