@@ -9,6 +9,8 @@
 
 #include "analysis/outside.hpp"
 #include "config/config.hpp"
+#include "engine/simulation.hpp"
+#include "io/contacts_dump.hpp"
 #include "io/dump.hpp"
 #include "protocol/runner.hpp"
 #include "test_paths.hpp"
@@ -64,6 +66,16 @@ TEST(Runner, ResumeIsBitwiseIdentical) {
   EXPECT_EQ(slurp(a.out_dir + "/collapse_nout.csv"), slurp(b.out_dir + "/collapse_nout.csv"));
   EXPECT_EQ(slurp(a.out_dir + "/traj/frame.000000004000.dump"),
             slurp(b.out_dir + "/traj/frame.000000004000.dump"));
+  // The contact dumps too, and with them the slip accumulators (checkpoint sections PSLP, FSLP),
+  // which must hold some slip for the comparison to mean anything.
+  bool some_slip = false;
+  for (const auto& e : fs::directory_iterator(a.out_dir + "/traj")) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("contacts.", 0) != 0) continue;
+    EXPECT_EQ(slurp(e.path().string()), slurp(b.out_dir + "/traj/" + name)) << name;
+    for (const ContactRecord& c : io::read_contacts_dump(e.path().string()).contacts) some_slip |= c.slip > 0;
+  }
+  EXPECT_TRUE(some_slip);
   // The wall-clock column counts on across the resumes (each process adds to the checkpointed
   // time), and the collapse stage's wall_s spans at least its rows in thermo.csv, though two
   // processes ran it (0.002 s: the column's 1 ms rounding).
@@ -81,6 +93,42 @@ TEST(Runner, ResumeIsBitwiseIdentical) {
   ASSERT_EQ(sb["stages"][2]["name"], "collapse");
   EXPECT_GE(sb["stages"][2]["wall_s"].get<double>(), last - first_collapse - 0.002);
   EXPECT_GE(sb["wall_s"].get<double>(), last - 0.002);
+}
+
+// rodpile run --branch: a branch with the checkpoint's own config continues bitwise as the parent
+// run did; one with integration.dt halved keeps the stage clock (same end time, twice the steps).
+TEST(Runner, BranchFromACheckpoint) {
+  const RunConfig cfg = tiny();
+  RunOptions parent;
+  parent.out_dir = fresh_dir("branch_parent");
+  request_stop_after_steps(9000);  // inside collapse (settle 6000 steps, collapse 4000)
+  EXPECT_THROW(run_job(cfg, parent), Interrupted);
+  request_stop_after_steps(-1);
+  const std::string ck = fresh_dir("branch_ck");
+  fs::create_directories(ck);
+  fs::copy_file(parent.out_dir + "/checkpoint.bin", ck + "/checkpoint.bin");
+  fs::copy_file(parent.out_dir + "/summary.json", ck + "/summary.json");
+  resume_job(parent.out_dir, parent);
+  RunOptions same;
+  same.out_dir = fresh_dir("branch_same");
+  const nlohmann::json s = branch_job(ck, {}, same);
+  EXPECT_EQ(slurp(parent.out_dir + "/final.dump"), slurp(same.out_dir + "/final.dump"));
+  EXPECT_EQ(slurp(parent.out_dir + "/collapse.contacts.dump"),
+            slurp(same.out_dir + "/collapse.contacts.dump"));
+  ASSERT_EQ(s["stages"].size(), 3u);  // the parent's prepare and settle, and the branch's collapse
+  EXPECT_EQ(s["stages"][1]["name"], "settle");
+  EXPECT_EQ(s["branch"]["stage"], "collapse");
+  EXPECT_NEAR(s["branch"]["stage_time"].get<double>(), 30.0, 1e-9);
+  RunOptions half;
+  half.out_dir = fresh_dir("branch_dt_half");
+  const nlohmann::json h = branch_job(ck, {"integration.dt = 0.005"}, half);
+  EXPECT_NEAR(h["stages"][2]["end_time"].get<double>(), s["stages"][2]["end_time"].get<double>(), 1e-9);
+  EXPECT_EQ(h["stages"][2]["steps"].get<std::int64_t>(), 8000);
+  // A changed stage before the checkpoint's, and a checkpoint past the last stage, are refused.
+  RunOptions bad;
+  bad.out_dir = fresh_dir("branch_bad");
+  EXPECT_THROW(branch_job(ck, {"run.stages = [\"prepare\", \"dynamics\", \"collapse\"]"}, bad), InputError);
+  EXPECT_THROW(branch_job(parent.out_dir, {}, bad), InputError);
 }
 
 TEST(Runner, RefusesToOverwriteACheckpointedRun) {

@@ -231,6 +231,28 @@ TEST(LammpsSpheres, Oblique3DStickSlipTangentialDampingDiffers) {
         3e-2);
 }
 
+// The same stick-slip with tangential damping under contact.coulomb_rule = "lammps" (spring plus
+// damping left at the cap, as gran/hooke/history does): the 1.6e-2 of the test above must fall to
+// the level of the remaining lever-arm and update-order differences, below 1e-4 of U.
+TEST(LammpsSpheres, Oblique3DStickSlipTangentialDampingLammpsRule) {
+  SKIP_WITHOUT_LAMMPS();
+  ContactParams p = law(0.5, 0.5, 0.3, true);
+  p.coulomb = CoulombRule::lammps;
+  check(make("oblique_3d_damped_lammps_rule", p, Vec3{1, 0.4, -0.3}, {0.8, 0.3, -0.2}, {-0.6, 0.1, 0.4},
+             {1, -2, 0.5}, {-0.5, 0.7, 1.5}),
+        1e-4);
+}
+
+// Gross sliding and spin sliding with tangential damping under the lammps rule: the same as LAMMPS
+// to 1e-4 as well (under the spring rule they agree to 1e-3 above).
+TEST(LammpsSpheres, GrossSlidingDampedLammpsRule) {
+  SKIP_WITHOUT_LAMMPS();
+  ContactParams p = law(0.5, 0.5, 0.1, true);
+  p.coulomb = CoulombRule::lammps;
+  check(make("oblique_sliding_lammps_rule", p, ex, {1, 2, 0}, {-1, -2, 0}), 1e-4);
+  check(make("spin_sliding_lammps_rule", p, ex, {1, 0, 0}, {-1, 0, 0}, {0, 20, 0}), 1e-4);
+}
+
 // The one geometric difference: LAMMPS applies the tangential force at the lever arm R, rodpile at
 // the middle of the overlap, R - delta/2. Repeat SpinSticking at impact speeds 100 and 1000 times
 // larger (delta_max = V sqrt(2) ~ 1.4e-2 and 1.4e-1): the difference grows in proportion to
