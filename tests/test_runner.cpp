@@ -165,6 +165,7 @@ TEST(Runner, ProtocolInvariantsOnATinyColumn) {
             3 * prep["orientation"]["order_parameter_error"].get<double>());
   const auto& settle = s["stages"][1];
   EXPECT_TRUE(settle["at_rest"].get<bool>()) << settle.dump();
+  EXPECT_EQ(settle["stop"], "rest");
   // At rest the floor carries the whole weight: sum of floor normal forces = N m g (1e-3 rel.).
   EXPECT_NEAR(settle["floor_force_over_weight"].get<double>(), 1.0, 1e-3);
   EXPECT_GT(settle["phi_settled"].get<double>(), 0.2)
@@ -177,6 +178,41 @@ TEST(Runner, ProtocolInvariantsOnATinyColumn) {
   EXPECT_EQ(s["stages"][2]["n_out"].get<std::size_t>(), out);
   // Opening y moved nothing: the first collapse frame equals the settled state's positions.
   EXPECT_FALSE(fin.box.periodic[1]);
+}
+
+// Issue 26, item 4: the creep plateau ends a settle whose KE has stopped falling below plateau_ke,
+// before the strict rest criteria hold, and the summary says so. The same column with the plateau
+// off settles to rest later; a t_max too short for either ends at "t_max".
+TEST(Runner, SettleEndsAtRestAtThePlateauOrAtTMax) {
+  RunConfig cfg = tiny();
+  cfg.run.stages = {"prepare", "settle"};
+  cfg.settle.t_max = 3000;
+  RunOptions a;
+  a.out_dir = fresh_dir("settle_rest");
+  const nlohmann::json rest = run_job(cfg, a)["stages"][1];
+  EXPECT_EQ(rest["stop"], "rest") << rest.dump();
+  // The plateau: KE sampled every tau over 20 tau windows, a generous ceiling (1e-4 per rod, about
+  // the KE of the falling tiny column's rebounds) and any drop below 50 % counting as "no longer
+  // falling": it must stop the stage before the strict criteria do.
+  cfg.settle.rest.plateau_window = 20;
+  cfg.settle.rest.plateau_ke = 1e-4;
+  cfg.settle.rest.plateau_drop = 0.5;
+  RunOptions b;
+  b.out_dir = fresh_dir("settle_plateau");
+  const nlohmann::json plateau = run_job(cfg, b)["stages"][1];
+  EXPECT_EQ(plateau["stop"], "plateau") << plateau.dump();
+  EXPECT_FALSE(plateau["at_rest"].get<bool>());
+  EXPECT_LE(plateau["plateau_ke_per_rod"].get<double>(), 1e-4);
+  EXPECT_LT(plateau["end_time"].get<double>(), rest["end_time"].get<double>());
+  // The windows are whole: the stage ended on a multiple of plateau_window (the settle starts at
+  // t = 0: prepare takes no time).
+  const double t = plateau["end_time"].get<double>();
+  EXPECT_NEAR(std::fmod(t + 1e-9, 20.0), 0.0, 1e-6) << t;
+  cfg.settle.rest.plateau_window = 0;
+  cfg.settle.t_max = 5;
+  RunOptions c;
+  c.out_dir = fresh_dir("settle_tmax");
+  EXPECT_EQ(run_job(cfg, c)["stages"][1]["stop"], "t_max");
 }
 
 // Issue 8, item 4: the whole protocol (prepare minimiser, settle, collapse) gives bitwise the same

@@ -190,6 +190,9 @@ void add_rest(std::vector<Field>& f, const std::string& s, RestCriteria& r) {
   f.push_back({s, "rest_speed", &r.speed, ge(0), "d/tau"});
   f.push_back({s, "rest_window", &r.window, ge(0), "tau"});
   f.push_back({s, "check_interval", &r.check_interval, gt(0), "tau"});
+  f.push_back({s, "plateau_window", &r.plateau_window, ge(0), "tau; 0 = off"});
+  f.push_back({s, "plateau_ke", &r.plateau_ke, ge(0), "k_n d^2 per rod"});
+  f.push_back({s, "plateau_drop", &r.plateau_drop, closed(0, 1), "-"});
 }
 
 std::vector<Field> fields(RunConfig& c) {

@@ -141,6 +141,12 @@ struct RestCriteria {
   double speed = 1e-5;          ///< largest COM speed [d / tau]
   double window = 50.0;         ///< time the criteria must hold [tau]
   double check_interval = 1.0;  ///< how often they are evaluated [tau]
+  /// The creep plateau, for a column that keeps creeping and never meets the strict criteria:
+  /// the stage also ends when the mean KE per rod over the last plateau_window is at most
+  /// plateau_ke and has fallen by less than the fraction plateau_drop since the window before.
+  double plateau_window = 0.0;  ///< [tau]; 0 = off
+  double plateau_ke = 1e-8;     ///< [k_n d^2 per rod]
+  double plateau_drop = 0.1;    ///< [-]
   bool operator==(const RestCriteria&) const = default;
 };
 

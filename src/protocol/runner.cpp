@@ -584,7 +584,9 @@ class Runner {
 
   struct RestState {
     bool at_rest = false;
+    bool plateau = false;  ///< the creep plateau was reached (RestCriteria::plateau_window)
     double ke_per_rod = 0, max_speed = 0;
+    double plateau_ke = -1;  ///< mean KE per rod of the last finished plateau window (-1: none yet)
   };
 
   /// Integrate the current stage up to t_max (stage time), optionally until at rest. Handles thermo,
@@ -612,8 +614,14 @@ class Runner {
       return r > s0 ? r : r + dump_every;
     };
     const std::int64_t chunk_max = 200;
+    const std::int64_t plateau_every = steps_of(rest.plateau_window);
     if (stage_step_ == 0) {
       scalars_["rest_since"] = -1;
+      // The creep plateau's running block: KE sum, samples, start step, previous block's mean.
+      scalars_["plateau_sum"] = 0;
+      scalars_["plateau_n"] = 0;
+      scalars_["plateau_start"] = 0;
+      scalars_["plateau_prev"] = -1;
       if (extra) extra();
       write_frame();
       thermo_line(name);
@@ -652,6 +660,20 @@ class Runner {
         else if (scalars_["rest_since"] < 0)
           scalars_["rest_since"] = static_cast<double>(stage_step_);
         rs.at_rest = quiet && stage_step_ - static_cast<std::int64_t>(scalars_["rest_since"]) >= window;
+        if (plateau_every > 0) {
+          scalars_["plateau_sum"] += rs.ke_per_rod;
+          scalars_["plateau_n"] += 1;
+          if (stage_step_ - static_cast<std::int64_t>(scalars_["plateau_start"]) >= plateau_every) {
+            const double mean = scalars_["plateau_sum"] / scalars_["plateau_n"];
+            const double prev = scalars_["plateau_prev"];
+            rs.plateau = prev >= 0 && mean <= rest.plateau_ke && mean >= (1.0 - rest.plateau_drop) * prev;
+            rs.plateau_ke = mean;
+            scalars_["plateau_prev"] = mean;
+            scalars_["plateau_sum"] = 0;
+            scalars_["plateau_n"] = 0;
+            scalars_["plateau_start"] = static_cast<double>(stage_step_);
+          }
+        }
       }
       const bool stop_now = g_stop.load();
       if (hit(ckpt_every) || stop_now ||
@@ -672,7 +694,7 @@ class Runner {
         w_last = now;
         s_last = stage_step_;
       }
-      if (until_rest && rs.at_rest) break;
+      if (until_rest && (rs.at_rest || rs.plateau)) break;
     }
     if (!hit_last(thermo_every)) thermo_line(name);
     write_frame();
@@ -726,8 +748,14 @@ class Runner {
     f << b;
   }
 
+  /// The stage's end: which criterion stopped it ("rest", "plateau" or "t_max") and its state then.
   json rest_json(const RestState& rs) const {
-    return json{{"at_rest", rs.at_rest}, {"ke_per_rod", rs.ke_per_rod}, {"max_speed", rs.max_speed}};
+    json j{{"at_rest", rs.at_rest},
+           {"stop", rs.at_rest ? "rest" : (rs.plateau ? "plateau" : "t_max")},
+           {"ke_per_rod", rs.ke_per_rod},
+           {"max_speed", rs.max_speed}};
+    if (rs.plateau_ke >= 0) j["plateau_ke_per_rod"] = rs.plateau_ke;
+    return j;
   }
 
   json stage_settle() {
