@@ -1,0 +1,241 @@
+#!/usr/bin/env python3
+"""Issue 26, item 3: the sensitivity of the paper's headline numbers to its unstated parameters.
+
+Each variant is a sweep file examples/sweeps/calibration_<variant>.toml (baseline, c0.1, c2, mass,
+g): l = 40 at mu = 0.04, 0.06, 0.08, 0.1 and l = 20 at mu = 0.1, 0.4, three seeds, a = 1, N = 6144.
+Run directories live outside the work tree (the sweep files' out = /work/runs/calibration/...);
+only the small results are committed, under results/calibration/<variant>/<point id>/.
+
+  scripts/calibration.py run [VARIANT...]     run (or resume) the sweeps in this order
+  scripts/calibration.py harvest              copy finished points into results/calibration/
+  scripts/calibration.py table                results/calibration/table.md from results/ alone
+
+A number counts as changed against the baseline only beyond twice its combined standard error,
+2 sqrt(se_a^2 + se_b^2), the standard error being s/sqrt(n) over the seeds.
+"""
+import csv
+import glob
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+VARIANTS = ["baseline", "c0.1", "c2", "mass", "g"]
+RESULTS = os.path.join(ROOT, "results", "calibration")
+RODPILE = os.environ.get("RODPILE", os.path.join(ROOT, "build", "rodpile"))
+KEEP = ["summary.json", "collapse_nout.csv", "config.toml"]
+T_SLIP = 1000.0  # the paper's Fig. 12 moment [tau after the walls go], scaled by sqrt(1e-3/g)
+
+
+def sweep_file(v):
+    return os.path.join(ROOT, "examples", "sweeps", f"calibration_{v}.toml")
+
+
+def sweep_out(v):
+    with open(sweep_file(v)) as fh:
+        for line in fh:
+            if line.startswith("out ="):
+                return line.split("=", 1)[1].split("#")[0].strip().strip('"')
+    raise SystemExit(f"{sweep_file(v)}: no out = line")
+
+
+def cmd_run(names):
+    for v in names or VARIANTS:
+        print(f"== calibration {v}", flush=True)
+        subprocess.run([RODPILE, "sweep", sweep_file(v), "--progress", "plain"], check=False)
+        cmd_harvest([v])
+
+
+def time_scale(cfg_toml):
+    g = 1e-3
+    section = ""
+    for line in cfg_toml.splitlines():
+        s = line.strip()
+        if s.startswith("["):
+            section = s
+        elif section == "[gravity]" and s.startswith("g ="):
+            g = float(s.split("=", 1)[1].split("#")[0])
+    return math.sqrt(1e-3 / g)
+
+
+def slip_at(run_dir, t_target):
+    """Slip statistics of the contact frame nearest t_target after the walls go (None if absent)."""
+    path = os.path.join(run_dir, "collapse_nout.csv")
+    if not os.path.exists(path):
+        return None
+    with open(path) as fh:
+        r = next(csv.DictReader(fh), None)
+    if r is None:
+        return None
+    t0 = float(r["time"]) - float(r["stage_time"])
+    best = None
+    for fr in glob.glob(os.path.join(run_dir, "traj", "frame.*.dump")):
+        with open(fr) as fh:
+            fh.readline()
+            t = float(fh.readline())
+        if abs(t - t0 - t_target) < 1.0 and (best is None or abs(t - t0 - t_target) < best[0]):
+            best = (abs(t - t0 - t_target), fr, t - t0)
+    if best is None:
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run([RODPILE, "analyze", best[1], "--no-plots", "--no-render", "--no-movie", "--progress", "off",
+                        "--out", tmp], check=True, stdout=subprocess.DEVNULL)
+        with open(glob.glob(os.path.join(tmp, "frame.*", "summary.json"))[0]) as fh:
+            sc = json.load(fh)["scalars"]
+        prof = glob.glob(os.path.join(tmp, "frame.*", "sliding_z.csv"))[0]
+        keys = ["sliding_fraction", "spring_cap_fraction", "slipping_fraction", "strong_sliding_fraction",
+                "strong_slipping_fraction", "slip_q90", "slip_threshold", "slip_window", "contacts_rod_rod"]
+        out = {k: (sc[k]["mean"] if isinstance(sc[k], dict) else sc[k]) for k in keys if k in sc}
+        out["stage_time"] = best[2]
+        return out, prof
+
+
+def cmd_harvest(names):
+    for v in names or VARIANTS:
+        runs = os.path.join(sweep_out(v), "runs")
+        for d in sorted(glob.glob(os.path.join(runs, "*"))):
+            sj = os.path.join(d, "summary.json")
+            if not os.path.exists(sj):
+                continue
+            with open(sj) as fh:
+                s = json.load(fh)
+            if s.get("status") != "done":
+                continue
+            dest = os.path.join(RESULTS, v, os.path.basename(d))
+            if os.path.exists(os.path.join(dest, "summary.json")):
+                continue
+            os.makedirs(dest, exist_ok=True)
+            for f in KEEP:
+                if os.path.exists(os.path.join(d, f)):
+                    shutil.copy2(os.path.join(d, f), os.path.join(dest, f))
+            with open(os.path.join(d, "config.toml")) as fh:
+                scale = time_scale(fh.read())
+            got = slip_at(d, T_SLIP * scale)
+            if got:
+                with open(os.path.join(dest, "slip_t1000.json"), "w") as fh:
+                    json.dump(got[0], fh, indent=2)
+                shutil.copy2(got[1], os.path.join(dest, "sliding_z_t1000.csv"))
+            print(f"harvested {v}/{os.path.basename(d)}", flush=True)
+
+
+def mean_se(xs):
+    xs = [x for x in xs if x is not None and not math.isnan(x)]
+    if not xs:
+        return None
+    m = sum(xs) / len(xs)
+    if len(xs) < 2:
+        return m, float("nan"), len(xs)
+    s = math.sqrt(sum((x - m) ** 2 for x in xs) / (len(xs) - 1))
+    return m, s / math.sqrt(len(xs)), len(xs)
+
+
+def f_at(rows, t):
+    """f at stage time t (the last sample at or before it; a column at rest keeps its f)."""
+    best = None
+    for st, f in rows:
+        if st <= t + 1e-6:
+            best = f
+    return best
+
+
+def load_points():
+    pts = {}
+    for sj in glob.glob(os.path.join(RESULTS, "*", "*", "summary.json")):
+        d = os.path.dirname(sj)
+        v = os.path.basename(os.path.dirname(d))
+        with open(sj) as fh:
+            s = json.load(fh)
+        cfg = s["config"]
+        l, mu = cfg["system"]["length"], cfg["contact"]["mu"]
+        scale = math.sqrt(1e-3 / cfg["gravity"]["g"])
+        st = {x["name"]: x for x in s["stages"]}
+        rows = []
+        with open(os.path.join(d, "collapse_nout.csv")) as fh:
+            rows = [(float(r["stage_time"]), float(r["f"])) for r in csv.DictReader(fh)]
+        slip = None
+        if os.path.exists(os.path.join(d, "slip_t1000.json")):
+            with open(os.path.join(d, "slip_t1000.json")) as fh:
+                slip = json.load(fh)
+        p = dict(variant=v, l=l, mu=mu, seed=cfg["run"]["seed"], git=s.get("git"),
+                 compaction=st.get("settle", {}).get("compaction"), settle_stop=st.get("settle", {}).get("stop"),
+                 settle_time=st.get("settle", {}).get("end_time"), f1000=f_at(rows, 1000 * scale),
+                 f_end=rows[-1][1] if rows else None, runout=st.get("collapse", {}).get("runout"),
+                 slipping=slip.get("slipping_fraction") if slip else None,
+                 at_cap=slip.get("sliding_fraction") if slip else None)
+        pts.setdefault((v, l, mu), []).append(p)
+    return pts
+
+
+def fmt(ms, digits=3):
+    if ms is None:
+        return "–"
+    m, se, n = ms
+    return f"{m:.{digits}f} ± {se:.{digits}f} ({n})" if not math.isnan(se) else f"{m:.{digits}f} (1)"
+
+
+def cmd_table():
+    pts = load_points()
+    quantities = [("compaction, l = 40 (Table 1)", 40, None, "compaction"),
+                  ("f(t = 1000), l = 40, mu = 0.1", 40, 0.1, "f1000"),
+                  ("f(end), l = 40, mu = 0.1", 40, 0.1, "f_end"),
+                  ("f(end), l = 40, mu = 0.04", 40, 0.04, "f_end"),
+                  ("f(end), l = 20, mu = 0.1", 20, 0.1, "f_end"),
+                  ("f(end), l = 20, mu = 0.4", 20, 0.4, "f_end"),
+                  ("slipping fraction at t = 1000, l = 40, mu = 0.1", 40, 0.1, "slipping"),
+                  ("at-cap fraction at t = 1000, l = 40, mu = 0.1", 40, 0.1, "at_cap"),
+                  ("run-out [d], l = 40, mu = 0.1", 40, 0.1, "runout")]
+    variants = [v for v in VARIANTS if any(k[0] == v for k in pts)]
+    lines = ["# Calibration of the unstated parameters (issue 26, item 3)", "",
+             "Generated by `scripts/calibration.py table` from results/calibration/ alone. Each cell: mean ± "
+             "standard error (seeds). **Bold**: changed against the baseline by more than twice the combined "
+             "standard error. Times of the g variant are scaled by 2 (t = 2000 there is t = 1000 here).", ""]
+    lines.append("| quantity | " + " | ".join(variants) + " |")
+    lines.append("|---|" + "---|" * len(variants))
+    for title, l, mu, key in quantities:
+        cells = []
+        base = None
+        for v in variants:
+            xs = [p[key] for (vv, ll, mm), ps in pts.items() for p in ps
+                  if vv == v and ll == l and (mu is None or abs(mm - mu) < 1e-9)]
+            ms = mean_se(xs)
+            if v == "baseline":
+                base = ms
+            cell = fmt(ms)
+            if v != "baseline" and ms and base and not math.isnan(ms[1]) and not math.isnan(base[1]):
+                if abs(ms[0] - base[0]) > 2 * math.sqrt(ms[1] ** 2 + base[1] ** 2):
+                    cell = f"**{cell}**"
+            cells.append(cell)
+        lines.append(f"| {title} | " + " | ".join(cells) + " |")
+    lines += ["", "mu_c(40) brackets (mean f(end) over the seeds against f = 0.3):", ""]
+    for v in variants:
+        fs = sorted((mm, mean_se([p["f_end"] for p in ps])[0]) for (vv, ll, mm), ps in pts.items()
+                    if vv == v and ll == 40)
+        lo = [m for m, f in fs if f >= 0.3]
+        hi = [m for m, f in fs if f < 0.3]
+        br = f"({max(lo):g}, {min(hi):g}]" if lo and hi else "not bracketed yet"
+        lines.append(f"- {v}: " + ", ".join(f"mu = {m:g}: f = {f:.3f}" for m, f in fs) + f"; mu_c in {br}")
+    lines += ["", "Points (variant, l, mu, seed, git, settle stop and end time):", ""]
+    for k in sorted(pts):
+        for p in sorted(pts[k], key=lambda p: p["seed"]):
+            lines.append(f"- {p['variant']} l = {p['l']:g} mu = {p['mu']:g} seed {p['seed']}: git {p['git']}, "
+                         f"settle {p['settle_stop']} at t = {p['settle_time']:.0f}, f(end) = {p['f_end']:.4f}")
+    os.makedirs(RESULTS, exist_ok=True)
+    with open(os.path.join(RESULTS, "table.md"), "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+def main():
+    if len(sys.argv) < 2 or sys.argv[1] not in ("run", "harvest", "table"):
+        print(__doc__)
+        return 2
+    {"run": cmd_run, "harvest": cmd_harvest, "table": lambda a: cmd_table()}[sys.argv[1]](sys.argv[2:])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
