@@ -1,6 +1,8 @@
 #!/usr/bin/python3
 """Fig. 12: fraction of sliding rod-rod contacts versus height z (sliding_z.csv), one curve per
-run (the paper: t = 1000, several mu). --normalised plots against h/h_max (forces_profile.csv)."""
+run (the paper: t = 1000, several mu): at the Coulomb cap (solid) and, where the file has it,
+slipping over the run's slip window (dashed, same colour; docs/analysis.md). --normalised plots
+the at-cap fraction against h/h_max (forces_profile.csv)."""
 import math
 import os
 
@@ -20,7 +22,10 @@ def main():
         c = read_csv(os.path.join(fd, name))
         lab = f"{lab}, {frame_label(fd)}"
         pts = [(x, f) for x, f, n in zip(c[xcol], c["sliding_fraction"], c["contacts"]) if n > 0 and not math.isnan(f)]
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], "-o", ms=3, label=lab)
+        (line,) = ax.plot([p[0] for p in pts], [p[1] for p in pts], "-o", ms=3, label=f"{lab}: at the cap")
+        if "slipping_fraction" in c:
+            sl = [(x, f) for x, f, n in zip(c[xcol], c["slipping_fraction"], c["contacts"]) if n > 0 and not math.isnan(f)]
+            ax.plot([p[0] for p in sl], [p[1] for p in sl], "--s", ms=2, color=line.get_color(), label=f"{lab}: slipping")
     ax.set_ylabel("fraction of sliding contacts f_sl")
     ax.set_ylim(-0.02, 1.02)
     ax.set_xlabel("height of the contact h / h_max" if args.normalised else "height of the contact z − z₀ [d]")
