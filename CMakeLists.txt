@@ -31,12 +31,15 @@ find_package(tomlplusplus QUIET)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Git QUIET)
 
-set(RODPILE_GIT_HASH "unknown")
-if(GIT_FOUND AND EXISTS "${CMAKE_SOURCE_DIR}/.git")
-  execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                  OUTPUT_VARIABLE RODPILE_GIT_HASH OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-endif()
-configure_file(src/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/core/version.hpp @ONLY)
+# The version header, with the git hash of the sources, is written at configure time and again at
+# every build (cmake/version.cmake: rewritten only when the hash changes).
+set(RODPILE_VERSION_ARGS -DGIT=${GIT_EXECUTABLE} -DSRC=${CMAKE_SOURCE_DIR} -DPROJECT_VERSION=${PROJECT_VERSION}
+    -DIN=${CMAKE_SOURCE_DIR}/src/core/version.hpp.in -DOUT=${CMAKE_BINARY_DIR}/generated/core/version.hpp)
+execute_process(COMMAND ${CMAKE_COMMAND} ${RODPILE_VERSION_ARGS} -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake)
+add_custom_target(rodpile_version ALL
+                  COMMAND ${CMAKE_COMMAND} ${RODPILE_VERSION_ARGS} -P ${CMAKE_SOURCE_DIR}/cmake/version.cmake
+                  BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/core/version.hpp
+                  COMMENT "git hash of the sources")
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wno-unknown-pragmas)
 # GCC's -Wpsabi note (32-byte vectors by value changed ABI in GCC 4.6) concerns calls between
@@ -74,6 +77,7 @@ endif()
 file(GLOB_RECURSE RODPILE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
 add_library(rodpile_core STATIC ${RODPILE_SOURCES})
 target_include_directories(rodpile_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/generated)
+add_dependencies(rodpile_core rodpile_version)
 target_link_libraries(rodpile_core PUBLIC OpenMP::OpenMP_CXX ZLIB::ZLIB nlohmann_json::nlohmann_json)
 if(tomlplusplus_FOUND)
   target_link_libraries(rodpile_core PUBLIC tomlplusplus::tomlplusplus)
