@@ -2,6 +2,7 @@
 // stages record their results; the protocol invariants of issue 4 on a tiny column.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -129,6 +130,42 @@ TEST(Runner, BranchFromACheckpoint) {
   bad.out_dir = fresh_dir("branch_bad");
   EXPECT_THROW(branch_job(ck, {"run.stages = [\"prepare\", \"dynamics\", \"collapse\"]"}, bad), InputError);
   EXPECT_THROW(branch_job(parent.out_dir, {}, bad), InputError);
+}
+
+// A run directory of an older version, whose thermo.csv has fewer columns, resumes under today's
+// header: the old rows get nan in the columns they lack, the new rows fill them.
+TEST(Runner, ResumeUpgradesAnOlderThermoHeader) {
+  const RunConfig cfg = tiny();
+  RunOptions a;
+  a.out_dir = fresh_dir("thermo_upgrade");
+  request_stop_after_steps(3000);
+  EXPECT_THROW(run_job(cfg, a), Interrupted);
+  request_stop_after_steps(-1);
+  // Rewrite it as the 12-column thermo.csv of before spring_cap_fraction and opening_fraction.
+  std::istringstream in(slurp(a.out_dir + "/thermo.csv"));
+  std::string line, old;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    ASSERT_EQ(f.size(), 14u) << line;
+    f.erase(f.begin() + 9, f.begin() + 11);
+    for (std::size_t k = 0; k < f.size(); ++k) old += (k ? "," : "") + f[k];
+    old += "\n";
+  }
+  std::ofstream(a.out_dir + "/thermo.csv") << old;
+  resume_job(a.out_dir, a);
+  std::istringstream out(slurp(a.out_dir + "/thermo.csv"));
+  std::getline(out, line);
+  EXPECT_NE(line.find("sliding_fraction,spring_cap_fraction,opening_fraction,max_overlap"),
+            std::string::npos);
+  int old_rows = 0, new_rows = 0;
+  while (std::getline(out, line)) {
+    EXPECT_EQ(std::count(line.begin(), line.end(), ','), 13) << line;
+    (line.find(",nan,nan,") != std::string::npos ? old_rows : new_rows) += 1;
+  }
+  EXPECT_GT(old_rows, 5);
+  EXPECT_GT(new_rows, 5);
 }
 
 TEST(Runner, RefusesToOverwriteACheckpointedRun) {

@@ -280,6 +280,7 @@ CheckpointData decode_checkpoint(const std::vector<std::uint8_t>& bytes, const s
   CheckpointData d;
   State& s = d.state;
   std::vector<double> slips[2];  // PSLP, FSLP: matched to the histories once all sections are read
+  bool have_slips[2] = {false, false};
   bool have_meta = false, have_box = false, have_shape = false, have_rods = false;
   std::size_t off = 0;
   for (std::uint32_t k = 0; k < nsections; ++k) {
@@ -349,8 +350,10 @@ CheckpointData decode_checkpoint(const std::vector<std::uint8_t>& bytes, const s
         fh.xi = r.get_vec3();
       }
     } else if (tag == "PSLP" || tag == "FSLP") {
-      slips[tag == "PSLP" ? 0 : 1].resize(r.get_count(8));
-      for (auto& x : slips[tag == "PSLP" ? 0 : 1]) x = r.get<double>();
+      const int which = tag == "PSLP" ? 0 : 1;
+      have_slips[which] = true;
+      slips[which].resize(r.get_count(8));
+      for (auto& x : slips[which]) x = r.get<double>();
     } else if (tag == "RNG_") {
       d.rng_state.resize(r.get_count(8));
       for (auto& w : d.rng_state) w = r.get<std::uint64_t>();
@@ -368,11 +371,11 @@ CheckpointData decode_checkpoint(const std::vector<std::uint8_t>& bytes, const s
     r.expect_end();
   }
   if (off != have) throw fail("payload holds data beyond its last section");
-  if (!slips[0].empty() && slips[0].size() != d.pair_history.size())
+  if (have_slips[0] && slips[0].size() != d.pair_history.size())
     throw fail("section PSLP has " + std::to_string(slips[0].size()) + " entries for " +
                std::to_string(d.pair_history.size()) + " pair histories");
   for (std::size_t k = 0; k < slips[0].size(); ++k) d.pair_history[k].slip = slips[0][k];
-  if (!slips[1].empty() && slips[1].size() != d.floor_history.size())
+  if (have_slips[1] && slips[1].size() != d.floor_history.size())
     throw fail("section FSLP has " + std::to_string(slips[1].size()) + " entries for " +
                std::to_string(d.floor_history.size()) + " floor histories");
   for (std::size_t k = 0; k < slips[1].size(); ++k) d.floor_history[k].slip = slips[1][k];

@@ -121,6 +121,43 @@ constexpr const char* kThermoHeader =
     "step,time,stage,ke_trans,ke_rot,elastic,contacts,floor_contacts,sliding_fraction,spring_cap_fraction,"
     "opening_fraction,max_overlap,max_speed,wall_s\n";
 
+/// A thermo.csv of an older version (fewer columns) rewritten in today's columns, the ones it
+/// lacks as nan, so that a resumed run appends rows under a header that matches them.
+void upgrade_thermo_csv(const std::string& path) {
+  std::ifstream in(path);
+  std::string header;
+  if (!in || !std::getline(in, header) || header + "\n" == kThermoHeader) return;
+  const auto split = [](const std::string& line) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    return f;
+  };
+  const std::vector<std::string> have = split(header);
+  std::string want_line(kThermoHeader);
+  want_line.pop_back();
+  const std::vector<std::string> want = split(want_line);
+  std::vector<int> from;
+  for (const auto& w : want) {
+    const auto it = std::find(have.begin(), have.end(), w);
+    from.push_back(it == have.end() ? -1 : static_cast<int>(it - have.begin()));
+  }
+  std::string out = kThermoHeader;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty()) continue;
+    const std::vector<std::string> f = split(line);
+    for (std::size_t k = 0; k < from.size(); ++k) {
+      if (k) out += ',';
+      out += from[k] >= 0 && static_cast<std::size_t>(from[k]) < f.size()
+                 ? f[static_cast<std::size_t>(from[k])]
+                 : "nan";
+    }
+    out += '\n';
+  }
+  in.close();
+  write_file_atomic(path, std::string_view(out));
+}
+
 ContactParams contact_params(const ContactSection& c) {
   return ContactParams{c.kn, c.kt,    c.cn,          c.ct,
                        c.mu, c.gamma, c.clip_normal, coulomb_rule_named(c.coulomb_rule)};
@@ -193,7 +230,16 @@ class Runner {
       stage_step_ = std::llround(k);
     }
     scalars_ = c.scalars;
-    scalars_["rest_since"] = -1;  // the rest timer starts again
+    // The stage's timers count steps: the rest timer carries on in the new steps (so an unchanged
+    // branch stops where its parent would); the creep plateau starts a new block, and forgets the
+    // parent's last one, whose physics may differ.
+    const double steps_ratio = dt0 / dt1;
+    if (scalars_.count("rest_since") && scalars_["rest_since"] >= 0)
+      scalars_["rest_since"] = std::round(scalars_["rest_since"] * steps_ratio);
+    scalars_["plateau_sum"] = 0;
+    scalars_["plateau_n"] = 0;
+    scalars_["plateau_start"] = static_cast<double>(stage_step_);
+    scalars_["plateau_prev"] = -1;
     scalars_.erase("stage_wall_s");
     scalars_.erase("run_wall_s");
     summary_ = json::object();
@@ -218,6 +264,11 @@ class Runner {
     const State st = c.state;
     sim_ = std::make_unique<Simulation>(st, force_field(stage_name()), engine_options());
     sim_->restore(c);
+    // restore() took the checkpoint's forces, evaluated under the parent's law: with a changed
+    // law the first half-kick needs the new one's.
+    if (!(parent_cfg.contact == cfg_.contact && parent_cfg.floor == cfg_.floor &&
+          parent_cfg.gravity == cfg_.gravity))
+      sim_->invalidate();
     if (zero_velocities) {
       State& m = sim_->mutable_state();
       for (std::size_t i = 0; i < m.size(); ++i) m.vel[i] = m.angmom[i] = Vec3{};
@@ -240,6 +291,7 @@ class Runner {
     log("resuming at stage " + std::to_string(stage_index_) + " step " + std::to_string(stage_step_) +
         " (t = " + std::to_string(c.state.time) + ")");
     truncate_csv_after(opt_.out_dir + "/thermo.csv", static_cast<double>(c.state.step));
+    upgrade_thermo_csv(opt_.out_dir + "/thermo.csv");
     truncate_csv_after(opt_.out_dir + "/collapse_nout.csv", static_cast<double>(c.state.step));
     sim_ = std::make_unique<Simulation>(c.state, force_field(stage_name()), engine_options());
     sim_->restore(c);
@@ -624,6 +676,7 @@ class Runner {
       scalars_["plateau_prev"] = -1;
       if (extra) extra();
       write_frame();
+      if (slip_offset == 0) sim_->reset_slip();  // the window is the whole frame interval
       thermo_line(name);
     }
     RestState rs;
@@ -665,8 +718,12 @@ class Runner {
           scalars_["plateau_n"] += 1;
           if (stage_step_ - static_cast<std::int64_t>(scalars_["plateau_start"]) >= plateau_every) {
             const double mean = scalars_["plateau_sum"] / scalars_["plateau_n"];
-            const double prev = scalars_["plateau_prev"];
-            rs.plateau = prev >= 0 && mean <= rest.plateau_ke && mean >= (1.0 - rest.plateau_drop) * prev;
+            const auto pv = scalars_.find("plateau_prev");  // absent in checkpoints before it existed
+            const double prev = pv == scalars_.end() ? -1.0 : pv->second;
+            // "No longer falling": a rise counts too; the ceiling plateau_ke keeps a burst of
+            // rearrangement above it from ending the stage.
+            rs.plateau = until_rest && prev >= 0 && mean <= rest.plateau_ke &&
+                         mean >= (1.0 - rest.plateau_drop) * prev;
             rs.plateau_ke = mean;
             scalars_["plateau_prev"] = mean;
             scalars_["plateau_sum"] = 0;
