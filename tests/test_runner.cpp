@@ -255,22 +255,24 @@ TEST(Runner, SettleEndsAtRestAtThePlateauOrAtTMax) {
 // Issue 8, item 4: the whole protocol (prepare minimiser, settle, collapse) gives bitwise the same
 // trajectory on 1 and 2 OpenMP threads, also when a run interrupted on 2 threads is resumed on 1.
 // N = 300 > the engine's serial cut-off (256 rods), so the parallel loops really run in parallel.
-TEST(Runner, WholeProtocolIsThreadAndRestartInvariant) {
+static void whole_protocol_invariant(const std::string& rule) {
   RunConfig cfg = tiny();
+  cfg.contact.coulomb_rule = rule;
+  cfg.floor.coulomb_rule = rule;
   cfg.system.rods = 300;
   cfg.system.lx.reset();  // the box follows from N and phi0
   cfg.settle.t_max = 40;
   cfg.collapse.t_max = 30;
   RunOptions one;
-  one.out_dir = fresh_dir("threads1");
+  one.out_dir = fresh_dir(std::string("threads1") + "_" + rule);
   one.threads = 1;
   run_job(cfg, one);
   RunOptions two = one;
-  two.out_dir = fresh_dir("threads2");
+  two.out_dir = fresh_dir(std::string("threads2") + "_" + rule);
   two.threads = 2;
   run_job(cfg, two);
   RunOptions mixed = two;
-  mixed.out_dir = fresh_dir("threads_mixed");
+  mixed.out_dir = fresh_dir(std::string("threads_mixed") + "_" + rule);
   request_stop_after_steps(2500);  // inside settle, on 2 threads
   EXPECT_THROW(run_job(cfg, mixed), Interrupted);
   request_stop_after_steps(-1);
@@ -286,3 +288,9 @@ TEST(Runner, WholeProtocolIsThreadAndRestartInvariant) {
   EXPECT_EQ(thermo_physics(one.out_dir), thermo_physics(two.out_dir));
   EXPECT_EQ(thermo_physics(one.out_dir), thermo_physics(mixed.out_dir));
 }
+
+TEST(Runner, WholeProtocolIsThreadAndRestartInvariant) { whole_protocol_invariant("spring"); }
+
+// The same for the lammps Coulomb rule (issue 26, item 5): its springs, flags and slip
+// accumulators are as independent of threads and restarts as the default rule's.
+TEST(Runner, WholeProtocolIsThreadAndRestartInvariantLammpsRule) { whole_protocol_invariant("lammps"); }
