@@ -86,7 +86,8 @@ def slip_at(run_dir, t_target):
                         "--out", tmp], check=True, stdout=subprocess.DEVNULL)
         with open(glob.glob(os.path.join(tmp, "frame.*", "summary.json"))[0]) as fh:
             sc = json.load(fh)["scalars"]
-        prof = glob.glob(os.path.join(tmp, "frame.*", "sliding_z.csv"))[0]
+        with open(glob.glob(os.path.join(tmp, "frame.*", "sliding_z.csv"))[0]) as fh:
+            prof = fh.read()
         keys = ["sliding_fraction", "spring_cap_fraction", "slipping_fraction", "strong_sliding_fraction",
                 "strong_slipping_fraction", "slip_q90", "slip_threshold", "slip_window", "contacts_rod_rod"]
         out = {k: (sc[k]["mean"] if isinstance(sc[k], dict) else sc[k]) for k in keys if k in sc}
@@ -109,16 +110,17 @@ def cmd_harvest(names):
             if os.path.exists(os.path.join(dest, "summary.json")):
                 continue
             os.makedirs(dest, exist_ok=True)
-            for f in KEEP:
-                if os.path.exists(os.path.join(d, f)):
-                    shutil.copy2(os.path.join(d, f), os.path.join(dest, f))
             with open(os.path.join(d, "config.toml")) as fh:
                 scale = time_scale(fh.read())
             got = slip_at(d, T_SLIP * scale)
             if got:
                 with open(os.path.join(dest, "slip_t1000.json"), "w") as fh:
                     json.dump(got[0], fh, indent=2)
-                shutil.copy2(got[1], os.path.join(dest, "sliding_z_t1000.csv"))
+                with open(os.path.join(dest, "sliding_z_t1000.csv"), "w") as fh:
+                    fh.write(got[1])
+            for f in KEEP[::-1]:  # summary.json last: its presence marks a complete harvest
+                if os.path.exists(os.path.join(d, f)):
+                    shutil.copy2(os.path.join(d, f), os.path.join(dest, f))
             print(f"harvested {v}/{os.path.basename(d)}", flush=True)
 
 
