@@ -181,7 +181,7 @@ def fmt(ms, digits=3):
 
 def cmd_table():
     pts = load_points()
-    quantities = [("compaction, l = 40 (Table 1)", 40, None, "compaction"),
+    quantities = [("compaction, l = 40, mu = 0.1 (Table 1)", 40, 0.1, "compaction"),
                   ("f(t = 1000), l = 40, mu = 0.1", 40, 0.1, "f1000"),
                   ("f(end), l = 40, mu = 0.1", 40, 0.1, "f_end"),
                   ("f(end), l = 40, mu = 0.04", 40, 0.04, "f_end"),
