@@ -21,7 +21,9 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import slip_table  # noqa: E402  (the frame analysis both slip scripts share)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 VARIANTS = ["baseline", "c0.1", "c2", "mass", "g"]
@@ -64,14 +66,9 @@ def time_scale(cfg_toml):
 
 def slip_at(run_dir, t_target):
     """Slip statistics of the contact frame nearest t_target after the walls go (None if absent)."""
-    path = os.path.join(run_dir, "collapse_nout.csv")
-    if not os.path.exists(path):
+    if not os.path.exists(os.path.join(run_dir, "collapse_nout.csv")):
         return None
-    with open(path) as fh:
-        r = next(csv.DictReader(fh), None)
-    if r is None:
-        return None
-    t0 = float(r["time"]) - float(r["stage_time"])
+    t0 = slip_table.stage_t0(run_dir)
     best = None
     for fr in glob.glob(os.path.join(run_dir, "traj", "frame.*.dump")):
         with open(fr) as fh:
@@ -81,18 +78,13 @@ def slip_at(run_dir, t_target):
             best = (abs(t - t0 - t_target), fr, t - t0)
     if best is None:
         return None
-    with tempfile.TemporaryDirectory() as tmp:
-        subprocess.run([RODPILE, "analyze", best[1], "--no-plots", "--no-render", "--no-movie", "--progress", "off",
-                        "--out", tmp], check=True, stdout=subprocess.DEVNULL)
-        with open(glob.glob(os.path.join(tmp, "frame.*", "summary.json"))[0]) as fh:
-            sc = json.load(fh)["scalars"]
-        with open(glob.glob(os.path.join(tmp, "frame.*", "sliding_z.csv"))[0]) as fh:
-            prof = fh.read()
-        keys = ["sliding_fraction", "spring_cap_fraction", "slipping_fraction", "strong_sliding_fraction",
-                "strong_slipping_fraction", "slip_q90", "slip_threshold", "slip_window", "contacts_rod_rod"]
-        out = {k: (sc[k]["mean"] if isinstance(sc[k], dict) else sc[k]) for k in keys if k in sc}
-        out["stage_time"] = best[2]
-        return out, prof
+    summary, prof = slip_table.analyze_frame(RODPILE, best[1], 1e-3)
+    sc = summary["scalars"]
+    keys = ["sliding_fraction", "spring_cap_fraction", "slipping_fraction", "strong_sliding_fraction",
+            "strong_slipping_fraction", "slip_q90", "slip_threshold", "slip_window", "contacts_rod_rod"]
+    out = {k: slip_table.scalar(sc, k) for k in keys if k in sc}
+    out["stage_time"] = best[2]
+    return out, prof
 
 
 def cmd_harvest(names):

@@ -48,6 +48,24 @@ def stage_t0(run):
     return 0.0
 
 
+def analyze_frame(rodpile, frame, slip_threshold):
+    """`rodpile analyze FRAME` in a scratch directory: (summary.json of the frame, sliding_z.csv text).
+    The one place the slip scripts (this one, scripts/calibration.py) run the C++ observables."""
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run([rodpile, "analyze", frame, "--no-plots", "--no-render", "--no-movie", "--progress", "off",
+                        "--slip-threshold", str(slip_threshold), "--out", tmp], check=True, stdout=subprocess.DEVNULL)
+        sub = glob.glob(os.path.join(tmp, "frame.*"))[0]
+        with open(os.path.join(sub, "summary.json")) as fh:
+            summary = json.load(fh)
+        with open(os.path.join(sub, "sliding_z.csv")) as fh:
+            return summary, fh.read()
+
+
+def scalar(sc, key):
+    """A summary.json scalar: a single frame's value or a merged frame's mean."""
+    return sc[key]["mean"] if isinstance(sc[key], dict) else sc[key]
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("runs", nargs="+")
@@ -66,19 +84,13 @@ def main():
         frames = sorted(glob.glob(os.path.join(run, "traj", "frame.*.dump")))
         per = []
         for fr in frames:
-            with tempfile.TemporaryDirectory() as tmp:
-                subprocess.run([a.rodpile, "analyze", fr, "--no-plots", "--no-render", "--no-movie",
-                                "--progress", "off", "--slip-threshold", str(a.slip_threshold), "--out", tmp],
-                               check=True, stdout=subprocess.DEVNULL)
-                sub = glob.glob(os.path.join(tmp, "frame.*", "summary.json"))[0]
-                with open(sub) as fh:
-                    s = json.load(fh)
+            s, _ = analyze_frame(a.rodpile, fr, a.slip_threshold)
             sc = s["scalars"]
             t = float(s["time"]) - t0
             if not (a.t_from <= t <= a.t_to):
                 continue
             row = {"run": name, "stage_time": t}
-            row.update({k: sc[k]["mean"] if isinstance(sc[k], dict) else sc[k] for k in KEYS if k in sc})
+            row.update({k: scalar(sc, k) for k in KEYS if k in sc})
             per.append(row)
             rows_all.append(row)
         mean = {k: sum(r[k] for r in per) / len(per) for k in KEYS if per and k in per[0]}
