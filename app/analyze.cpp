@@ -33,6 +33,7 @@
 #include "commands.hpp"
 #include "config/config.hpp"
 #include "engine/simulation.hpp"
+#include "io/atomic_file.hpp"
 #include "io/contacts_dump.hpp"
 #include "io/dump.hpp"
 
@@ -96,6 +97,12 @@ struct Options {
   int threads = -1;
 };
 
+std::string fmt_num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
 Options parse_options(const std::vector<std::string>& a) {
   Options o;
   for (std::size_t i = 0; i < a.size(); ++i) {
@@ -104,7 +111,7 @@ Options parse_options(const std::vector<std::string>& a) {
       if (i + 1 >= a.size()) throw std::invalid_argument("analyze: option " + s + " needs a value");
       return a[++i];
     };
-    auto number = [&](double lo) -> double {
+    auto number = [&](double lo, double hi = 1e300) -> double {
       const std::string v = value();
       std::size_t used = 0;
       double x = 0;
@@ -113,9 +120,10 @@ Options parse_options(const std::vector<std::string>& a) {
       } catch (...) {
         used = 0;
       }
-      if (used != v.size() || !std::isfinite(x) || x < lo)
-        throw std::invalid_argument("analyze: " + s + " " + v +
-                                    ": expected a number >= " + std::to_string(lo));
+      if (used != v.size() || !std::isfinite(x) || x < lo || x > hi)
+        throw std::invalid_argument(
+            "analyze: " + s + " " + v + ": expected a number " +
+            (hi < 1e300 ? "in [" + fmt_num(lo) + ", " + fmt_num(hi) + "]" : ">= " + fmt_num(lo)));
       return x;
     };
     if (s == "--out")
@@ -139,11 +147,11 @@ Options parse_options(const std::vector<std::string>& a) {
     else if (s == "--slip-threshold")
       o.slip_threshold = number(0);
     else if (s == "--movie-frames")
-      o.movie_frames = static_cast<int>(number(1));
+      o.movie_frames = static_cast<int>(number(1, 100000));
     else if (s == "--width")
-      o.width = static_cast<int>(number(16));
+      o.width = static_cast<int>(number(16, 16384));
     else if (s == "--threads")
-      o.threads = static_cast<int>(number(0));
+      o.threads = static_cast<int>(number(0, 4096));  // run.threads' range
     else if (s.rfind("--", 0) == 0)
       throw std::invalid_argument("analyze: unknown option " + s + " (see rodpile analyze --help)");
     else
@@ -205,7 +213,9 @@ json read_json_file(const fs::path& p) {
   }
 }
 
-void write_json_file(const fs::path& p, const json& j) { std::ofstream(p) << j.dump(2) << '\n'; }
+void write_json_file(const fs::path& p, const json& j) {
+  io::write_text_atomic(p.string(), [&](std::ostream& f) { f << j.dump(2) << '\n'; });
+}
 
 double nan_value() { return std::numeric_limits<double>::quiet_NaN(); }
 

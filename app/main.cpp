@@ -10,6 +10,8 @@
 #include "config/config.hpp"
 #include "core/version.hpp"
 #include "engine/simulation.hpp"
+#include "io/atomic_file.hpp"
+#include "io/dir_lock.hpp"
 #include "protocol/runner.hpp"
 
 using namespace rodpile;
@@ -52,7 +54,9 @@ const char* kRunHelp =
     "  --set key=value    override a config key, e.g. --set contact.mu=0.05 (repeatable)\n"
     "  --resume DIR       continue the run in DIR from its checkpoint (bitwise identical)\n"
     "  --progress MODE    auto | tty | plain | off\n"
-    "  --overwrite        start afresh even if DIR holds a checkpoint\n"
+    "  --overwrite        start afresh in a DIR that holds a run: its files (checkpoint, logs, traj/,\n"
+    "                     analysis/, stage dumps) are removed first\n"
+    "  --break-lock       take DIR's lock from a holder that cannot be checked (another host)\n"
     "  --branch CKPT      a new run in --out DIR from the checkpoint CKPT (a checkpoint file or a run\n"
     "                     directory) with its config changed by --set: the stage in progress goes on\n"
     "                     at its stage time, with the checkpoint's springs and forces (unchanged, it\n"
@@ -60,7 +64,11 @@ const char* kRunHelp =
     "  --zero-velocities  with --branch: every velocity and angular momentum set to zero first\n"
     "\n"
     "The run directory holds config.toml (resolved), log.txt, thermo.csv, traj/ (frames for OVITO),\n"
-    "checkpoint.bin, <stage>.dump, final.dump and summary.json. SIGINT/SIGTERM write a checkpoint.\n";
+    "checkpoint.bin, <stage>.dump, final.dump and summary.json. SIGINT/SIGTERM write a checkpoint.\n"
+    "One process writes a run directory at a time (lock file DIR/.rodpile.lock).\n"
+    "\n"
+    "exit status: 0 done (or already finished), 1 error, 2 bad input or config, 3 blow-up,\n"
+    "4 DIR locked by another process, 5 an output could not be written, 130 interrupted\n";
 
 const char* kCheckHelp =
     "usage: rodpile check CONFIG.toml [--set key=value]...\n"
@@ -79,8 +87,18 @@ struct Args {
   std::vector<std::string> sets;
   std::string out, resume, progress, branch;
   int threads = -1;
-  bool overwrite = false, zero_velocities = false;
+  bool overwrite = false, zero_velocities = false, break_lock = false;
+  bool has_out = false, has_resume = false, has_branch = false;
 };
+
+/// A flag that overrides a config key goes through that key's own validation, with its message.
+RunConfig via_key(const std::string& flag, const std::string& key, const std::string& toml_value) {
+  return parse_config_string("", flag, {key + " = " + toml_value});
+}
+int cli_threads(const std::string& v) { return via_key("--threads " + v, "run.threads", v).run.threads; }
+std::string cli_progress(const std::string& v) {
+  return via_key("--progress " + v, "output.progress", "\"" + v + "\"").output.progress;
+}
 
 Args parse_args(const std::vector<std::string>& a) {
   Args r;
@@ -90,12 +108,17 @@ Args parse_args(const std::vector<std::string>& a) {
       if (i + 1 >= a.size()) throw std::invalid_argument(std::string("option ") + name + " needs a value");
       return a[++i];
     };
-    if (s == "--out")
+    if (s == "--out") {
       r.out = value("--out");
-    else if (s == "--resume")
+      r.has_out = true;
+    } else if (s == "--resume") {
       r.resume = value("--resume");
-    else if (s == "--branch")
+      r.has_resume = true;
+    } else if (s == "--branch") {
       r.branch = value("--branch");
+      r.has_branch = true;
+    } else if (s == "--break-lock")
+      r.break_lock = true;
     else if (s == "--zero-velocities")
       r.zero_velocities = true;
     else if (s == "--progress")
@@ -105,18 +128,17 @@ Args parse_args(const std::vector<std::string>& a) {
     else if (s == "--overwrite")
       r.overwrite = true;
     else if (s == "--threads") {
-      const std::string v = value("--threads");
-      try {
-        r.threads = std::stoi(v);
-      } catch (...) {
-        throw std::invalid_argument("--threads " + v + ": must be an integer >= 0");
-      }
-      if (r.threads < 0) throw std::invalid_argument("--threads " + v + ": must be an integer >= 0");
+      r.threads = cli_threads(value("--threads"));
     } else if (s.rfind("--", 0) == 0)
       throw std::invalid_argument("unknown option " + s + " (see --help)");
     else
       r.positional.push_back(s);
   }
+  for (const auto& [given, v, name] :
+       {std::tuple{r.has_out, r.out, "--out"}, std::tuple{r.has_resume, r.resume, "--resume"},
+        std::tuple{r.has_branch, r.branch, "--branch"}})
+    if (given && v.empty()) throw std::invalid_argument(std::string(name) + " '': needs a non-empty path");
+  if (!r.progress.empty()) r.progress = cli_progress(r.progress);
   return r;
 }
 
@@ -155,6 +177,7 @@ int cmd_run(const std::vector<std::string>& argv) {
   opt.threads = a.threads;
   opt.progress = a.progress;
   opt.overwrite = a.overwrite;
+  opt.break_lock = a.break_lock;
   if (a.zero_velocities && a.branch.empty())
     throw std::invalid_argument("--zero-velocities needs --branch (it edits the checkpoint's state)");
   if (!a.branch.empty()) {
@@ -170,7 +193,12 @@ int cmd_run(const std::vector<std::string>& argv) {
   if (!a.resume.empty()) {
     if (!a.positional.empty())
       throw std::invalid_argument("--resume takes the run directory, not a config file");
-    resume_job(a.resume, opt);
+    try {
+      resume_job(a.resume, opt);
+    } catch (const AlreadyFinished& e) {
+      std::printf("%s\n", e.what());
+      return 0;
+    }
     std::printf("run finished: %s/summary.json\n", a.resume.c_str());
     return 0;
   }
@@ -225,6 +253,12 @@ int main(int argc, char** argv) {
   } catch (const BlowUpError& e) {
     std::fprintf(stderr, "\nrodpile: %s\n", e.what());
     return 3;
+  } catch (const io::LockedError& e) {
+    std::fprintf(stderr, "rodpile: %s\n", e.what());
+    return 4;
+  } catch (const io::WriteError& e) {
+    std::fprintf(stderr, "\nrodpile: %s\n", e.what());
+    return 5;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "\nrodpile: error: %s\n", e.what());
     return 1;

@@ -37,6 +37,8 @@ const char* kSweepHelp =
     "  --progress MODE   auto | tty | plain | off\n"
     "  --dry-run         validate and list the points with their state; run nothing\n"
     "  --skip-failed     do not run points again that are recorded as failed\n"
+    "  --break-lock      take the sweep directory's lock from a holder that cannot be checked\n"
+    "                    (another host); points locked by live runs are skipped and reported\n"
     "  --no-aggregate    do not aggregate when the sweep ends\n"
     "  --export KIND     slurm: job array DIR/sweep.slurm; parallel: DIR/jobs.txt (parallel -j N < "
     "jobs.txt)\n"
@@ -55,17 +57,20 @@ struct SweepArgs {
   int jobs = -1, threads = -1;
   std::string out, progress, exp, aggregate, interp;
   double threshold = -1;
-  bool dry_run = false, skip_failed = false, no_aggregate = false, no_plots = false;
+  bool dry_run = false, skip_failed = false, no_aggregate = false, no_plots = false, break_lock = false;
 };
 
+/// --jobs and --threads override execution.jobs and execution.threads_per_job: the same range
+/// (without the spec's 0 = choose, which is what leaving the flag out means).
 int to_int(const std::string& opt, const std::string& v) {
+  const std::string key = opt == "--jobs" ? "execution.jobs" : "execution.threads_per_job";
   try {
     std::size_t pos = 0;
     const int x = std::stoi(v, &pos);
-    if (pos == v.size() && x >= 1) return x;
+    if (pos == v.size() && x >= 1 && x <= 4096) return x;
   } catch (...) {
   }
-  throw std::invalid_argument(opt + " " + v + ": must be an integer >= 1");
+  throw std::invalid_argument(opt + " " + v + " (" + key + "): expected an integer in 1 .. 4096");
 }
 
 SweepArgs parse(const std::vector<std::string>& a) {
@@ -80,9 +85,10 @@ SweepArgs parse(const std::vector<std::string>& a) {
       r.jobs = to_int(s, value());
     else if (s == "--threads")
       r.threads = to_int(s, value());
-    else if (s == "--out")
+    else if (s == "--out") {
       r.out = value();
-    else if (s == "--progress") {
+      if (r.out.empty()) throw std::invalid_argument("--out '': needs a non-empty directory name");
+    } else if (s == "--progress") {
       r.progress = value();
       if (r.progress != "auto" && r.progress != "tty" && r.progress != "plain" && r.progress != "off")
         throw std::invalid_argument("--progress " + r.progress + ": must be auto, tty, plain or off");
@@ -106,6 +112,8 @@ SweepArgs parse(const std::vector<std::string>& a) {
       (void)parse_interp(r.interp);
     } else if (s == "--dry-run")
       r.dry_run = true;
+    else if (s == "--break-lock")
+      r.break_lock = true;
     else if (s == "--skip-failed")
       r.skip_failed = true;
     else if (s == "--no-aggregate")
@@ -217,6 +225,7 @@ int cmd_sweep(const std::vector<std::string>& argv) {
   opt.threads = threads;
   opt.progress = a.progress.empty() ? "auto" : a.progress;
   opt.retry_failed = !a.skip_failed;
+  opt.break_lock = a.break_lock;
 
   if (a.dry_run) {
     std::printf(

@@ -174,7 +174,7 @@ TEST(Runner, RefusesToOverwriteACheckpointedRun) {
   RunOptions a;
   a.out_dir = fresh_dir("overwrite");
   run_job(cfg, a);
-  EXPECT_THROW(run_job(cfg, a), std::runtime_error);
+  EXPECT_THROW(run_job(cfg, a), InputError);
 }
 
 // Issue 4 invariants: prepare reaches the requested phi0 with overlaps below tolerance; settle

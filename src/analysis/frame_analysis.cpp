@@ -3,11 +3,13 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <stdexcept>
 
 #include "analysis/common.hpp"
+#include "io/atomic_file.hpp"
 
 namespace rodpile::analysis {
 
@@ -15,11 +17,10 @@ namespace {
 
 void put(ScalarSet& s, const std::string& k, double v) { s[k].add(v); }
 
-std::ofstream open_out(const std::filesystem::path& path) {
+/// The file's text built by `fill`, then written whole with every error checked (io::WriteError).
+void write_out(const std::filesystem::path& path, const std::function<void(std::ostream&)>& fill) {
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
-  std::ofstream f(path);
-  if (!f) throw std::runtime_error("cannot write " + path.string());
-  return f;
+  io::write_text_atomic(path.string(), fill);
 }
 
 // Numbers in CSV: 10 significant digits, NaN as "nan" (numpy and csv+float read it).
@@ -201,23 +202,25 @@ std::map<std::string, double> scalar_row(const FrameAnalysis& fa) {
 }
 
 void write_profile_csv(const std::filesystem::path& path, const Profile& p) {
-  std::ofstream f = open_out(path);
-  const BinAxis& ax = p.axis();
-  f << ax.name << "_lo," << ax.name << "_hi," << ax.name;
-  for (const ProfileColumn& c : p.columns()) f << ',' << c.name;
-  f << ",samples\n";
-  for (int b = 0; b < p.bins(); ++b) {
-    f << num(ax.edge(b)) << ',' << num(ax.edge(b + 1)) << ',' << num(ax.centre(b));
-    for (int c = 0; c < static_cast<int>(p.columns().size()); ++c) f << ',' << num(p.value(c, b));
-    f << ',' << num(p.columns().empty() ? 0.0 : p.count(0, b)) << '\n';
-  }
+  write_out(path, [&](std::ostream& f) {
+    const BinAxis& ax = p.axis();
+    f << ax.name << "_lo," << ax.name << "_hi," << ax.name;
+    for (const ProfileColumn& c : p.columns()) f << ',' << c.name;
+    f << ",samples\n";
+    for (int b = 0; b < p.bins(); ++b) {
+      f << num(ax.edge(b)) << ',' << num(ax.edge(b + 1)) << ',' << num(ax.centre(b));
+      for (int c = 0; c < static_cast<int>(p.columns().size()); ++c) f << ',' << num(p.value(c, b));
+      f << ',' << num(p.columns().empty() ? 0.0 : p.count(0, b)) << '\n';
+    }
+  });
 }
 
 void write_fout_csv(const std::filesystem::path& path, const std::vector<OutsideCount>& series) {
-  std::ofstream f = open_out(path);
-  f << "time,n,n_out,f\n";
-  for (const OutsideCount& c : series)
-    f << num(c.time) << ',' << c.n << ',' << c.n_out << ',' << num(c.f) << '\n';
+  write_out(path, [&](std::ostream& f) {
+    f << "time,n,n_out,f\n";
+    for (const OutsideCount& c : series)
+      f << num(c.time) << ',' << c.n << ',' << c.n_out << ',' << num(c.f) << '\n';
+  });
 }
 
 void write_series_csv(const std::filesystem::path& path,
@@ -227,19 +230,20 @@ void write_series_csv(const std::filesystem::path& path,
     for (const auto& [k, v] : r) keys.insert(k);
   keys.erase("time");
   keys.erase("step");
-  std::ofstream f = open_out(path);
-  f << "time,step";
-  for (const auto& k : keys) f << ',' << k;
-  f << '\n';
-  for (const auto& r : rows) {
-    auto get = [&](const std::string& k) {
-      const auto it = r.find(k);
-      return it == r.end() ? nan() : it->second;
-    };
-    f << num(get("time")) << ',' << num(get("step"));
-    for (const auto& k : keys) f << ',' << num(get(k));
+  write_out(path, [&](std::ostream& f) {
+    f << "time,step";
+    for (const auto& k : keys) f << ',' << k;
     f << '\n';
-  }
+    for (const auto& r : rows) {
+      auto get = [&](const std::string& k) {
+        const auto it = r.find(k);
+        return it == r.end() ? nan() : it->second;
+      };
+      f << num(get("time")) << ',' << num(get("step"));
+      for (const auto& k : keys) f << ',' << num(get(k));
+      f << '\n';
+    }
+  });
 }
 
 void write_meta_json(const std::filesystem::path& path, const State& st, const AnalysisParams& prm) {
@@ -259,8 +263,7 @@ void write_meta_json(const std::filesystem::path& path, const State& st, const A
   j["y_hi"] = prm.y_hi;
   j["z0"] = prm.z0;
   j["label"] = prm.label;
-  std::ofstream f = open_out(path);
-  f << j.dump(2) << '\n';
+  write_out(path, [&](std::ostream& f) { f << j.dump(2) << '\n'; });
 }
 
 void write_frame_analysis(const std::filesystem::path& dir, const FrameAnalysis& fa) {
@@ -278,16 +281,16 @@ void write_frame_analysis(const std::filesystem::path& dir, const FrameAnalysis&
         j["scalars_n"][k] = v.n;
       }
     }
-    std::ofstream f = open_out(dir / "summary.json");
-    f << j.dump(2) << '\n';
+    write_out(dir / "summary.json", [&](std::ostream& f) { f << j.dump(2) << '\n'; });
   }
   {
-    std::ofstream f = open_out(dir / "orientation.csv");
-    const OrientationStats& o = fa.orientation;
-    f << "cos_lo,cos_hi,cos,density,count\n";
-    for (int k = 0; k < o.n_bins; ++k)
-      f << num(double(k) / o.n_bins) << ',' << num(double(k + 1) / o.n_bins) << ','
-        << num((k + 0.5) / o.n_bins) << ',' << num(o.density(k)) << ',' << num(o.counts[k]) << '\n';
+    write_out(dir / "orientation.csv", [&](std::ostream& f) {
+      const OrientationStats& o = fa.orientation;
+      f << "cos_lo,cos_hi,cos,density,count\n";
+      for (int k = 0; k < o.n_bins; ++k)
+        f << num(double(k) / o.n_bins) << ',' << num(double(k + 1) / o.n_bins) << ','
+          << num((k + 0.5) / o.n_bins) << ',' << num(o.density(k)) << ',' << num(o.counts[k]) << '\n';
+    });
   }
   write_profile_csv(dir / "contacts_profile.csv", fa.contacts);
   write_profile_csv(dir / "forces_profile.csv", fa.forces);
@@ -295,28 +298,30 @@ void write_frame_analysis(const std::filesystem::path& dir, const FrameAnalysis&
   write_profile_csv(dir / "sliding_z.csv", fa.sliding_z);
   write_profile_csv(dir / "mobilisation.csv", fa.mobilisation);
   if (!fa.com.empty()) {
-    std::ofstream f = open_out(dir / "com.csv");
-    f << "id,x,y,z\n";
-    for (const SideViewPoint& p : fa.com)
-      f << p.id << ',' << num(p.x) << ',' << num(p.y) << ',' << num(p.z) << '\n';
+    write_out(dir / "com.csv", [&](std::ostream& f) {
+      f << "id,x,y,z\n";
+      for (const SideViewPoint& p : fa.com)
+        f << p.id << ',' << num(p.x) << ',' << num(p.y) << ',' << num(p.z) << '\n';
+    });
   }
   if (fa.strain) {
     // Rows follow the reference's slots; current coordinates are looked up by id in com.
     std::map<std::int64_t, const SideViewPoint*> now;
     for (const SideViewPoint& p : fa.com) now[p.id] = &p;
-    std::ofstream f = open_out(dir / "strain.csv");
-    f << "id,x_ref,y_ref,z_ref,x,y,z,shear,d2min,neighbors,valid\n";
-    const StrainResult& sr = *fa.strain;
-    for (std::size_t i = 0; i < fa.com_ref.size(); ++i) {
-      const SideViewPoint& r = fa.com_ref[i];
-      const auto it = now.find(r.id);
-      const double x = it != now.end() ? it->second->x : nan();
-      const double y = it != now.end() ? it->second->y : nan();
-      const double z = it != now.end() ? it->second->z : nan();
-      f << r.id << ',' << num(r.x) << ',' << num(r.y) << ',' << num(r.z) << ',' << num(x) << ',' << num(y)
-        << ',' << num(z) << ',' << num(sr.shear[i]) << ',' << num(sr.d2min[i]) << ',' << sr.neighbors[i]
-        << ',' << int(sr.valid[i]) << '\n';
-    }
+    write_out(dir / "strain.csv", [&](std::ostream& f) {
+      f << "id,x_ref,y_ref,z_ref,x,y,z,shear,d2min,neighbors,valid\n";
+      const StrainResult& sr = *fa.strain;
+      for (std::size_t i = 0; i < fa.com_ref.size(); ++i) {
+        const SideViewPoint& r = fa.com_ref[i];
+        const auto it = now.find(r.id);
+        const double x = it != now.end() ? it->second->x : nan();
+        const double y = it != now.end() ? it->second->y : nan();
+        const double z = it != now.end() ? it->second->z : nan();
+        f << r.id << ',' << num(r.x) << ',' << num(r.y) << ',' << num(r.z) << ',' << num(x) << ',' << num(y)
+          << ',' << num(z) << ',' << num(sr.shear[i]) << ',' << num(sr.d2min[i]) << ',' << sr.neighbors[i]
+          << ',' << int(sr.valid[i]) << '\n';
+      }
+    });
   }
 }
 

@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "io/atomic_file.hpp"
+
 namespace rodpile::analysis {
 
 Image::Image(int w, int h, std::uint8_t r, std::uint8_t g, std::uint8_t b) : width(w), height(h) {
@@ -71,10 +73,7 @@ std::vector<std::uint8_t> encode_png(const Image& img) {
 
 void write_png(const std::filesystem::path& path, const Image& img) {
   const std::vector<std::uint8_t> bytes = encode_png(img);
-  std::ofstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error("write_png: cannot open " + path.string());
-  f.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-  if (!f) throw std::runtime_error("write_png: cannot write " + path.string());
+  io::write_file_atomic(path.string(), bytes);
 }
 
 }  // namespace rodpile::analysis

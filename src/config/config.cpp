@@ -12,6 +12,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -32,6 +33,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 /// Highest default RSA start density: random sequential addition of spheres saturates at
 /// phi = 0.382 (Torquato et al.), and near it each rod needs thousands of trials.
 constexpr double kRsaPhiMax = 0.25;
+/// Most steps a duration may take: 2^53, where the step count is still exact as a double.
+constexpr double kMaxSteps = 9007199254740992.0;
 
 // ---------------------------------------------------------------------------------------------
 // Number formatting
@@ -208,7 +211,7 @@ std::vector<Field> fields(RunConfig& c) {
   f.push_back({"system", "aspect", &c.system.aspect, gt_le(0, 100), "L_z / L_x"});
   f.push_back({"system", "length", &c.system.length, closed(0, 1000), "d"});
   f.push_back({"system", "diameter", &c.system.diameter, gt(0), "d (must be 1)"});
-  f.push_back({"system", "mass", &c.system.mass, gt(0), "m"});
+  f.push_back({"system", "mass", &c.system.mass, closed(1e-100, 1e100), "m"});
   f.push_back({"system", "from", &c.system.from, any(), "state file; \"\" = generate"});
 
   f.push_back({"contact", "kn", &c.contact.kn, gt(0), "k_n"});
@@ -650,6 +653,63 @@ void finalize_impl(RunConfig& c, const Locations& loc, std::vector<std::string>&
                        " out of range: must be >= " + s + ".dt_init = " + num(m.dt_init));
   }
 
+  // Every duration becomes a step count of integration.dt: it must be at least one step (a shorter
+  // interval would silently become one step) and its count must stay exact in the step counter.
+  if (!contains(bad, "integration.dt")) {
+    const double dt = c.integration.dt;
+    std::vector<std::pair<std::string, double>> times{{"settle.t_max", c.settle.t_max},
+                                                      {"collapse.t_max", c.collapse.t_max},
+                                                      {"dynamics.t_max", c.dynamics.t_max},
+                                                      {"collapse.nout_interval", c.collapse.nout_interval},
+                                                      {"output.thermo_interval", c.output.thermo_interval},
+                                                      {"output.dump_interval", c.output.dump_interval},
+                                                      {"output.checkpoint_every", c.output.checkpoint_every},
+                                                      {"output.slip_window", c.output.slip_window}};
+    for (const auto& [sec, r] : {std::pair<const char*, const RestCriteria*>{"settle", &c.settle.rest},
+                                 {"collapse", &c.collapse.rest},
+                                 {"dynamics", &c.dynamics.rest}}) {
+      const std::string s(sec);
+      times.push_back({s + ".rest_window", r->window});
+      times.push_back({s + ".check_interval", r->check_interval});
+      times.push_back({s + ".plateau_window", r->plateau_window});
+    }
+    for (const auto& [key, t] : times) {
+      if (contains(bad, key) || !(t > 0)) continue;
+      const double steps = t / dt;
+      std::string m = key;
+      m += " = ";
+      m += num(t);
+      m += at(loc, key);
+      m += " out of range: ";
+      if (steps < 1.0 - 1e-9) {
+        m += "shorter than one step (integration.dt = ";
+        m += num(dt);
+        m += "); must be 0 or >= integration.dt";
+        errors.push_back(m);
+      } else if (!(steps <= kMaxSteps)) {
+        m += num(steps);
+        m += " steps of integration.dt = ";
+        m += num(dt);
+        m += " do not fit the step counter; must be <= ";
+        m += num(kMaxSteps * dt);
+        m += " (2^53 steps)";
+        errors.push_back(m);
+      }
+    }
+  }
+
+  // Derived where they are made: the rod's moments of inertia and the inverses the integrator
+  // divides by must be normal finite numbers.
+  if (!contains(bad, "system.mass") && !contains(bad, "system.length")) {
+    const RodShape s = RodShape::uniform(1.0, c.system.length, c.system.mass);
+    const double derived[] = {s.inertia_perp, s.inertia_axial, 1.0 / s.mass, 1.0 / s.inertia_perp,
+                              1.0 / s.inertia_axial};
+    if (!std::all_of(std::begin(derived), std::end(derived), [](double x) { return std::isnormal(x); }))
+      errors.push_back("system.mass = " + num(c.system.mass) + at(loc, "system.mass") +
+                       " out of range: the rod's moments of inertia (" + num(s.inertia_perp) + ", " +
+                       num(s.inertia_axial) + " m d^2) or their inverses are not normal finite numbers");
+  }
+
   const char* system_keys[] = {"system.rods",   "system.phi0",     "system.lx",       "system.aspect",
                                "system.length", "system.diameter", "integration.skin"};
   const bool system_ok = std::none_of(std::begin(system_keys), std::end(system_keys),
@@ -759,6 +819,9 @@ RunConfig parse_config_string(std::string_view text, std::string_view source_nam
 }
 
 RunConfig parse_config_file(const std::string& path, const std::vector<std::string>& overrides) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw ConfigError(path, {"'" + path + "' is a directory, not a configuration file"});
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError(path, {"cannot open configuration file '" + path + "'"});
   std::ostringstream ss;
@@ -843,6 +906,19 @@ std::string to_toml(const RunConfig& cfg) {
     os << line << "\n";
   }
   return os.str();
+}
+
+std::vector<ConfigChange> config_diff(const RunConfig& a, const RunConfig& b) {
+  RunConfig ca = a, cb = b;
+  const std::vector<Field> fa = fields(ca), fb = fields(cb);
+  const nlohmann::json ja = to_json(a), jb = to_json(b);
+  std::vector<ConfigChange> out;
+  for (std::size_t i = 0; i < fa.size(); ++i) {
+    const nlohmann::json& x = ja[fa[i].section][fa[i].key];
+    const nlohmann::json& y = jb[fb[i].section][fb[i].key];
+    if (x != y) out.push_back({fa[i].dotted(), x.dump(), y.dump()});
+  }
+  return out;
 }
 
 nlohmann::json to_json(const RunConfig& cfg) {

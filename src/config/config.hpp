@@ -251,6 +251,14 @@ std::string to_toml(const RunConfig& cfg);
 /// The same content as JSON (sections as objects), plus "derived": ly, lz, rod_volume.
 nlohmann::json to_json(const RunConfig& cfg);
 
+/// One key whose value differs between two configurations (values as TOML-like text).
+struct ConfigChange {
+  std::string key;  ///< "section.key"
+  std::string before, after;
+};
+/// The keys that differ between `a` and `b`, in file order.
+std::vector<ConfigChange> config_diff(const RunConfig& a, const RunConfig& b);
+
 /// Every "section.key" the parser accepts, in file order (for --help and the docs test).
 std::vector<std::string> config_keys();
 

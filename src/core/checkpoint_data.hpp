@@ -13,13 +13,17 @@ struct PairHistory {
   std::int64_t id_i = 0, id_j = 0;  ///< stable ids, id_i < id_j
   Vec3 xi;                          ///< tangential spring [d]
   double slip = 0;                  ///< slip accumulated in the current window [d] (section PSLP)
+  /// State bits of the last force evaluation (pair::state_bits; section PFLG; 0: not recorded,
+  /// then recomputed on restore), so that outputs redone at the checkpoint's step match.
+  std::uint8_t flags = 0;
 };
 
 struct FloorHistory {
-  std::int64_t id = 0;  ///< rod id
-  int cap = 0;          ///< 0: end at s = -l/2, 1: end at s = +l/2 (single site 0 for spheres)
-  Vec3 xi;              ///< tangential spring [d]
-  double slip = 0;      ///< slip accumulated in the current window [d] (section FSLP)
+  std::int64_t id = 0;     ///< rod id
+  int cap = 0;             ///< 0: end at s = -l/2, 1: end at s = +l/2 (single site 0 for spheres)
+  Vec3 xi;                 ///< tangential spring [d]
+  double slip = 0;         ///< slip accumulated in the current window [d] (section FSLP)
+  std::uint8_t flags = 0;  ///< bit 0 sliding, 1 spring at cap, 2 opening, 7 recorded (section FFLG)
 };
 
 struct CheckpointData {

@@ -792,13 +792,17 @@ CheckpointData Simulation::checkpoint() const {
   c.torque = torque_;
   visit_pairs_in_order([&](std::int32_t q) {
     if (pl_.pact[q])
-      c.pair_history.push_back(
-          {st_.id[pl_.perm[pl_.pij[q].i]], st_.id[pl_.perm[pl_.pij[q].j]], pl_.pdat[q].xi, pl_.pslip[q]});
+      c.pair_history.push_back({st_.id[pl_.perm[pl_.pij[q].i]], st_.id[pl_.perm[pl_.pij[q].j]],
+                                pl_.pdat[q].xi, pl_.pslip[q], pl_.pact[q]});
   });
   for (std::size_t i = 0; i < st_.size(); ++i)
     for (int cap = 0; cap < 2; ++cap) {
       const FloorSlot& fs = floor_slot(i, cap);
-      if (fs.active) c.floor_history.push_back({st_.id[i], cap, fs.xi, fs.slip});
+      if (fs.active)
+        c.floor_history.push_back(
+            {st_.id[i], cap, fs.xi, fs.slip,
+             static_cast<std::uint8_t>(0x80 | (fs.sliding ? 1 : 0) | (fs.spring_cap ? 2 : 0) |
+                                       (fs.opening ? 4 : 0))});
     }
   return c;
 }
@@ -827,6 +831,16 @@ void Simulation::restore(const CheckpointData& c) {
   };
   for (std::size_t q = 0; q < pl_.pij.size(); ++q)
     slot_of[key(pl_.perm[pl_.pij[q].i], pl_.perm[pl_.pij[q].j])] = q;
+  // The state bits of the checkpointed evaluation (where the file has them) replace those of the
+  // re-evaluation below, which sees the springs after the step (a spring left at the cap reads
+  // as below it): outputs redone at this step then equal the ones first written.
+  std::vector<std::pair<std::size_t, std::uint8_t>> saved_bits;
+  struct FloorBits {
+    std::size_t rod;
+    int cap;
+    std::uint8_t bits;
+  };
+  std::vector<FloorBits> saved_floor_bits;
   for (const PairHistory& h : c.pair_history) {
     auto a = index.find(h.id_i), b = index.find(h.id_j);
     if (a == index.end() || b == index.end())
@@ -838,6 +852,7 @@ void Simulation::restore(const CheckpointData& c) {
     pl_.pdat[it->second].xi = h.xi;
     pl_.pslip[it->second] = h.slip;
     pl_.pact[it->second] = pair::kInContact;
+    if (h.flags & pair::kInContact) saved_bits.emplace_back(it->second, h.flags);
   }
   for (const FloorHistory& h : c.floor_history) {
     auto a = index.find(h.id);
@@ -846,11 +861,19 @@ void Simulation::restore(const CheckpointData& c) {
     fs.xi = h.xi;
     fs.slip = h.slip;
     fs.active = true;
+    if (h.flags & 0x80) saved_floor_bits.push_back({static_cast<std::size_t>(a->second), h.cap, h.flags});
   }
   // Refresh overlap/active bookkeeping without touching springs or the saved forces.
   const auto f = force_;
   const auto t = torque_;
   recompute_forces();
+  for (const auto& [q, bits] : saved_bits) pl_.pact[q] = bits;
+  for (const FloorBits& b : saved_floor_bits) {
+    FloorSlot& fs = floor_slot(b.rod, b.cap);
+    fs.sliding = b.bits & 1;
+    fs.spring_cap = b.bits & 2;
+    fs.opening = b.bits & 4;
+  }
   sync_out();
   force_ = f;
   torque_ = t;

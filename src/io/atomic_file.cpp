@@ -8,13 +8,14 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 namespace rodpile::io {
 namespace {
 
-std::runtime_error sys_error(const std::string& what, const std::string& path) {
-  return std::runtime_error(what + " '" + path + "': " + std::strerror(errno));
+WriteError sys_error(const std::string& what, const std::string& path) {
+  return WriteError(what + " '" + path + "': " + std::strerror(errno));
 }
 
 // Best effort: make the rename durable. Some file systems refuse fsync on directories (EINVAL);
@@ -79,15 +80,45 @@ void write_file_atomic(const std::string& path, const std::vector<std::uint8_t>&
   write_file_atomic(path, std::as_bytes(std::span<const std::uint8_t>(bytes.data(), bytes.size())));
 }
 
+void write_text_atomic(const std::string& path, const std::function<void(std::ostream&)>& fill) {
+  std::ostringstream out;
+  fill(out);
+  if (!out) throw WriteError("cannot format the contents of '" + path + "'");
+  write_file_atomic(path, std::string_view(out.view()));
+}
+
+void append_file(const std::string& path, std::string_view text) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) throw sys_error("cannot open for appending", path);
+  const char* p = text.data();
+  std::size_t left = text.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const int saved = errno;
+      ::close(fd);
+      errno = saved;
+      throw sys_error("write failed for", path);
+    }
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  if (::close(fd) != 0) throw sys_error("close failed for", path);
+}
+
 std::vector<std::uint8_t> read_file_bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw sys_error("cannot open", path);
+  const auto read_error = [&](const char* what) {
+    return std::runtime_error(std::string(what) + " '" + path + "': " + std::strerror(errno));
+  };
+  if (!in) throw read_error("cannot open");
   in.seekg(0, std::ios::end);
   const std::streamoff size = in.tellg();
-  if (size < 0) throw sys_error("cannot determine size of", path);
+  if (size < 0) throw read_error("cannot determine size of");
   in.seekg(0, std::ios::beg);
   std::vector<std::uint8_t> data(static_cast<std::size_t>(size));
-  if (size > 0 && !in.read(reinterpret_cast<char*>(data.data()), size)) throw sys_error("cannot read", path);
+  if (size > 0 && !in.read(reinterpret_cast<char*>(data.data()), size)) throw read_error("cannot read");
   return data;
 }
 

@@ -202,6 +202,18 @@ std::vector<std::uint8_t> encode_checkpoint(const CheckpointData& d) {
     for (const auto& h : d.floor_history) b.put(h.slip);
     add_section(payload, sections, "FSLP", std::move(b));
   }
+  {  // the contacts' state bits, in PHIS and FHIS order (absent in files before them: recomputed)
+    ByteWriter b;
+    b.put(static_cast<std::uint64_t>(d.pair_history.size()));
+    for (const auto& h : d.pair_history) b.put(h.flags);
+    add_section(payload, sections, "PFLG", std::move(b));
+  }
+  {
+    ByteWriter b;
+    b.put(static_cast<std::uint64_t>(d.floor_history.size()));
+    for (const auto& h : d.floor_history) b.put(h.flags);
+    add_section(payload, sections, "FFLG", std::move(b));
+  }
   {
     ByteWriter b;
     b.put(static_cast<std::uint64_t>(d.rng_state.size()));
@@ -281,6 +293,8 @@ CheckpointData decode_checkpoint(const std::vector<std::uint8_t>& bytes, const s
   State& s = d.state;
   std::vector<double> slips[2];  // PSLP, FSLP: matched to the histories once all sections are read
   bool have_slips[2] = {false, false};
+  std::vector<std::uint8_t> flags[2];  // PFLG, FFLG, likewise
+  bool have_flags[2] = {false, false};
   bool have_meta = false, have_box = false, have_shape = false, have_rods = false;
   std::size_t off = 0;
   for (std::uint32_t k = 0; k < nsections; ++k) {
@@ -354,6 +368,11 @@ CheckpointData decode_checkpoint(const std::vector<std::uint8_t>& bytes, const s
       have_slips[which] = true;
       slips[which].resize(r.get_count(8));
       for (auto& x : slips[which]) x = r.get<double>();
+    } else if (tag == "PFLG" || tag == "FFLG") {
+      const int which = tag == "PFLG" ? 0 : 1;
+      have_flags[which] = true;
+      flags[which].resize(r.get_count(1));
+      for (auto& x : flags[which]) x = r.get<std::uint8_t>();
     } else if (tag == "RNG_") {
       d.rng_state.resize(r.get_count(8));
       for (auto& w : d.rng_state) w = r.get<std::uint64_t>();
@@ -379,6 +398,14 @@ CheckpointData decode_checkpoint(const std::vector<std::uint8_t>& bytes, const s
     throw fail("section FSLP has " + std::to_string(slips[1].size()) + " entries for " +
                std::to_string(d.floor_history.size()) + " floor histories");
   for (std::size_t k = 0; k < slips[1].size(); ++k) d.floor_history[k].slip = slips[1][k];
+  if (have_flags[0] && flags[0].size() != d.pair_history.size())
+    throw fail("section PFLG has " + std::to_string(flags[0].size()) + " entries for " +
+               std::to_string(d.pair_history.size()) + " pair histories");
+  for (std::size_t k = 0; k < flags[0].size(); ++k) d.pair_history[k].flags = flags[0][k];
+  if (have_flags[1] && flags[1].size() != d.floor_history.size())
+    throw fail("section FFLG has " + std::to_string(flags[1].size()) + " entries for " +
+               std::to_string(d.floor_history.size()) + " floor histories");
+  for (std::size_t k = 0; k < flags[1].size(); ++k) d.floor_history[k].flags = flags[1][k];
   if (!have_meta || !have_box || !have_shape || !have_rods)
     throw fail("missing a required section (META, BOX_, SHAP and RODS are required)");
   if (!d.force.empty() && d.force.size() != s.size())

@@ -1,9 +1,11 @@
 #include "io/dump.hpp"
 
 #include <array>
+#include <cmath>
 #include <map>
 #include <optional>
 #include <stdexcept>
+#include <unordered_set>
 
 #include "io/text_io.hpp"
 
@@ -16,6 +18,10 @@ using detail::parse_double;
 using detail::parse_int64;
 using detail::split_ws;
 using detail::starts_with;
+using detail::trim;
+
+/// Most rods a state may hold (system.rods' range): checked before anything is allocated.
+constexpr std::int64_t kMaxRods = 50000000;
 
 namespace {
 
@@ -222,6 +228,11 @@ void DumpReader::Impl::read_rows(const std::vector<std::string>& cols, State& s)
   const auto c_w = find3("omegax", "omegay", "omegaz");
   const auto c_img = find3("ix", "iy", "iz");
 
+  // Before allocating: a state holds 1 .. 5e7 rods (system.rods' range).
+  if (head.count < 1) in.fail("'ITEM: NUMBER OF ATOMS' is 0: a state needs at least one rod");
+  if (head.count > kMaxRods)
+    in.fail("'ITEM: NUMBER OF ATOMS' is " + std::to_string(head.count) + ", above the limit of " +
+            std::to_string(kMaxRods) + " rods (system.rods' range)");
   const std::size_t n = static_cast<std::size_t>(head.count);
   s = State{};
   s.box = *head.box;
@@ -260,19 +271,32 @@ void DumpReader::Impl::read_rows(const std::vector<std::string>& cols, State& s)
     return v;
   };
 
+  std::unordered_set<std::int64_t> ids;
+  ids.reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
     if (!in.next(line))
       in.fail("unexpected end of file: expected " + std::to_string(n) + " atom rows, found " +
               std::to_string(i));
+    if (starts_with(trim(line), "ITEM:"))
+      in.fail("'ITEM: NUMBER OF ATOMS' is " + std::to_string(n) + " but the frame has only " +
+              std::to_string(i) + " rows");
     const auto tok = split_ws(line);
     if (tok.size() != cols.size())
       in.fail("expected " + std::to_string(cols.size()) + " columns, found " + std::to_string(tok.size()));
     s.id[i] = integer(tok, c_id);
+    if (!ids.insert(s.id[i]).second) in.fail("duplicate rod id " + std::to_string(s.id[i]));
     Vec3 x{num(tok, c_pos[0]), num(tok, c_pos[1]), num(tok, c_pos[2])};
     if (pos_kind == PosKind::Scaled)
       for (int k = 0; k < 3; ++k) x[k] = s.box.lo[k] + x[k] * s.box.length(k);
     s.pos[i] = x;
-    if (c_q[0] >= 0) s.quat[i] = Quat{num(tok, c_q[0]), num(tok, c_q[1]), num(tok, c_q[2]), num(tok, c_q[3])};
+    if (c_q[0] >= 0) {
+      s.quat[i] = Quat{num(tok, c_q[0]), num(tok, c_q[1]), num(tok, c_q[2]), num(tok, c_q[3])};
+      const double q2 = s.quat[i].w * s.quat[i].w + s.quat[i].x * s.quat[i].x + s.quat[i].y * s.quat[i].y +
+                        s.quat[i].z * s.quat[i].z;
+      if (!(q2 > 0) || !std::isfinite(q2))
+        in.fail("rod id " + std::to_string(s.id[i]) +
+                ": its orientation quaternion has zero or non-finite norm");
+    }
     if (c_vel[0] >= 0) s.vel[i] = {num(tok, c_vel[0]), num(tok, c_vel[1]), num(tok, c_vel[2])};
     if (c_L[0] >= 0) s.angmom[i] = {num(tok, c_L[0]), num(tok, c_L[1]), num(tok, c_L[2])};
     if (!omega.empty()) omega[i] = {num(tok, c_w[0]), num(tok, c_w[1]), num(tok, c_w[2])};
@@ -298,6 +322,14 @@ void DumpReader::Impl::read_rows(const std::vector<std::string>& cols, State& s)
         }
       }
     }
+  }
+  // More rows than the count: the next non-blank line must start the next frame.
+  while (in.next(line)) {
+    if (trim(line).empty()) continue;
+    if (!starts_with(trim(line), "ITEM:"))
+      in.fail("'ITEM: NUMBER OF ATOMS' is " + std::to_string(n) + " but the frame has more rows");
+    in.push_back(line);
+    break;
   }
   if (!have_shape_item && have_row_shape) s.shape = RodShape::uniform(row_diam, row_len, 1.0);
   for (std::size_t i = 0; i < omega.size(); ++i) s.angmom[i] = s.angmom_from_omega(i, omega[i]);

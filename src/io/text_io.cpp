@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "io/atomic_file.hpp"
+
 namespace rodpile::io::detail {
 
 bool has_gz_suffix(const std::string& path) {
@@ -21,10 +23,10 @@ TextWriter::TextWriter(const std::string& path, Mode mode) : path_(path) {
     // Appending to a gzip file adds a new gzip member; zlib, Python and OVITO read such
     // multi-member files as one stream.
     gz_ = gzopen(path.c_str(), append ? "ab" : "wb");
-    if (!gz_) throw std::runtime_error("cannot open '" + path + "' for writing: " + std::strerror(errno));
+    if (!gz_) throw WriteError("cannot open '" + path + "' for writing: " + std::strerror(errno));
   } else {
     file_ = std::fopen(path.c_str(), append ? "ab" : "wb");
-    if (!file_) throw std::runtime_error("cannot open '" + path + "' for writing: " + std::strerror(errno));
+    if (!file_) throw WriteError("cannot open '" + path + "' for writing: " + std::strerror(errno));
   }
 }
 
@@ -41,22 +43,22 @@ void TextWriter::write(std::string_view text) {
   if (gz_) {
     const int n = gzwrite(static_cast<gzFile>(gz_), text.data(), static_cast<unsigned>(text.size()));
     if (n <= 0 || static_cast<std::size_t>(n) != text.size())
-      throw std::runtime_error("write failed for '" + path_ + "' (gzip)");
+      throw WriteError("write failed for '" + path_ + "' (gzip)");
   } else if (file_) {
     if (std::fwrite(text.data(), 1, text.size(), file_) != text.size())
-      throw std::runtime_error("write failed for '" + path_ + "': " + std::strerror(errno));
+      throw WriteError("write failed for '" + path_ + "': " + std::strerror(errno));
   } else {
-    throw std::runtime_error("write to closed file '" + path_ + "'");
+    throw WriteError("write to closed file '" + path_ + "'");
   }
 }
 
 void TextWriter::flush() {
   if (gz_) {
     if (gzflush(static_cast<gzFile>(gz_), Z_SYNC_FLUSH) != Z_OK)
-      throw std::runtime_error("flush failed for '" + path_ + "' (gzip)");
+      throw WriteError("flush failed for '" + path_ + "' (gzip)");
   } else if (file_) {
     if (std::fflush(file_) != 0)
-      throw std::runtime_error("flush failed for '" + path_ + "': " + std::strerror(errno));
+      throw WriteError("flush failed for '" + path_ + "': " + std::strerror(errno));
   }
 }
 
@@ -64,12 +66,12 @@ void TextWriter::close() {
   if (gz_) {
     const int rc = gzclose(static_cast<gzFile>(gz_));
     gz_ = nullptr;
-    if (rc != Z_OK) throw std::runtime_error("close failed for '" + path_ + "' (gzip)");
+    if (rc != Z_OK) throw WriteError("close failed for '" + path_ + "' (gzip)");
   }
   if (file_) {
     const int rc = std::fclose(file_);
     file_ = nullptr;
-    if (rc != 0) throw std::runtime_error("close failed for '" + path_ + "': " + std::strerror(errno));
+    if (rc != 0) throw WriteError("close failed for '" + path_ + "': " + std::strerror(errno));
   }
 }
 

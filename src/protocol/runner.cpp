@@ -23,6 +23,7 @@
 #include "io/atomic_file.hpp"
 #include "io/checkpoint.hpp"
 #include "io/contacts_dump.hpp"
+#include "io/dir_lock.hpp"
 #include "io/dump.hpp"
 #include "io/vtk.hpp"
 #include "protocol/generate.hpp"
@@ -38,6 +39,7 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 std::atomic<long long> g_stop_after{-1};
+std::atomic<long long> g_crash_after{-1};
 
 extern "C" void on_signal(int) { g_stop.store(true); }
 
@@ -98,8 +100,11 @@ class Progress {
   bool dirty_ = false;
 };
 
-/// Remove the rows of a CSV log written after a checkpoint (first column > limit).
-void truncate_csv_after(const std::string& path, double limit) {
+/// Remove the rows of a CSV log that a resumed run writes again: those after the checkpoint's
+/// step (first column > step) and, with `redo`, those at the step itself (when stage_col >= 0,
+/// only the rows of `stage` there: the previous stage's last row shares its step).
+void truncate_csv_after(const std::string& path, double step, bool redo = false, int stage_col = -1,
+                        const std::string& stage = "") {
   std::ifstream in(path);
   if (!in) return;
   std::string line, out;
@@ -111,11 +116,50 @@ void truncate_csv_after(const std::string& path, double limit) {
       continue;
     }
     if (line.empty()) continue;
-    if (std::stod(line.substr(0, line.find(','))) <= limit) out += line + "\n";
+    const double s = std::stod(line.substr(0, line.find(',')));
+    bool keep = s < step || (s == step && !redo);
+    if (s == step && redo && stage_col >= 0) {
+      std::stringstream ss(line);
+      std::string f;
+      for (int k = 0; k <= stage_col && std::getline(ss, f, ','); ++k) {
+      }
+      keep = f != stage;
+    }
+    if (keep) out += line + "\n";
   }
   in.close();
   write_file_atomic(path, std::string_view(out));
 }
+
+/// Files a run writes into its directory (besides traj/ and analysis/), removed by --overwrite.
+bool is_run_output(const std::string& name) {
+  static const char* fixed[] = {"checkpoint.bin",    "summary.json", "thermo.csv", "log.txt",
+                                "collapse_nout.csv", "config.toml",  "final.dump", "last_good.dump"};
+  for (const char* f : fixed)
+    if (name == f) return true;
+  for (const std::string& st : allowed_stages())
+    if (name == st + ".dump" || name == st + ".contacts.dump") return true;
+  return false;
+}
+
+/// Temporary files of write_file_atomic ("<name>.tmp.<pid>") left by a killed process.
+bool is_leftover_tmp(const std::string& name) {
+  const auto k = name.rfind(".tmp.");
+  return k != std::string::npos && k + 5 < name.size() &&
+         std::all_of(name.begin() + static_cast<std::ptrdiff_t>(k + 5), name.end(),
+                     [](unsigned char c) { return std::isdigit(c); });
+}
+
+/// Under the directory's lock no other rodpile writes there: every leftover temporary is dead.
+void remove_leftover_tmps(const std::string& dir) {
+  for (const std::string& d : {dir, dir + "/traj"}) {
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(d, ec))
+      if (e.is_regular_file(ec) && is_leftover_tmp(e.path().filename().string())) fs::remove(e.path(), ec);
+  }
+}
+
+constexpr const char* kNoutHeader = "step,time,stage_time,n_out,f\n";
 
 constexpr const char* kThermoHeader =
     "step,time,stage,ke_trans,ke_rot,elastic,contacts,floor_contacts,sliding_fraction,spring_cap_fraction,"
@@ -175,11 +219,7 @@ class Runner {
   }
 
   json start() {
-    fs::create_directories(opt_.out_dir);
-    if (fs::exists(ckpt_path()) && !opt_.overwrite)
-      throw std::runtime_error("run directory " + opt_.out_dir +
-                               " already holds a checkpoint; continue it with `rodpile run --resume " +
-                               opt_.out_dir + "` or choose another --out");
+    take_fresh_directory();
     fs::create_directories(opt_.out_dir + "/traj");
     write_file_atomic(opt_.out_dir + "/config.toml", std::string_view(to_toml(cfg_)));
     summary_ = json::object();
@@ -187,8 +227,7 @@ class Runner {
     summary_["git"] = kGitHash;
     summary_["config"] = to_json(cfg_);
     summary_["stages"] = json::array();
-    std::ofstream(opt_.out_dir + "/thermo.csv") << kThermoHeader;
-    std::ofstream(opt_.out_dir + "/log.txt") << "rodpile " << kVersion << " (" << kGitHash << ")\n";
+    start_logs();
     return loop();
   }
 
@@ -197,11 +236,7 @@ class Runner {
   /// histories and forces are the checkpoint's, the files are new. `parent` lists the finished
   /// stages of the parent run (from its summary.json, may be empty); `info` goes to summary.json.
   json branch(CheckpointData c, const json& parent, json info, bool zero_velocities) {
-    fs::create_directories(opt_.out_dir);
-    if (fs::exists(ckpt_path()) && !opt_.overwrite)
-      throw std::runtime_error("run directory " + opt_.out_dir +
-                               " already holds a checkpoint; continue it with `rodpile run --resume " +
-                               opt_.out_dir + "` or choose another --out");
+    take_fresh_directory();
     const RunConfig parent_cfg = parse_config_string(c.config_toml, "the checkpoint's config");
     const auto& st0 = parent_cfg.run.stages;
     const auto& st1 = cfg_.run.stages;
@@ -255,10 +290,9 @@ class Runner {
     summary_["branch"] = info;
     write_file_atomic(opt_.out_dir + "/config.toml", std::string_view(to_toml(cfg_)));
     fs::create_directories(opt_.out_dir + "/traj");
-    std::ofstream(opt_.out_dir + "/thermo.csv") << kThermoHeader;
-    std::ofstream(opt_.out_dir + "/log.txt") << "rodpile " << kVersion << " (" << kGitHash << ")\n";
+    start_logs();
     if (st1[c.stage_index] == "collapse" && stage_step_ > 0)
-      std::ofstream(opt_.out_dir + "/collapse_nout.csv") << "step,time,stage_time,n_out,f\n";
+      write_file_atomic(opt_.out_dir + "/collapse_nout.csv", std::string_view(kNoutHeader));
     log("branch of " + info.value("from", std::string("a checkpoint")) + " at stage " + st1[c.stage_index] +
         " t = " + std::to_string(c.state.time) + (zero_velocities ? ", velocities set to zero" : ""));
     const State st = c.state;
@@ -279,24 +313,73 @@ class Runner {
     return loop();
   }
 
-  json resume() {
-    const CheckpointData c = read_checkpoint(ckpt_path());
+  /// Resume from the checkpoint `c` (read by resume_job, which checked the directory, the lock
+  /// and the config against it).
+  json resume(const CheckpointData& c) {
     stage_index_ = c.stage_index;
     stage_step_ = c.stage_step;
     scalars_ = c.scalars;
     run_wall_prior_ = scalars_.count("run_wall_s") ? scalars_.at("run_wall_s") : 0.0;
     std::ifstream in(opt_.out_dir + "/summary.json");
-    if (!in) throw std::runtime_error("cannot resume: " + opt_.out_dir + "/summary.json is missing");
-    summary_ = json::parse(in);
+    if (!in) throw InputError("cannot resume: " + opt_.out_dir + "/summary.json is missing");
+    summary_ = json::parse(in, nullptr, false);
+    if (!summary_.is_object())
+      throw InputError("cannot resume: " + opt_.out_dir + "/summary.json is not valid JSON");
+    if (summary_.value("error_kind", "") == "write") {  // a failed write, now resumed
+      summary_.erase("status");
+      summary_.erase("error");
+      summary_.erase("error_kind");
+    }
+    remove_leftover_tmps(opt_.out_dir);
     log("resuming at stage " + std::to_string(stage_index_) + " step " + std::to_string(stage_step_) +
         " (t = " + std::to_string(c.state.time) + ")");
-    truncate_csv_after(opt_.out_dir + "/thermo.csv", static_cast<double>(c.state.step));
+    // The rows the resumed stage writes again: after the checkpoint, and at its step when the
+    // stage starts there (its first row) or the step's outputs are redone (a failed write).
+    const bool redo = stage_step_ == 0 || (scalars_.count("redo_outputs") && stage_step_ > 0);
+    const double step = static_cast<double>(c.state.step);
+    truncate_csv_after(opt_.out_dir + "/thermo.csv", step, redo, 2, stage_name());
     upgrade_thermo_csv(opt_.out_dir + "/thermo.csv");
-    truncate_csv_after(opt_.out_dir + "/collapse_nout.csv", static_cast<double>(c.state.step));
+    truncate_csv_after(opt_.out_dir + "/collapse_nout.csv", step, redo && stage_step_ > 0);
     sim_ = std::make_unique<Simulation>(c.state, force_field(stage_name()), engine_options());
     sim_->restore(c);
     resumed_ = true;
     return loop();
+  }
+
+ private:
+  /// Lock out_dir (created) for a new run; with --overwrite clear an earlier run's files first,
+  /// else refuse a directory that holds one.
+  void take_fresh_directory() {
+    fs::create_directories(opt_.out_dir);
+    take_lock();
+    if (opt_.overwrite) {
+      std::error_code ec;
+      for (const auto& e : fs::directory_iterator(opt_.out_dir)) {
+        const std::string n = e.path().filename().string();
+        if (n == "traj" || n == "analysis")
+          fs::remove_all(e.path(), ec);
+        else if (is_run_output(n) || is_leftover_tmp(n))
+          fs::remove(e.path(), ec);
+        if (ec) throw WriteError("--overwrite: cannot remove " + e.path().string() + ": " + ec.message());
+      }
+    } else if (fs::exists(ckpt_path())) {
+      throw InputError("run directory " + opt_.out_dir +
+                       " already holds a checkpoint; continue it with `rodpile run --resume " + opt_.out_dir +
+                       "`, start afresh with --overwrite (its files are removed) or choose another --out");
+    } else if (fs::exists(opt_.out_dir + "/summary.json")) {
+      throw InputError("run directory " + opt_.out_dir +
+                       " already holds a run (summary.json) without a checkpoint; start afresh with "
+                       "--overwrite (its files are removed) or choose another --out");
+    }
+    remove_leftover_tmps(opt_.out_dir);
+  }
+
+ public:
+  /// The run directory's lock, held until this Runner is gone.
+  void take_lock() {
+    if (lock_) return;
+    lock_ = std::make_unique<DirLock>(opt_.out_dir, "run directory", "rodpile run", opt_.break_lock);
+    if (!lock_->note().empty()) std::fprintf(stderr, "note: %s\n", lock_->note().c_str());
   }
 
  private:
@@ -306,7 +389,14 @@ class Runner {
 
   void log(const std::string& m) {
     progress_.message(m);
-    std::ofstream(opt_.out_dir + "/log.txt", std::ios::app) << m << "\n";
+    append_file(opt_.out_dir + "/log.txt", m + "\n");
+  }
+
+  /// New thermo.csv and log.txt (each written whole, so a failure names the file at once).
+  void start_logs() {
+    write_file_atomic(opt_.out_dir + "/thermo.csv", std::string_view(kThermoHeader));
+    write_file_atomic(opt_.out_dir + "/log.txt",
+                      "rodpile " + std::string(kVersion) + " (" + std::string(kGitHash) + ")\n");
   }
 
   EngineOptions engine_options() const {
@@ -352,7 +442,41 @@ class Runner {
     if (!sim_) sim_ = std::make_unique<Simulation>(initial_state(), force_field(stage), engine_options());
   }
 
+  /// The stages, with a failed write turned into a stop that names the file: the checkpoint of
+  /// the step whose outputs failed is written when it still can be (see advance), else the last
+  /// periodic one stays; summary.json records the error.
   json loop() {
+    try {
+      return loop_stages();
+    } catch (const WriteError& e) {
+      std::string what = e.what(), after;
+      if (sim_ && in_outputs_ && stage_step_ > 0) {
+        in_outputs_ = false;
+        scalars_["redo_outputs"] = 1;
+        try {
+          write_checkpoint_now();
+          after = "; checkpoint written at step " + std::to_string(sim_->state().step) +
+                  ": make room (or fix the file) and continue with `rodpile run --resume " + opt_.out_dir +
+                  "`";
+        } catch (const std::exception& e2) {
+          after = std::string("; the checkpoint could not be written either (") + e2.what() + ")";
+        }
+      } else {
+        after =
+            "; the run continues from its last checkpoint with `rodpile run --resume " + opt_.out_dir + "`";
+      }
+      try {
+        summary_["status"] = "failed";
+        summary_["error"] = what;
+        summary_["error_kind"] = "write";
+        write_summary();
+      } catch (const std::exception&) {  // the disk is full: the message below still says why
+      }
+      throw WriteError("cannot write an output: " + what + after);
+    }
+  }
+
+  json loop_stages() {
     install_signal_handlers();
     while (stage_index_ < static_cast<int>(cfg_.run.stages.size())) {
       const std::string name = stage_name();
@@ -646,27 +770,35 @@ class Runner {
   RestState advance(const std::string& name, double t_max, bool until_rest, const RestCriteria& rest,
                     double extra_interval, const std::function<void()>& extra) {
     const double dt = cfg_.integration.dt;
-    auto steps_of = [dt](double t) -> std::int64_t {
-      return t > 0 ? std::max<std::int64_t>(1, std::llround(t / dt)) : 0;
+    // The config refuses durations below one step or beyond 2^53 steps; this guards the
+    // conversion itself (a wrapped llround would end a stage at once or dump every step).
+    auto steps_of = [dt, &name](double t, const char* key) -> std::int64_t {
+      if (!(t > 0)) return 0;
+      const double k = t / dt;
+      if (!(k >= 0.5 && k <= 9007199254740992.0))
+        throw InputError(name + ": " + key + " = " + std::to_string(t) + " is " + std::to_string(k) +
+                         " steps of integration.dt = " + std::to_string(dt) + ", outside [1, 2^53]");
+      return std::llround(k);
     };
-    const std::int64_t nmax = steps_of(t_max);
-    const std::int64_t thermo_every = steps_of(cfg_.output.thermo_interval);
-    const std::int64_t dump_every = steps_of(cfg_.output.dump_interval);
-    const std::int64_t rest_every = steps_of(rest.check_interval);
-    const std::int64_t ckpt_every = steps_of(cfg_.output.checkpoint_every);
-    const std::int64_t extra_every = steps_of(extra_interval);
-    const std::int64_t window = steps_of(rest.window);
+    const std::int64_t nmax = steps_of(t_max, "t_max");
+    const std::int64_t thermo_every = steps_of(cfg_.output.thermo_interval, "output.thermo_interval");
+    const std::int64_t dump_every = steps_of(cfg_.output.dump_interval, "output.dump_interval");
+    const std::int64_t rest_every = steps_of(rest.check_interval, "check_interval");
+    const std::int64_t ckpt_every = steps_of(cfg_.output.checkpoint_every, "output.checkpoint_every");
+    const std::int64_t extra_every = steps_of(extra_interval, "collapse.nout_interval");
+    const std::int64_t window = steps_of(rest.window, "rest_window");
     // Slip windows: the contacts' slip accumulators are zeroed slip_window before each frame on
     // the dump grid (at the frame itself when the window is the whole interval), so each contact
     // dump holds the slip of the last slip_window (docs/analysis.md). 0: never zeroed.
-    const std::int64_t slip_w = dump_every > 0 ? std::min(steps_of(cfg_.output.slip_window), dump_every) : 0;
+    const std::int64_t slip_w =
+        dump_every > 0 ? std::min(steps_of(cfg_.output.slip_window, "output.slip_window"), dump_every) : 0;
     const std::int64_t slip_offset = slip_w > 0 ? (dump_every - slip_w) % dump_every : -1;
     const auto next_slip_reset = [&](std::int64_t s0) {  // first reset step > s0
       std::int64_t r = s0 / dump_every * dump_every + slip_offset;
       return r > s0 ? r : r + dump_every;
     };
     const std::int64_t chunk_max = 200;
-    const std::int64_t plateau_every = steps_of(rest.plateau_window);
+    const std::int64_t plateau_every = steps_of(rest.plateau_window, "plateau_window");
     if (stage_step_ == 0) {
       scalars_["rest_since"] = -1;
       // The creep plateau's running block: KE sum, samples, start step, previous block's mean.
@@ -682,25 +814,19 @@ class Runner {
     RestState rs;
     double w_last = wall_now();
     std::int64_t s_last = stage_step_;
-    while (stage_step_ < nmax) {
-      std::int64_t next = std::min(nmax, stage_step_ + chunk_max);
-      for (std::int64_t e : {thermo_every, dump_every, rest_every, ckpt_every, extra_every})
-        if (e > 0) next = std::min(next, (stage_step_ / e + 1) * e);
-      if (slip_offset >= 0) next = std::min(next, next_slip_reset(stage_step_));
-      std::int64_t n = next - stage_step_;
-      const long long after = g_stop_after.load();
-      if (after >= 0 && after < n) n = std::max<long long>(after, 0);
-      if (n > 0) sim_->run(n);
-      stage_step_ += n;
-      if (after >= 0) {
-        g_stop_after.store(after - n);
-        if (after - n <= 0) g_stop.store(true);
-      }
+    // Everything that happens after the steps up to stage_step_: outputs, slip reset, rest and
+    // plateau tests, checkpoint, stop request, progress. Returns true when the stage is over.
+    // An output that cannot be written stops the run from inside the outputs, before any state
+    // or timer is touched; the checkpoint then written asks the resumed run to do this step's
+    // block again (scalar redo_outputs), so the resumed files equal an uninterrupted run's.
+    auto after_steps = [&]() -> bool {
       auto hit = [&](std::int64_t e) { return e > 0 && stage_step_ % e == 0; };
+      in_outputs_ = true;
       if (hit(thermo_every)) thermo_line(name);
       if (hit(dump_every)) write_frame();
-      if (slip_offset >= 0 && stage_step_ % dump_every == slip_offset) sim_->reset_slip();
       if (hit(extra_every) && extra) extra();
+      in_outputs_ = false;
+      if (slip_offset >= 0 && stage_step_ % dump_every == slip_offset) sim_->reset_slip();
       if (hit(rest_every) || stage_step_ == nmax) {
         const State& st = sim_->state();
         rs.ke_per_rod =
@@ -751,7 +877,33 @@ class Runner {
         w_last = now;
         s_last = stage_step_;
       }
-      if (until_rest && (rs.at_rest || rs.plateau)) break;
+      return until_rest && (rs.at_rest || rs.plateau);
+    };
+    bool over = false;
+    if (scalars_.erase("redo_outputs") && stage_step_ > 0) over = after_steps();
+    while (!over && stage_step_ < nmax) {
+      std::int64_t next = std::min(nmax, stage_step_ + chunk_max);
+      for (std::int64_t e : {thermo_every, dump_every, rest_every, ckpt_every, extra_every})
+        if (e > 0) next = std::min(next, (stage_step_ / e + 1) * e);
+      if (slip_offset >= 0) next = std::min(next, next_slip_reset(stage_step_));
+      std::int64_t n = next - stage_step_;
+      const long long after = g_stop_after.load();
+      if (after >= 0 && after < n) n = std::max<long long>(after, 0);
+      if (const long long crash = g_crash_after.load(); crash >= 0 && crash < n) n = crash;
+      if (n > 0) sim_->run(n);
+      stage_step_ += n;
+      if (after >= 0) {
+        g_stop_after.store(after - n);
+        if (after - n <= 0) g_stop.store(true);
+      }
+      if (const long long crash = g_crash_after.load(); crash >= 0) {
+        g_crash_after.store(crash - n);
+        if (crash - n <= 0) {
+          g_crash_after.store(-1);
+          throw SimulatedCrash("simulated crash at step " + std::to_string(sim_->state().step));
+        }
+      }
+      over = after_steps();
     }
     if (!hit_last(thermo_every)) thermo_line(name);
     write_frame();
@@ -795,14 +947,13 @@ class Runner {
   void thermo_line(const std::string& name) {
     if (cfg_.output.thermo_interval <= 0) return;
     const Thermo t = sim_->thermo();
-    std::ofstream f(opt_.out_dir + "/thermo.csv", std::ios::app);
     char b[512];
     std::snprintf(b, sizeof b, "%lld,%.10g,%s,%.10g,%.10g,%.10g,%lld,%lld,%.6g,%.6g,%.6g,%.6g,%.6g,%.3f\n",
                   static_cast<long long>(t.step), t.time, name.c_str(), t.ke_trans, t.ke_rot, t.elastic,
                   static_cast<long long>(t.contacts), static_cast<long long>(t.floor_contacts),
                   t.sliding_fraction, t.spring_cap_fraction, t.opening_fraction, t.max_overlap, t.max_speed,
                   run_wall());
-    f << b;
+    append_file(opt_.out_dir + "/thermo.csv", b);
   }
 
   /// The stage's end: which criterion stopped it ("rest", "plateau" or "t_max") and its state then.
@@ -854,15 +1005,16 @@ class Runner {
       scalars_["y_lo"] = st.box.lo.y;
       scalars_["y_hi"] = st.box.hi.y;
       sim_->open_axis(1);  // the walls go: two free surfaces with normals +-y
-      std::ofstream(opt_.out_dir + "/collapse_nout.csv") << "step,time,stage_time,n_out,f\n";
+      write_file_atomic(opt_.out_dir + "/collapse_nout.csv", std::string_view(kNoutHeader));
     }
     sim_->set_force_field(force_field("collapse"));
     const double t0 = sim_->state().time - stage_step_ * cfg_.integration.dt;
     auto record = [&]() {
       const State& st = sim_->state();
       const auto c = analysis::count_outside(st, scalars_["y_lo"], scalars_["y_hi"]);
-      std::ofstream f(opt_.out_dir + "/collapse_nout.csv", std::ios::app);
+      std::ostringstream f;
       f << st.step << "," << st.time << "," << st.time - t0 << "," << c.n_out << "," << c.f << "\n";
+      append_file(opt_.out_dir + "/collapse_nout.csv", f.str());
     };
     const RestState rs = advance("collapse", cfg_.collapse.t_max, cfg_.collapse.until_rest,
                                  cfg_.collapse.rest, cfg_.collapse.nout_interval, record);
@@ -893,12 +1045,14 @@ class Runner {
   RunConfig cfg_;
   RunOptions opt_;
   Progress progress_;
+  std::unique_ptr<DirLock> lock_;
   json summary_;
   std::unique_ptr<Simulation> sim_;
   int stage_index_ = 0;
   std::int64_t stage_step_ = 0;
   std::map<std::string, double> scalars_;
   bool resumed_ = false;
+  bool in_outputs_ = false;  ///< inside advance's outputs of one step (a failure there redoes them)
   std::int64_t last_frame_step_ = -1;
   double last_ckpt_wall_ = wall_now();
   double wall_start_ = wall_now();
@@ -915,6 +1069,8 @@ void install_signal_handlers() {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
 }
+
+void simulate_crash_after_steps(long long steps) { g_crash_after.store(steps); }
 
 void request_stop_after_steps(long long steps) {
   g_stop_after.store(steps);
@@ -953,9 +1109,66 @@ json branch_job(const std::string& from, const std::vector<std::string>& overrid
 json resume_job(const std::string& dir, RunOptions opt) {
   g_stop.store(false);
   opt.out_dir = dir;
+  const auto redo = [&dir] {
+    return "start it again with `rodpile run " + dir + "/config.toml --out " + dir + " --overwrite`";
+  };
+  if (dir.empty()) throw InputError("--resume needs a run directory, not ''");
+  if (!fs::exists(dir)) throw InputError("cannot resume: run directory " + dir + " does not exist");
+  if (!fs::is_directory(dir))
+    throw InputError("cannot resume: " + dir + " is not a directory (--resume takes the run directory)");
+  const std::string ckpt = dir + "/checkpoint.bin";
+  if (!fs::exists(ckpt)) {
+    if (!fs::exists(dir + "/config.toml"))
+      throw InputError("cannot resume: " + dir + " holds no run (no config.toml, no checkpoint.bin)");
+    throw InputError("cannot resume: " + dir +
+                     " holds no checkpoint: the run stopped before its first one (written when the first "
+                     "stage, usually prepare, ends), so there is nothing to continue; " +
+                     redo());
+  }
+  if (!fs::is_regular_file(ckpt)) throw InputError("cannot resume: " + ckpt + " is not a regular file");
+  const CheckpointData c = read_checkpoint(ckpt);
+  const RunConfig was = parse_config_string(c.config_toml, "the checkpoint's config (" + ckpt + ")");
+  if (c.stage_index >= static_cast<int>(was.run.stages.size()))
+    throw AlreadyFinished("the run in " + dir + " is finished (all " + std::to_string(was.run.stages.size()) +
+                          " stages done): nothing to resume. To go on from its end, branch it: rodpile run "
+                          "--branch " +
+                          dir + " --out NEW_DIR --set 'run.stages=[...]'");
+  if (!fs::exists(dir + "/config.toml"))
+    throw InputError("cannot resume: " + dir + "/config.toml is missing (the run's resolved config)");
   const RunConfig cfg = parse_config_file(dir + "/config.toml");
+  // An edited config.toml: only what does not change the physics already run may change.
+  std::vector<std::string> refused;
+  std::string diff;
+  const auto& stages = was.run.stages;
+  for (const ConfigChange& ch : config_diff(was, cfg)) {
+    const std::string sec = ch.key.substr(0, ch.key.find('.'));
+    const std::string key = ch.key.substr(ch.key.find('.') + 1);
+    bool ok = sec == "output" || ch.key == "run.threads";
+    if (!ok && (key == "t_max" || key == "until_rest")) {
+      ok = true;  // the section's stages must all be current or still to come
+      bool used = false;
+      for (int k = 0; k < static_cast<int>(stages.size()); ++k)
+        if (stages[k] == sec) {
+          used = true;
+          if (k < c.stage_index) ok = false;
+        }
+      ok = ok && used;
+    }
+    diff += "\n  " + ch.key + ": " + ch.before + " -> " + ch.after + (ok ? "" : "   (not allowed)");
+    if (!ok) refused.push_back(ch.key);
+  }
+  if (!refused.empty())
+    throw InputError("cannot resume " + dir + ": its config.toml was edited since the checkpoint, and " +
+                     std::to_string(refused.size()) +
+                     " of the changes would alter what was already run:" + diff +
+                     "\nA resumed run may change only output.*, run.threads, and t_max / until_rest of the "
+                     "current and later stages. Undo the others, or branch the run instead: rodpile run "
+                     "--branch " +
+                     dir + " --out NEW_DIR --set key=value");
   Runner r(cfg, opt);
-  return r.resume();
+  r.take_lock();
+  if (!diff.empty()) std::fprintf(stderr, "resuming with the edited config.toml:%s\n", diff.c_str());
+  return r.resume(c);
 }
 
 }  // namespace rodpile

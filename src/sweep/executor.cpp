@@ -22,6 +22,7 @@
 #include <sstream>
 
 #include "io/atomic_file.hpp"
+#include "io/dir_lock.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -257,6 +258,9 @@ void write_manifest(const SweepSpec& spec, const ExecOptions& opt, const std::ve
 }
 
 int run_local(const SweepSpec& spec, const ExecOptions& opt) {
+  fs::create_directories(opt.out);
+  const io::DirLock lock(opt.out, "sweep directory", "rodpile sweep", opt.break_lock);
+  if (!lock.note().empty()) std::fprintf(stderr, "note: %s\n", lock.note().c_str());
   std::vector<PointState> st = prepare_sweep_dir(spec, opt);
   const std::string exe = opt.exe.empty() ? self_exe() : opt.exe;
   const int jobs = std::max(1, opt.jobs);
@@ -293,7 +297,7 @@ int run_local(const SweepSpec& spec, const ExecOptions& opt) {
 
   SweepProgress progress(opt.progress, spec.name);
   const double t_start = now_s();
-  int n_failed_now = 0, n_interrupted = 0;
+  int n_failed_now = 0, n_interrupted = 0, n_locked = 0;
   bool stopping = false;
 
   auto counts = [&]() {
@@ -335,13 +339,13 @@ int run_local(const SweepSpec& spec, const ExecOptions& opt) {
     const std::string err_path = d + "/stderr.txt";
     std::error_code ec;
     const std::uintmax_t off = fs::exists(err_path) ? fs::file_size(err_path, ec) : 0;
-    std::ofstream(err_path, std::ios::app) << "=== rodpile sweep: attempt " << s.attempts << " ("
-                                           << s.last_action << ") at " << iso_now() << " ===\n";
+    io::append_file(err_path, "=== rodpile sweep: attempt " + std::to_string(s.attempts) + " (" +
+                                  s.last_action + ") at " + iso_now() + " ===\n");
     std::vector<std::string> args{exe, "run"};
     if (resume)
       args.insert(args.end(), {"--resume", d});
     else
-      args.insert(args.end(), {d + "/config.input.toml", "--out", d});
+      args.insert(args.end(), {d + "/config.input.toml", "--out", d, "--overwrite"});  // the sweep owns d
     args.insert(args.end(), {"--threads", threads, "--progress", "off"});
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
@@ -420,6 +424,12 @@ int run_local(const SweepSpec& spec, const ExecOptions& opt) {
     while (!stopping && static_cast<int>(running.size()) < jobs && !queue.empty()) {
       const std::size_t idx = queue.front();
       queue.pop_front();
+      // A point that another process writes (a Slurm task, a manual run) is left to it.
+      if (const auto h = io::lock_holder(run_dir(opt.out, spec.points[idx].id))) {
+        ++n_locked;
+        progress.event("skip   " + spec.points[idx].id + ": locked by " + h->describe(), counts());
+        continue;
+      }
       spawn(idx);
     }
     for (std::size_t k = 0; k < running.size();) {
@@ -450,11 +460,14 @@ int run_local(const SweepSpec& spec, const ExecOptions& opt) {
     done += s.status == "done";
     failed += s.status == "failed";
   }
-  std::fprintf(stderr, "sweep %s: %d/%zu done, %d failed, %zu not finished%s (%s)\n", spec.name.c_str(), done,
-               st.size(), failed, st.size() - done - failed,
-               stopping ? "; interrupted, run the same command again to continue" : "",
-               (fs::path(opt.out) / "sweep.json").string().c_str());
+  std::fprintf(
+      stderr, "sweep %s: %d/%zu done, %d failed, %zu not finished%s%s (%s)\n", spec.name.c_str(), done,
+      st.size(), failed, st.size() - done - failed,
+      n_locked > 0 ? (", " + std::to_string(n_locked) + " skipped as locked by other processes").c_str() : "",
+      stopping ? "; interrupted, run the same command again to continue" : "",
+      (fs::path(opt.out) / "sweep.json").string().c_str());
   if (stopping) return 130;
+  if (n_locked > 0 && failed == 0) return 75;  // EX_TEMPFAIL: run it again when the others are done
   return failed > 0 ? 1 : 0;
 }
 
@@ -492,8 +505,8 @@ std::string slurm_script(const SweepSpec& spec, const std::string& dir, const st
     << "  exec \"$RODPILE\" run --resume \"$d\" --threads \"$THREADS\" --progress plain "
        "2>>\"$d/stderr.txt\"\n"
     << "else\n"
-    << "  exec \"$RODPILE\" run \"$d/config.input.toml\" --out \"$d\" --threads \"$THREADS\" --progress "
-       "plain "
+    << "  exec \"$RODPILE\" run \"$d/config.input.toml\" --out \"$d\" --overwrite --threads \"$THREADS\" "
+       "--progress plain "
        "2>>\"$d/stderr.txt\"\n"
     << "fi\n";
   return s.str();
@@ -509,7 +522,7 @@ std::string parallel_jobs(const SweepSpec& spec, const std::string& dir, const s
     s << "d=" << d
       << "; grep -qsE '^  \"status\": \"done\"' \"$d/summary.json\" || { if [ -f \"$d/checkpoint.bin\" ]; "
       << "then " << r << " run --resume \"$d\" --threads " << t << " --progress off; else " << r
-      << " run \"$d/config.input.toml\" --out \"$d\" --threads " << t
+      << " run \"$d/config.input.toml\" --out \"$d\" --overwrite --threads " << t
       << " --progress off; fi; } 2>>\"$d/stderr.txt\"\n";
   }
   return s.str();

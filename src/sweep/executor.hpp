@@ -37,6 +37,7 @@ struct ExecOptions {
   std::string progress = "auto";  ///< auto | tty | plain | off
   std::string exe;                ///< the rodpile executable (default: this one, /proc/self/exe)
   bool retry_failed = true;       ///< run points recorded as failed again
+  bool break_lock = false;        ///< take the sweep directory's lock from a holder on another host
 };
 
 /// Absolute path of the running executable.

@@ -614,6 +614,11 @@ SweepSpec parse_sweep_string(std::string_view text, const std::string& source, c
 
   // ---- expansion
   if (fixed_points.empty()) fixed_points.push_back({});
+  for (const auto& [key, values] : axes)
+    if (values.empty())
+      errors.push_back("sweep.vary." + key +
+                       " gives no values (an empty list or range): the sweep would have no points");
+  if (!errors.empty()) throw ConfigError(source, errors);
   const auto combos = expand_product(axes);
   std::set<std::string> all_keys;
   std::map<std::string, std::size_t> seen;
@@ -648,6 +653,7 @@ SweepSpec parse_sweep_string(std::string_view text, const std::string& source, c
       spec.points.push_back(std::move(pt));
     }
   spec.keys = key_order(std::vector<std::string>(all_keys.begin(), all_keys.end()));
+  if (spec.points.empty() && errors.empty()) errors.push_back("the sweep has no points");
   if (!errors.empty()) throw ConfigError(source, errors);
 
   // ---- every point's config, validated; a message common to all points is reported once

@@ -151,7 +151,7 @@ ok "aggregate"
 cat > failing.toml <<EOF
 base = "base.toml"
 [sweep.vary]
-"integration.dt" = [0.01, 2.0]
+"integration.dt" = [0.01, 1.0]   # 1.0: above the stability limit, fails at run time
 [execution]
 out = "fl"
 EOF
@@ -160,13 +160,13 @@ rc=0
 "$exe" sweep failing.toml --jobs 2 --progress plain --no-aggregate > fail.txt 2>&1 || rc=$?
 [ "$rc" -eq 1 ] || fail "sweep with a failing point: exit $rc, expected 1"
 is_done fl/runs/dt0.01 || fail "the good point did not finish"
-[ -s fl/runs/dt2/stderr.txt ] || fail "no stderr.txt for the failed point"
+[ -s fl/runs/dt1/stderr.txt ] || fail "no stderr.txt for the failed point"
 /usr/bin/python3 - fl/sweep.json <<'EOF' || fail "failed point not recorded"
 import json, sys
 m = json.load(open(sys.argv[1]))
 p = {q["id"]: q for q in m["points"]}
-assert p["dt2"]["status"] == "failed" and p["dt2"]["exit_code"] != 0, p["dt2"]
-assert any("stability" in l for l in p["dt2"]["stderr_tail"]), p["dt2"]
+assert p["dt1"]["status"] == "failed" and p["dt1"]["exit_code"] != 0, p["dt1"]
+assert any("stability" in l for l in p["dt1"]["stderr_tail"]), p["dt1"]
 assert p["dt0.01"]["status"] == "done"
 EOF
 ok "failed point recorded with exit code and stderr tail"
