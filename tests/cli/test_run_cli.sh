@@ -87,4 +87,25 @@ import vtk, sys
 r = vtk.vtkXMLPolyDataReader(); r.SetFileName('$last_vtp'); r.Update()
 sys.exit(0 if r.GetOutput().GetNumberOfPoints() == 150 else 1)"
 fi
+
+# Issue 30, class "the CLI checks what the config checks": flags go through their keys' validation.
+"$rp" run "$src/tests/data/tiny.toml" --threads 99999 --out "$tmp/x" >"$tmp/threads.out" 2>&1
+rc=$?
+check "--threads out of range exits 2" test "$rc" -eq 2
+check "--threads names run.threads and its range" grep -q "run.threads = 99999.*must be in \[0, 4096\]" "$tmp/threads.out"
+"$rp" run "$src/tests/data/tiny.toml" --progress fancy --out "$tmp/x" >"$tmp/progress.out" 2>&1
+check "--progress names output.progress and its values" grep -q 'output.progress = "fancy".*one of: auto, tty, plain, off' "$tmp/progress.out"
+"$rp" run "$src/tests/data/tiny.toml" --out '' >"$tmp/out.out" 2>&1
+rc=$?
+check "--out '' is refused" bash -c "test $rc -eq 2 && grep -q \"needs a non-empty path\" '$tmp/out.out'"
+"$rp" run "$src/tests" >"$tmp/dir.out" 2>&1
+check "a config path that is a directory is refused" grep -q "is a directory, not a configuration file" "$tmp/dir.out"
+"$rp" check "$src/tests/data/tiny.toml" --set settle.t_max=1e17 >"$tmp/tmax.out" 2>&1
+check "a t_max whose step count does not fit is refused" grep -q "settle.t_max = 1e+17.*2^53" "$tmp/tmax.out"
+# Class "resume and overwrite say what they do".
+"$rp" run --resume "$tmp/straight" >"$tmp/done.out" 2>&1
+rc=$?
+check "resume of a finished run says so and exits 0" bash -c "test $rc -eq 0 && grep -q 'is finished' '$tmp/done.out'"
+"$rp" run --resume "$tmp/nothing-here" >"$tmp/missing.out" 2>&1
+check "resume of a missing directory says so" grep -q "does not exist" "$tmp/missing.out"
 exit $fail

@@ -190,4 +190,49 @@ while read -r line; do sh -c "$line" > /dev/null 2>&1 || fail "jobs.txt line fai
 "$exe" sweep --aggregate par --no-plots > /dev/null || fail "aggregate of the parallel export"
 [ "$(wc -l < par/aggregate/runs.csv)" -eq 3 ] || fail "runs.csv of the parallel export"
 ok "slurm and parallel exports"
+
+# ---- GNU parallel runs the exported jobs.txt for real; its aggregate equals the local sweep's
+if command -v parallel > /dev/null; then
+  "$exe" sweep "$tiny" --out gp --export parallel > exp.txt || fail "--export parallel (gp)"
+  parallel --will-cite -j 2 < gp/jobs.txt > gp.txt 2>&1 || fail "GNU parallel failed: $(tail -3 gp.txt)"
+  [ "$(count_done gp)" -eq 6 ] || fail "GNU parallel did not finish the 6 points"
+  "$exe" sweep --aggregate gp --no-plots > /dev/null || fail "aggregate of the GNU parallel run"
+  for f in f_vs_mu.csv compaction.csv mu_c.csv; do
+    cmp -s sw/aggregate/$f gp/aggregate/$f || fail "GNU parallel's $f differs from the local sweep's"
+  done
+  ok "GNU parallel ran jobs.txt; aggregate equals the local sweep's"
+else
+  echo "skip: GNU parallel is not installed (scripts/setup.sh installs it)"
+fi
+
+# ---- one writer per sweep directory; points locked by live runs are skipped and reported
+cat > slow.toml <<EOF
+base = "base.toml"
+[sweep.vary]
+"run.seed" = [1, 2, 3]
+"settle.t_max" = [4000.0]
+[execution]
+out = "lk"
+jobs = 1
+EOF
+"$exe" sweep slow.toml --progress off --no-aggregate > lk1.txt 2>&1 &
+first=$!
+for _ in $(seq 50); do [ -f lk/.rodpile.lock ] && break; sleep 0.1; done
+rc=0
+"$exe" sweep slow.toml --progress off --no-aggregate > lk2.txt 2>&1 || rc=$?
+kill -TERM "$first" 2> /dev/null || true
+wait "$first" || true
+[ "$rc" -eq 4 ] || fail "a second sweep of a running sweep directory: exit $rc, expected 4 ($(cat lk2.txt))"
+grep -q "sweep directory lk is locked by pid $first" lk2.txt || fail "the refusal does not name the holder: $(cat lk2.txt)"
+sleep 1000 &
+holder=$!
+pt=$(ls lk/runs | head -1)
+printf 'pid %s\nhost %s\nstart 0\nsince now\ncommand rodpile run\n' "$holder" "$(hostname)" > "lk/runs/$pt/.rodpile.lock"
+rc=0
+timeout 50 "$exe" sweep slow.toml --progress plain --no-aggregate --jobs 2 > lk3.txt 2>&1 || rc=$?
+kill "$holder" 2> /dev/null || true
+grep -q "skip   $pt: locked by pid $holder" lk3.txt || fail "the locked point was not reported: $(cat lk3.txt)"
+[ "$rc" -eq 75 ] || fail "a sweep with a locked point: exit $rc, expected 75"
+grep -q "1 skipped as locked" lk3.txt || fail "the summary does not count the locked point"
+ok "one writer per sweep directory; locked points skipped"
 echo "all sweep CLI checks passed"
