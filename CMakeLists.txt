@@ -117,6 +117,12 @@ foreach(t ${RODPILE_TESTS})
   gtest_add_tests(TARGET ${name} SOURCES ${t} TEST_LIST found)
   set_tests_properties(${found} PROPERTIES ENVIRONMENT "${RODPILE_TEST_ENV}" TIMEOUT ${RODPILE_TEST_TIMEOUT})
 endforeach()
+# The fuzz driver's long form (tests/test_fuzz.cpp): 10^6 inputs per parser, --full tier only.
+if(RODPILE_SLOW_TESTS AND NOT RODPILE_SANITIZE)
+  add_test(NAME FuzzParsers.Million COMMAND test_fuzz)
+  set_tests_properties(FuzzParsers.Million PROPERTIES LABELS "slow" TIMEOUT 3600
+                       ENVIRONMENT "${RODPILE_TEST_ENV};RODPILE_FUZZ_INPUTS=1000000")
+endif()
 # Script-level tests (CLI, third-party readers) live in tests/cli/*.sh and tests/py/*.py.
 file(GLOB RODPILE_SCRIPT_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/cli/test_*.sh)
 foreach(t ${RODPILE_SCRIPT_TESTS})
@@ -124,6 +130,11 @@ foreach(t ${RODPILE_SCRIPT_TESTS})
   add_test(NAME cli.${name} COMMAND bash ${t} ${CMAKE_BINARY_DIR}/rodpile ${CMAKE_SOURCE_DIR})
   set_tests_properties(cli.${name} PROPERTIES TIMEOUT ${RODPILE_TEST_TIMEOUT})
 endforeach()
+# A real single-node Slurm runs the exported job array: the Release pass only (the daemons and
+# the children are not instrumented, so the sanitizer pass would test nothing more).
+if(TEST cli.test_slurm)
+  set_tests_properties(cli.test_slurm PROPERTIES LABELS "release")
+endif()
 
 if(RODPILE_BENCH)
   find_package(benchmark QUIET)

@@ -17,6 +17,7 @@
 #include "config/config.hpp"
 #include "engine/simulation.hpp"
 #include "io/atomic_file.hpp"
+#include "io/contacts_dump.hpp"
 #include "io/dir_lock.hpp"
 #include "io/dump.hpp"
 #include "io/text_io.hpp"
@@ -253,6 +254,12 @@ TEST(ConvertDerived, AnExtremeMassIsRefusedWhereItIsGiven) {
     EXPECT_NE(e.find("system.mass"), std::string::npos) << m << ": " << e;
   }
   EXPECT_NO_THROW(parse_config_string("", "t.toml", {"system.mass = 31.9"}));
+  // The column's weight N m g, made from three keys, is checked where it is made.
+  const std::string w = error_of([] {
+    parse_config_string("", "t.toml", {"system.mass = 1e100", "gravity.g = 1e300"});
+  });
+  EXPECT_NE(w.find("gravity.g = 1e+300"), std::string::npos) << w;
+  EXPECT_NE(w.find("N m g"), std::string::npos) << w;
 }
 
 // ---- strict state files
@@ -306,6 +313,30 @@ TEST(StateFileStrict, ACountOfZeroOrAboveTheLimitIsRefusedBeforeAllocating) {
   text.replace(text.find("ATOMS\n1\n") + 6, 1, "1000000000000000");
   const std::string huge = read_error("huge", text);
   EXPECT_NE(huge.find("above the limit of 50000000"), std::string::npos) << huge;
+}
+
+TEST(StateFileStrict, ContactDumpCountsAreCheckedAgainstTheRows) {
+  // Found by tests/test_fuzz.cpp (kept in tests/fuzz/contacts/): a count of 2^63 - 1 allocated.
+  const std::string head =
+      "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ENTRIES\n%\nITEM: BOX BOUNDS pp pp ff\n0 9\n0 9\n0 9\n"
+      "ITEM: ENTRIES id_i id_j cap\n";
+  const auto frame = [&](const std::string& count, const std::string& rows) {
+    std::string h = head;
+    h.replace(h.find('%'), 1, count);
+    return h + rows;
+  };
+  const auto read = [](const std::string& name, const std::string& text) {
+    const std::string p = (fs::temp_directory_path() / ("rodpile_robust_" + name + ".dump")).string();
+    spit(p, text);
+    return error_of([&] { io::read_contacts_dump(p); });
+  };
+  const std::string huge = read("c_huge", frame("9223372036854775807", "1 2 -1\n"));
+  EXPECT_NE(huge.find("expected 9223372036854775807 entry rows, found 1"), std::string::npos) << huge;
+  const std::string more = read("c_more", frame("1", "1 2 -1\n3 4 -1\n"));
+  EXPECT_NE(more.find("has more rows"), std::string::npos) << more;
+  const std::string cap = read("c_cap", frame("1", "1 -1 7\n"));
+  EXPECT_NE(cap.find("expected -1, 0 or 1"), std::string::npos) << cap;
+  EXPECT_EQ(read("c_ok", frame("2", "1 2 -1\n3 -1 1\n")), "");
 }
 
 TEST(StateFileStrict, SystemFromRefusesABadStateBeforeAnyWork) {

@@ -717,6 +717,21 @@ void finalize_impl(RunConfig& c, const Locations& loc, std::vector<std::string>&
                          c.system.diameter == 1.0;
   if (system_ok) {
     if (auto g = resolve_impl(c, loc, errors)) {
+      // The column's weight N m g (the floor's load, settle's floor_force_over_weight).
+      const double weight = static_cast<double>(g->rods) * c.system.mass * c.gravity.g;
+      if (!contains(bad, "gravity.g") && !contains(bad, "system.mass") && !std::isfinite(weight)) {
+        std::string m = "gravity.g = ";
+        m += num(c.gravity.g);
+        m += at(loc, "gravity.g");
+        m += " out of range: the column's weight N m g = ";
+        m += num(weight);
+        m += " is not a finite number (N = ";
+        m += std::to_string(g->rods);
+        m += ", system.mass = ";
+        m += num(c.system.mass);
+        m += ")";
+        errors.push_back(m);
+      }
       c.system.rods = g->rods;
       c.system.phi0 = g->phi0;
       c.system.lx = g->lx;
@@ -894,7 +909,12 @@ std::string to_toml(const RunConfig& cfg) {
             for (const auto& s : *p) q.push_back(toml_string(s));
             value = "[" + join(q, ", ") + "]";
           } else if constexpr (std::is_same_v<T, std::array<double, 3>>) {
-            value = "[" + toml_float((*p)[0]) + ", " + toml_float((*p)[1]) + ", " + toml_float((*p)[2]) + "]";
+            value = "[";  // += rather than a chain of +: GCC 12 warns falsely (-Wrestrict) on the chain
+            for (int k = 0; k < 3; ++k) {
+              if (k) value += ", ";
+              value += toml_float((*p)[k]);
+            }
+            value += "]";
           } else {
             value = std::to_string(*p);
           }

@@ -16,7 +16,9 @@
 // positions, quaternions, velocities, angular momenta, images), FORC, TORQ, PHIS (pair
 // histories), FHIS (floor histories), RNG_, CONF (config TOML), SCAL (named scalars); since
 // 2026-12-21 also PSLP and FSLP (count, then one double per pair / floor history, in their order:
-// the slip windows' accumulators; a file without them reads as zero slip).
+// the slip windows' accumulators; a file without them reads as zero slip) and PFLG and FFLG (count,
+// then one byte per pair / floor history: the state bits of the last force evaluation, so that
+// outputs redone at the checkpoint's step match; a file without them has them recomputed).
 // Readers skip sections with unknown tags, so later writers can add sections without a version bump.
 #include <cstdint>
 #include <string>

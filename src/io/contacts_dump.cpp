@@ -13,6 +13,8 @@ using detail::LineReader;
 using detail::parse_double;
 using detail::parse_int64;
 using detail::split_ws;
+using detail::starts_with;
+using detail::trim;
 
 const std::vector<std::string>& contact_dump_columns() {
   static const std::vector<std::string> cols = {
@@ -129,11 +131,17 @@ struct ContactDumpReader::Impl {
     const int csl = find("sliding"), cei = find("end_i"), cej = find("end_j");
     const int csc = find("spring_cap"), cop = find("opening"), csp = find("slip");  // since 2026-12-21
 
-    f.contacts.resize(n);
+    // Grown as rows arrive: a count far beyond the rows present must not allocate for the count.
+    f.contacts.clear();
+    f.contacts.reserve(std::min<std::size_t>(n, 4096));
     for (std::size_t r = 0; r < n; ++r) {
       if (!in.next(line))
         in.fail("unexpected end of file: expected " + std::to_string(n) + " entry rows, found " +
                 std::to_string(r));
+      if (starts_with(trim(line), "ITEM:"))
+        in.fail("'ITEM: NUMBER OF ENTRIES' is " + std::to_string(n) + " but the frame has only " +
+                std::to_string(r) + " rows");
+      f.contacts.emplace_back();
       const auto tok = split_ws(line);
       if (tok.size() != cols.size())
         in.fail("expected " + std::to_string(cols.size()) + " columns, found " + std::to_string(tok.size()));
@@ -166,7 +174,11 @@ struct ContactDumpReader::Impl {
       ContactRecord& c = f.contacts[r];
       c.id_i = integer(ci);
       c.id_j = integer(cj);
-      if (ccap >= 0) c.cap = static_cast<int>(integer(ccap));
+      if (ccap >= 0) {
+        const std::int64_t cap = integer(ccap);
+        if (cap < -1 || cap > 1) in.fail("column 'cap': expected -1, 0 or 1, found " + std::to_string(cap));
+        c.cap = static_cast<int>(cap);
+      }
       vec(cpt, c.point);
       vec(cnr, c.normal);
       num(cov, c.overlap);
@@ -182,6 +194,8 @@ struct ContactDumpReader::Impl {
       flag(cop, c.opening);
       num(csp, c.slip);
     }
+    // More rows than the count?
+    detail::expect_frame_end(in, line, "ITEM: NUMBER OF ENTRIES", n);
   }
 };
 

@@ -238,9 +238,16 @@ void DumpReader::Impl::read_rows(const std::vector<std::string>& cols, State& s)
   s.box = *head.box;
   s.step = head.step;
   s.time = head.time;
-  s.resize(n);
+  // Grown as rows arrive, not from the header's count: a count far beyond the rows present must
+  // end in "expected n rows, found k", not in allocating for n.
+  const bool with_omega = c_L[0] < 0 && c_w[0] >= 0;
   std::vector<Vec3> omega;
-  if (c_L[0] < 0 && c_w[0] >= 0) omega.resize(n);
+  const auto grow = [&](std::size_t i) {
+    if (i < s.size()) return;
+    const std::size_t m = std::min(n, std::max<std::size_t>(1024, 2 * i));
+    s.resize(m);
+    if (with_omega) omega.resize(m);
+  };
 
   // Shape from our own section, else from the first row's columns (checked to be uniform).
   const bool have_shape_item = !shape_item.empty();
@@ -272,8 +279,8 @@ void DumpReader::Impl::read_rows(const std::vector<std::string>& cols, State& s)
   };
 
   std::unordered_set<std::int64_t> ids;
-  ids.reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
+    grow(i);
     if (!in.next(line))
       in.fail("unexpected end of file: expected " + std::to_string(n) + " atom rows, found " +
               std::to_string(i));
@@ -323,14 +330,8 @@ void DumpReader::Impl::read_rows(const std::vector<std::string>& cols, State& s)
       }
     }
   }
-  // More rows than the count: the next non-blank line must start the next frame.
-  while (in.next(line)) {
-    if (trim(line).empty()) continue;
-    if (!starts_with(trim(line), "ITEM:"))
-      in.fail("'ITEM: NUMBER OF ATOMS' is " + std::to_string(n) + " but the frame has more rows");
-    in.push_back(line);
-    break;
-  }
+  // More rows than the count?
+  detail::expect_frame_end(in, line, "ITEM: NUMBER OF ATOMS", n);
   if (!have_shape_item && have_row_shape) s.shape = RodShape::uniform(row_diam, row_len, 1.0);
   for (std::size_t i = 0; i < omega.size(); ++i) s.angmom[i] = s.angmom_from_omega(i, omega[i]);
 }

@@ -258,6 +258,16 @@ bool read_frame_header(LineReader& in, const FrameHeaderFormat& fmt, FrameHeader
   }
 }
 
+void expect_frame_end(LineReader& in, std::string& line, std::string_view count_item, std::size_t n) {
+  while (in.next(line)) {
+    if (trim(line).empty()) continue;
+    if (!starts_with(trim(line), "ITEM:"))
+      in.fail("'" + std::string(count_item) + "' is " + std::to_string(n) + " but the frame has more rows");
+    in.push_back(line);
+    return;
+  }
+}
+
 std::vector<std::string_view> split_ws(std::string_view line) {
   std::vector<std::string_view> out;
   std::size_t i = 0;

@@ -123,6 +123,10 @@ bool read_frame_header(LineReader& in, const FrameHeaderFormat& fmt, FrameHeader
 /// Reads the value line of a one-line ITEM into `line` and returns it trimmed; fails at end of file.
 std::string_view read_value_line(LineReader& in, std::string& line, std::string_view item);
 
+/// After a frame's n rows: the next non-blank line, if any, must start a new frame ("ITEM:"), else
+/// the frame has more rows than its count item (`count_item`) says; fails naming the line.
+void expect_frame_end(LineReader& in, std::string& line, std::string_view count_item, std::size_t n);
+
 /// Whitespace-separated tokens (views into `line`).
 std::vector<std::string_view> split_ws(std::string_view line);
 std::string_view trim(std::string_view s);

@@ -359,6 +359,10 @@ std::string point_id(const std::vector<Param>& params) {
   return parts.empty() ? std::string("base") : join(parts, "_");
 }
 
+/// Most points one sweep may have: each is a run (the paper's phase diagram is about 100), and the
+/// points are validated one by one (10^4 in about 0.4 s).
+constexpr double kMaxPoints = 10000;
+
 std::vector<std::vector<Param>> expand_product(
     const std::vector<std::pair<std::string, std::vector<Value>>>& axes) {
   std::vector<std::vector<Param>> out{{}};
@@ -495,13 +499,11 @@ SweepSpec parse_sweep_string(std::string_view text, const std::string& source, c
             Value v;
             if (node_value(key, *node, v, errors)) vals.push_back(v);
           }
-          for (std::size_t i = 0; i < vals.size(); ++i)
-            for (std::size_t j = 0; j < i; ++j)
-              if (vals[i] == vals[j]) {
-                errors.push_back("sweep.vary." + key + at_line(*node) + ": value " + vals[i].toml +
-                                 " is listed twice");
-                j = i;
-              }
+          std::set<std::string> seen_values;  // a set: a range may hold 10^5 values
+          for (const Value& v : vals)
+            if (!seen_values.insert(v.toml).second)
+              errors.push_back("sweep.vary." + key + at_line(*node) + ": value " + v.toml +
+                               " is listed twice");
           axes.emplace_back(key, std::move(vals));
         }
       } else {
@@ -618,6 +620,14 @@ SweepSpec parse_sweep_string(std::string_view text, const std::string& source, c
     if (values.empty())
       errors.push_back("sweep.vary." + key +
                        " gives no values (an empty list or range): the sweep would have no points");
+  {  // the size first: a product of long ranges must not be expanded before it is refused
+    double n = static_cast<double>(fixed_points.size());
+    for (const auto& [key, values] : axes) n *= static_cast<double>(values.size());
+    if (n > kMaxPoints)
+      errors.push_back("the sweep expands to " + std::to_string(static_cast<long long>(std::min(n, 9e18))) +
+                       " points, above the limit of " + std::to_string(static_cast<long long>(kMaxPoints)) +
+                       " (split it into several sweeps)");
+  }
   if (!errors.empty()) throw ConfigError(source, errors);
   const auto combos = expand_product(axes);
   std::set<std::string> all_keys;
