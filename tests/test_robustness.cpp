@@ -339,6 +339,23 @@ TEST(StateFileStrict, ContactDumpCountsAreCheckedAgainstTheRows) {
   EXPECT_EQ(read("c_ok", frame("2", "1 2 -1\n3 -1 1\n")), "");
 }
 
+TEST(StateFileStrict, AnInitialStateMustLieInsideItsLateralWalls) {
+  // y non-periodic (as after a collapse): rod 2 beyond y_hi is refused as an initial state, with
+  // its line; z non-periodic stays open (settled columns extend below their box).
+  std::string text = two_rods(2, kRow1 + "2 9 25 -3 1 0 0 0\n");
+  text.replace(text.find("pp pp ff"), 8, "pp ff ff");
+  const std::string p = (fs::temp_directory_path() / "rodpile_robust_outside.dump").string();
+  spit(p, text);
+  EXPECT_NO_THROW(io::read_dump(p));  // any frame of a run may have rods beyond its bounds
+  const std::string e = error_of([&] { io::read_initial_state(p); });
+  EXPECT_NE(e.find("rod id 2 at y = 25"), std::string::npos) << e;
+  EXPECT_NE(e.find(":11:"), std::string::npos) << e;
+  EXPECT_EQ(e.find("z axis"), std::string::npos) << e;
+  text.replace(text.find("9 25 -3"), 7, "9 15 -3");
+  spit(p, text);
+  EXPECT_NO_THROW(io::read_initial_state(p)) << "z = -3 below the box must be accepted";
+}
+
 TEST(StateFileStrict, SystemFromRefusesABadStateBeforeAnyWork) {
   const std::string p = (fs::temp_directory_path() / "rodpile_robust_from_dup.dump").string();
   spit(p, two_rods(2, kRow1 + "1 9 9 5 1 0 0 0\n"));

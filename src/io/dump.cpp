@@ -137,7 +137,8 @@ const std::string& DumpWriter::path() const {
 
 struct DumpReader::Impl {
   LineReader in;
-  explicit Impl(const std::string& path) : in(path) {}
+  bool initial_state = false;
+  Impl(const std::string& path, bool initial) : in(path), initial_state(initial) {}
 
   std::string line;
 
@@ -296,6 +297,16 @@ void DumpReader::Impl::read_rows(const std::vector<std::string>& cols, State& s)
     if (pos_kind == PosKind::Scaled)
       for (int k = 0; k < 3; ++k) x[k] = s.box.lo[k] + x[k] * s.box.length(k);
     s.pos[i] = x;
+    if (initial_state)
+      for (int k = 0; k < 2; ++k)
+        if (!s.box.periodic[k] && !(x[k] >= s.box.lo[k] && x[k] <= s.box.hi[k]))
+          in.fail(
+              "rod id " + std::to_string(s.id[i]) + " at " + "xyz"[k] + " = " + std::to_string(x[k]) +
+              " lies outside the box on the non-periodic " + "xyz"[k] + " axis [" +
+              std::to_string(s.box.lo[k]) + ", " + std::to_string(s.box.hi[k]) +
+              "]: an initial state starts inside the collapse's walls (a state that has left its box, "
+              "such as a collapse's final.dump, is continued with `rodpile run --branch`, or give it a box "
+              "that holds it)");
     if (c_q[0] >= 0) {
       s.quat[i] = Quat{num(tok, c_q[0]), num(tok, c_q[1]), num(tok, c_q[2]), num(tok, c_q[3])};
       const double q2 = s.quat[i].w * s.quat[i].w + s.quat[i].x * s.quat[i].x + s.quat[i].y * s.quat[i].y +
@@ -336,7 +347,8 @@ void DumpReader::Impl::read_rows(const std::vector<std::string>& cols, State& s)
   for (std::size_t i = 0; i < omega.size(); ++i) s.angmom[i] = s.angmom_from_omega(i, omega[i]);
 }
 
-DumpReader::DumpReader(const std::string& path) : impl_(std::make_unique<Impl>(path)) {}
+DumpReader::DumpReader(const std::string& path, bool initial_state)
+    : impl_(std::make_unique<Impl>(path, initial_state)) {}
 DumpReader::~DumpReader() = default;
 
 bool DumpReader::next(State& out) {
@@ -369,6 +381,13 @@ State read_dump(const std::string& path, std::size_t frame) {
   if (!r.next(s))
     throw std::runtime_error(path + ": frame " + std::to_string(frame) + " requested but the dump has only " +
                              std::to_string(frame) + " frame(s)");
+  return s;
+}
+
+State read_initial_state(const std::string& path) {
+  DumpReader r(path, /*initial_state=*/true);
+  State s;
+  if (!r.next(s)) throw std::runtime_error(path + ": no frame (an initial state needs one)");
   return s;
 }
 

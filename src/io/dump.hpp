@@ -64,7 +64,8 @@ class DumpWriter {
 /// file order. Malformed input raises std::runtime_error "path:line: what was expected".
 class DumpReader {
  public:
-  explicit DumpReader(const std::string& path);
+  /// initial_state: also require every rod inside the box on non-periodic x and y (read_initial_state).
+  explicit DumpReader(const std::string& path, bool initial_state = false);
   ~DumpReader();
   DumpReader(const DumpReader&) = delete;
   DumpReader& operator=(const DumpReader&) = delete;
@@ -89,6 +90,12 @@ class DumpReader {
 State read_dump(const std::string& path, std::size_t frame = 0);
 /// Every frame of a dump.
 std::vector<State> read_dump_all(const std::string& path);
+/// The first frame of a dump as the initial state of a run (system.from): read_dump's checks plus
+/// every rod inside the box on a non-periodic lateral axis (x, y), where the collapse's walls
+/// stand: a rod already beyond them would count as having left from the start. z stays open (the
+/// floor is placed under the lowest rod; a settled column extends below its box). Errors name the
+/// rod, the line and the bounds.
+State read_initial_state(const std::string& path);
 /// Number of frames in a dump (rows are skipped, not parsed).
 std::size_t count_dump_frames(const std::string& path);
 

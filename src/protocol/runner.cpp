@@ -426,7 +426,7 @@ class Runner {
     scalars_["phi0"] = g.phi0;
     if (!cfg_.system.from.empty()) {
       log("reading initial state from " + cfg_.system.from);
-      State st = read_dump(cfg_.system.from);
+      State st = read_initial_state(cfg_.system.from);
       st.time = 0;
       st.step = 0;
       return st;
