@@ -226,13 +226,17 @@ wait "$first" || true
 grep -q "sweep directory lk is locked by pid $first" lk2.txt || fail "the refusal does not name the holder: $(cat lk2.txt)"
 sleep 1000 &
 holder=$!
+# Every point "being written" by a live process (as by Slurm tasks): none is started, each is reported.
+for pt in $(ls lk/runs); do
+  printf 'pid %s\nhost %s\nstart 0\nsince now\ncommand rodpile run\n' "$holder" "$(hostname)" > "lk/runs/$pt/.rodpile.lock"
+done
 pt=$(ls lk/runs | head -1)
-printf 'pid %s\nhost %s\nstart 0\nsince now\ncommand rodpile run\n' "$holder" "$(hostname)" > "lk/runs/$pt/.rodpile.lock"
 rc=0
 timeout 50 "$exe" sweep slow.toml --progress plain --no-aggregate --jobs 2 > lk3.txt 2>&1 || rc=$?
 kill "$holder" 2> /dev/null || true
 grep -q "skip   $pt: locked by pid $holder" lk3.txt || fail "the locked point was not reported: $(cat lk3.txt)"
-[ "$rc" -eq 75 ] || fail "a sweep with a locked point: exit $rc, expected 75"
-grep -q "1 skipped as locked" lk3.txt || fail "the summary does not count the locked point"
+[ "$rc" -eq 75 ] || fail "a sweep with locked points: exit $rc, expected 75"
+grep -q "3 skipped as locked" lk3.txt || fail "the summary does not count the locked points: $(tail -2 lk3.txt)"
+if grep -q "start " lk3.txt; then fail "a locked point was started"; fi
 ok "one writer per sweep directory; locked points skipped"
 echo "all sweep CLI checks passed"
