@@ -7,6 +7,8 @@ Run directories live outside the work tree (the sweep files' out = /work/runs/ca
 only the small results are committed, under results/calibration/<variant>/<point id>/.
 
   scripts/calibration.py run [VARIANT...]     run (or resume) the sweeps in this order
+  scripts/calibration.py screen               first one seed of each variant at l = 40, mu = 0.1,
+                                              then the mu_c(40) points (SCREEN below)
   scripts/calibration.py harvest              copy finished points into results/calibration/
   scripts/calibration.py table                results/calibration/table.md from results/ alone
 
@@ -49,6 +51,29 @@ def cmd_run(names):
     for v in names or VARIANTS:
         print(f"== calibration {v}", flush=True)
         subprocess.run([RODPILE, "sweep", sweep_file(v), "--progress", "plain"], check=False)
+        cmd_harvest([v])
+
+
+# The screening order: one seed of every variant at the creeping point first (l = 40, mu = 0.1),
+# then the points that bracket mu_c(40). (variant, point id prefix, seed)
+SCREEN = [(v, "l40_mu0.1_phi0.1_", 1) for v in ["g", "c2", "mass", "c0.1"]] + [
+    ("baseline", "l40_mu0.06_phi0.1_", 1), ("baseline", "l40_mu0.08_phi0.1_", 1),
+    ("g", "l40_mu0.04_phi0.1_", 1), ("c2", "l40_mu0.04_phi0.1_", 1), ("mass", "l40_mu0.04_phi0.1_", 1)]
+
+
+def cmd_screen(_args):
+    """Run (or resume) the SCREEN points one by one through each sweep's GNU parallel export (the
+    same run directories as `run`, so a later `run` skips them), harvesting each as it ends."""
+    for v, prefix, seed in SCREEN:
+        subprocess.run([RODPILE, "sweep", sweep_file(v), "--export", "parallel"], check=True,
+                       stdout=subprocess.DEVNULL)
+        with open(os.path.join(sweep_out(v), "jobs.txt")) as fh:
+            lines = [l for l in fh if f"/runs/{prefix}" in l and l.split("'")[1].endswith(f"_seed{seed}")]
+        if len(lines) != 1:
+            print(f"screen: {v} {prefix}seed{seed}: {len(lines)} matching points, skipped", flush=True)
+            continue
+        print(f"== screen {v} {prefix}seed{seed}", flush=True)
+        subprocess.run(["bash", "-c", lines[0]], check=False, env=dict(os.environ, RODPILE=RODPILE))
         cmd_harvest([v])
 
 
@@ -224,10 +249,11 @@ def cmd_table():
 
 
 def main():
-    if len(sys.argv) < 2 or sys.argv[1] not in ("run", "harvest", "table"):
+    if len(sys.argv) < 2 or sys.argv[1] not in ("run", "screen", "harvest", "table"):
         print(__doc__)
         return 2
-    {"run": cmd_run, "harvest": cmd_harvest, "table": lambda a: cmd_table()}[sys.argv[1]](sys.argv[2:])
+    {"run": cmd_run, "screen": cmd_screen, "harvest": cmd_harvest,
+     "table": lambda a: cmd_table()}[sys.argv[1]](sys.argv[2:])
     return 0
 
 
