@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cstring>
+#include <optional>
 #include <stdexcept>
 #include <type_traits>
 
@@ -108,6 +109,37 @@ void add_section(ByteWriter& payload, std::uint32_t& count, const char (&tag)[5]
   ++count;
 }
 
+/// A section of one `field` per history (count, then the values in the histories' order).
+template <class H, class T>
+void add_per_history(ByteWriter& payload, std::uint32_t& count, const char (&tag)[5],
+                     const std::vector<H>& hs, T H::*field) {
+  ByteWriter b;
+  b.put(static_cast<std::uint64_t>(hs.size()));
+  for (const H& h : hs) b.put(h.*field);
+  add_section(payload, count, tag, std::move(b));
+}
+
+/// Read such a section's values (matched to the histories once every section is read).
+template <class T>
+std::vector<T> get_per_history(ByteReader& r) {
+  std::vector<T> v(r.get_count(sizeof(T)));
+  for (auto& x : v) x = r.get<T>();
+  return v;
+}
+
+/// The values of a per-history section into `field` of each history; an error message when the
+/// counts differ ("" otherwise, or when the file lacks the section).
+template <class H, class T>
+std::string attach_per_history(const std::optional<std::vector<T>>& vals, std::vector<H>& hs, T H::*field,
+                               const char* tag, const char* noun) {
+  if (!vals) return "";
+  if (vals->size() != hs.size())
+    return std::string("section ") + tag + " has " + std::to_string(vals->size()) + " entries for " +
+           std::to_string(hs.size()) + " " + noun;
+  for (std::size_t k = 0; k < hs.size(); ++k) hs[k].*field = (*vals)[k];
+  return "";
+}
+
 }  // namespace
 
 std::vector<std::uint8_t> encode_checkpoint(const CheckpointData& d) {
@@ -190,30 +222,12 @@ std::vector<std::uint8_t> encode_checkpoint(const CheckpointData& d) {
     }
     add_section(payload, sections, "FHIS", std::move(b));
   }
-  {  // the slip windows' accumulators, in PHIS and FHIS order (absent in files before them: 0)
-    ByteWriter b;
-    b.put(static_cast<std::uint64_t>(d.pair_history.size()));
-    for (const auto& h : d.pair_history) b.put(h.slip);
-    add_section(payload, sections, "PSLP", std::move(b));
-  }
-  {
-    ByteWriter b;
-    b.put(static_cast<std::uint64_t>(d.floor_history.size()));
-    for (const auto& h : d.floor_history) b.put(h.slip);
-    add_section(payload, sections, "FSLP", std::move(b));
-  }
-  {  // the contacts' state bits, in PHIS and FHIS order (absent in files before them: recomputed)
-    ByteWriter b;
-    b.put(static_cast<std::uint64_t>(d.pair_history.size()));
-    for (const auto& h : d.pair_history) b.put(h.flags);
-    add_section(payload, sections, "PFLG", std::move(b));
-  }
-  {
-    ByteWriter b;
-    b.put(static_cast<std::uint64_t>(d.floor_history.size()));
-    for (const auto& h : d.floor_history) b.put(h.flags);
-    add_section(payload, sections, "FFLG", std::move(b));
-  }
+  // One value per pair / floor history, in PHIS and FHIS order: the slip windows' accumulators
+  // (absent in files before them: zero slip) and the state bits (absent: recomputed on restore).
+  add_per_history(payload, sections, "PSLP", d.pair_history, &PairHistory::slip);
+  add_per_history(payload, sections, "FSLP", d.floor_history, &FloorHistory::slip);
+  add_per_history(payload, sections, "PFLG", d.pair_history, &PairHistory::flags);
+  add_per_history(payload, sections, "FFLG", d.floor_history, &FloorHistory::flags);
   {
     ByteWriter b;
     b.put(static_cast<std::uint64_t>(d.rng_state.size()));
@@ -291,10 +305,9 @@ CheckpointData decode_checkpoint(const std::vector<std::uint8_t>& bytes, const s
 
   CheckpointData d;
   State& s = d.state;
-  std::vector<double> slips[2];  // PSLP, FSLP: matched to the histories once all sections are read
-  bool have_slips[2] = {false, false};
-  std::vector<std::uint8_t> flags[2];  // PFLG, FFLG, likewise
-  bool have_flags[2] = {false, false};
+  // PSLP, FSLP, PFLG, FFLG: matched to the histories once all sections are read
+  std::optional<std::vector<double>> slips[2];
+  std::optional<std::vector<std::uint8_t>> flags[2];
   bool have_meta = false, have_box = false, have_shape = false, have_rods = false;
   std::size_t off = 0;
   for (std::uint32_t k = 0; k < nsections; ++k) {
@@ -364,15 +377,9 @@ CheckpointData decode_checkpoint(const std::vector<std::uint8_t>& bytes, const s
         fh.xi = r.get_vec3();
       }
     } else if (tag == "PSLP" || tag == "FSLP") {
-      const int which = tag == "PSLP" ? 0 : 1;
-      have_slips[which] = true;
-      slips[which].resize(r.get_count(8));
-      for (auto& x : slips[which]) x = r.get<double>();
+      slips[tag == "PSLP" ? 0 : 1] = get_per_history<double>(r);
     } else if (tag == "PFLG" || tag == "FFLG") {
-      const int which = tag == "PFLG" ? 0 : 1;
-      have_flags[which] = true;
-      flags[which].resize(r.get_count(1));
-      for (auto& x : flags[which]) x = r.get<std::uint8_t>();
+      flags[tag == "PFLG" ? 0 : 1] = get_per_history<std::uint8_t>(r);
     } else if (tag == "RNG_") {
       d.rng_state.resize(r.get_count(8));
       for (auto& w : d.rng_state) w = r.get<std::uint64_t>();
@@ -390,22 +397,12 @@ CheckpointData decode_checkpoint(const std::vector<std::uint8_t>& bytes, const s
     r.expect_end();
   }
   if (off != have) throw fail("payload holds data beyond its last section");
-  if (have_slips[0] && slips[0].size() != d.pair_history.size())
-    throw fail("section PSLP has " + std::to_string(slips[0].size()) + " entries for " +
-               std::to_string(d.pair_history.size()) + " pair histories");
-  for (std::size_t k = 0; k < slips[0].size(); ++k) d.pair_history[k].slip = slips[0][k];
-  if (have_slips[1] && slips[1].size() != d.floor_history.size())
-    throw fail("section FSLP has " + std::to_string(slips[1].size()) + " entries for " +
-               std::to_string(d.floor_history.size()) + " floor histories");
-  for (std::size_t k = 0; k < slips[1].size(); ++k) d.floor_history[k].slip = slips[1][k];
-  if (have_flags[0] && flags[0].size() != d.pair_history.size())
-    throw fail("section PFLG has " + std::to_string(flags[0].size()) + " entries for " +
-               std::to_string(d.pair_history.size()) + " pair histories");
-  for (std::size_t k = 0; k < flags[0].size(); ++k) d.pair_history[k].flags = flags[0][k];
-  if (have_flags[1] && flags[1].size() != d.floor_history.size())
-    throw fail("section FFLG has " + std::to_string(flags[1].size()) + " entries for " +
-               std::to_string(d.floor_history.size()) + " floor histories");
-  for (std::size_t k = 0; k < flags[1].size(); ++k) d.floor_history[k].flags = flags[1][k];
+  for (const std::string& e :
+       {attach_per_history(slips[0], d.pair_history, &PairHistory::slip, "PSLP", "pair histories"),
+        attach_per_history(slips[1], d.floor_history, &FloorHistory::slip, "FSLP", "floor histories"),
+        attach_per_history(flags[0], d.pair_history, &PairHistory::flags, "PFLG", "pair histories"),
+        attach_per_history(flags[1], d.floor_history, &FloorHistory::flags, "FFLG", "floor histories")})
+    if (!e.empty()) throw fail(e);
   if (!have_meta || !have_box || !have_shape || !have_rods)
     throw fail("missing a required section (META, BOX_, SHAP and RODS are required)");
   if (!d.force.empty() && d.force.size() != s.size())
