@@ -17,10 +17,12 @@
 #include "io/contacts_dump.hpp"
 #include "io/dump.hpp"
 #include "io/vtk.hpp"
-#include "test_paths.hpp"
+#include "test_helpers.hpp"
 
 using namespace rodpile;
 namespace fs = std::filesystem;
+using rodpile::testing::slurp;
+using rodpile::testing::spit;
 
 namespace {
 
@@ -94,18 +96,6 @@ void expect_same_state(const State& a, const State& b) {
     expect_bits(a.angmom[i], b.angmom[i], "angmom", i);
     EXPECT_EQ(a.image[i], b.image[i]) << i;
   }
-}
-
-std::string slurp(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-void spit(const std::string& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary);
-  out << text;
 }
 
 template <class F>

@@ -23,37 +23,13 @@
 #include "io/text_io.hpp"
 #include "protocol/runner.hpp"
 #include "sweep/sweep_spec.hpp"
-#include "test_paths.hpp"
+#include "test_helpers.hpp"
 
 using namespace rodpile;
 namespace fs = std::filesystem;
+using namespace rodpile::testing;
 
 namespace {
-
-std::string slurp(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-void spit(const std::string& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
-
-RunConfig tiny() { return parse_config_file(rodpile::testing::source_dir() + "/tests/data/tiny.toml"); }
-
-std::string fresh_dir(const std::string& name) {
-  const std::string d = (fs::temp_directory_path() / ("rodpile_robust_" + name)).string();
-  fs::remove_all(d);
-  return d;
-}
-
-/// thermo.csv without the wall-clock column.
-std::string thermo_physics(const std::string& dir) {
-  std::istringstream in(slurp(dir + "/thermo.csv"));
-  std::string line, out;
-  while (std::getline(in, line)) out += line.substr(0, line.rfind(',')) + "\n";
-  return out;
-}
 
 /// A pid that is certainly not running: a child that has exited and been reaped.
 long dead_pid() {
@@ -273,10 +249,15 @@ std::string two_rods(int count, const std::string& rows) {
 }
 const std::string kRow1 = "1 5 5 5 1 0 0 0\n", kRow2 = "2 9 9 5 1 0 0 0\n", kRow3 = "3 13 13 5 1 0 0 0\n";
 
-std::string read_error(const std::string& name, const std::string& text) {
+/// The message with which `read` refuses `text` (written to a scratch file), "" when it accepts it.
+template <class Read>
+std::string read_error(const std::string& name, const std::string& text, Read read) {
   const std::string p = (fs::temp_directory_path() / ("rodpile_robust_" + name + ".dump")).string();
   spit(p, text);
-  return error_of([&] { io::read_dump(p); });
+  return error_of([&] { read(p); });
+}
+std::string read_error(const std::string& name, const std::string& text) {
+  return read_error(name, text, [](const std::string& p) { io::read_dump(p); });
 }
 }  // namespace
 
@@ -326,9 +307,7 @@ TEST(StateFileStrict, ContactDumpCountsAreCheckedAgainstTheRows) {
     return h + rows;
   };
   const auto read = [](const std::string& name, const std::string& text) {
-    const std::string p = (fs::temp_directory_path() / ("rodpile_robust_" + name + ".dump")).string();
-    spit(p, text);
-    return error_of([&] { io::read_contacts_dump(p); });
+    return read_error(name, text, [](const std::string& p) { io::read_contacts_dump(p); });
   };
   const std::string huge = read("c_huge", frame("9223372036854775807", "1 2 -1\n"));
   EXPECT_NE(huge.find("expected 9223372036854775807 entry rows, found 1"), std::string::npos) << huge;

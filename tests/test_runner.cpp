@@ -14,37 +14,11 @@
 #include "io/contacts_dump.hpp"
 #include "io/dump.hpp"
 #include "protocol/runner.hpp"
-#include "test_paths.hpp"
+#include "test_helpers.hpp"
 
 using namespace rodpile;
 namespace fs = std::filesystem;
-
-namespace {
-
-std::string slurp(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-RunConfig tiny() { return parse_config_file(rodpile::testing::source_dir() + "/tests/data/tiny.toml"); }
-
-std::string fresh_dir(const std::string& name) {
-  const std::string d = (fs::temp_directory_path() / ("rodpile_test_" + name)).string();
-  fs::remove_all(d);
-  return d;
-}
-
-/// thermo.csv without the wall-clock column.
-std::string thermo_physics(const std::string& dir) {
-  std::istringstream in(slurp(dir + "/thermo.csv"));
-  std::string line, out;
-  while (std::getline(in, line)) out += line.substr(0, line.rfind(',')) + "\n";
-  return out;
-}
-
-}  // namespace
+using namespace rodpile::testing;
 
 TEST(Runner, ResumeIsBitwiseIdentical) {
   const RunConfig cfg = tiny();

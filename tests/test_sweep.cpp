@@ -13,11 +13,13 @@
 #include "sweep/aggregate.hpp"
 #include "sweep/executor.hpp"
 #include "sweep/sweep_spec.hpp"
+#include "test_helpers.hpp"
 
 using namespace rodpile;
 using namespace rodpile::sweep;
 namespace fs = std::filesystem;
 using nlohmann::json;
+using rodpile::testing::slurp;
 
 namespace {
 
@@ -56,13 +58,6 @@ std::string fresh_dir(const std::string& name) {
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
-}
-
-std::string slurp(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 FMuRow row(double mu, double f, double sem, std::size_t n) {
