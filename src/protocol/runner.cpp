@@ -150,6 +150,13 @@ bool is_leftover_tmp(const std::string& name) {
                      [](unsigned char c) { return std::isdigit(c); });
 }
 
+/// The run directory's lock (dir must exist); a replaced or broken earlier lock is noted on stderr.
+std::unique_ptr<DirLock> lock_run_dir(const std::string& dir, bool break_lock) {
+  auto lock = std::make_unique<DirLock>(dir, "run directory", "rodpile run", break_lock);
+  if (!lock->note().empty()) std::fprintf(stderr, "note: %s\n", lock->note().c_str());
+  return lock;
+}
+
 /// Under the directory's lock no other rodpile writes there: every leftover temporary is dead.
 void remove_leftover_tmps(const std::string& dir) {
   for (const std::string& d : {dir, dir + "/traj"}) {
@@ -313,9 +320,10 @@ class Runner {
     return loop();
   }
 
-  /// Resume from the checkpoint `c` (read by resume_job, which checked the directory, the lock
-  /// and the config against it).
-  json resume(const CheckpointData& c) {
+  /// Resume from the checkpoint `c`, read by resume_job under the directory's `lock` after it had
+  /// checked the directory and the config against it.
+  json resume(const CheckpointData& c, std::unique_ptr<DirLock> lock) {
+    lock_ = std::move(lock);
     stage_index_ = c.stage_index;
     stage_step_ = c.stage_step;
     scalars_ = c.scalars;
@@ -335,7 +343,7 @@ class Runner {
         " (t = " + std::to_string(c.state.time) + ")");
     // The rows the resumed stage writes again: after the checkpoint, and at its step when the
     // stage starts there (its first row) or the step's outputs are redone (a failed write).
-    const bool redo = stage_step_ == 0 || (scalars_.count("redo_outputs") && stage_step_ > 0);
+    const bool redo = stage_step_ == 0 || scalars_.count("redo_outputs");
     const double step = static_cast<double>(c.state.step);
     truncate_csv_after(opt_.out_dir + "/thermo.csv", step, redo, 2, stage_name());
     upgrade_thermo_csv(opt_.out_dir + "/thermo.csv");
@@ -351,14 +359,14 @@ class Runner {
   /// else refuse a directory that holds one.
   void take_fresh_directory() {
     fs::create_directories(opt_.out_dir);
-    take_lock();
+    lock_ = lock_run_dir(opt_.out_dir, opt_.break_lock);
     if (opt_.overwrite) {
       std::error_code ec;
       for (const auto& e : fs::directory_iterator(opt_.out_dir)) {
         const std::string n = e.path().filename().string();
         if (n == "traj" || n == "analysis")
           fs::remove_all(e.path(), ec);
-        else if (is_run_output(n) || is_leftover_tmp(n))
+        else if (is_run_output(n))
           fs::remove(e.path(), ec);
         if (ec) throw WriteError("--overwrite: cannot remove " + e.path().string() + ": " + ec.message());
       }
@@ -374,15 +382,6 @@ class Runner {
     remove_leftover_tmps(opt_.out_dir);
   }
 
- public:
-  /// The run directory's lock, held until this Runner is gone.
-  void take_lock() {
-    if (lock_) return;
-    lock_ = std::make_unique<DirLock>(opt_.out_dir, "run directory", "rodpile run", opt_.break_lock);
-    if (!lock_->note().empty()) std::fprintf(stderr, "note: %s\n", lock_->note().c_str());
-  }
-
- private:
   std::string progress_mode() const { return opt_.progress.empty() ? cfg_.output.progress : opt_.progress; }
   std::string ckpt_path() const { return opt_.out_dir + "/checkpoint.bin"; }
   const std::string& stage_name() const { return cfg_.run.stages.at(stage_index_); }
@@ -1116,6 +1115,8 @@ json resume_job(const std::string& dir, RunOptions opt) {
   if (!fs::exists(dir)) throw InputError("cannot resume: run directory " + dir + " does not exist");
   if (!fs::is_directory(dir))
     throw InputError("cannot resume: " + dir + " is not a directory (--resume takes the run directory)");
+  // The lock first: the checkpoint read below must not be overtaken by a writer that holds it.
+  std::unique_ptr<DirLock> lock = lock_run_dir(dir, opt.break_lock);
   const std::string ckpt = dir + "/checkpoint.bin";
   if (!fs::exists(ckpt)) {
     if (!fs::exists(dir + "/config.toml"))
@@ -1166,9 +1167,8 @@ json resume_job(const std::string& dir, RunOptions opt) {
                      "--branch " +
                      dir + " --out NEW_DIR --set key=value");
   Runner r(cfg, opt);
-  r.take_lock();
   if (!diff.empty()) std::fprintf(stderr, "resuming with the edited config.toml:%s\n", diff.c_str());
-  return r.resume(c);
+  return r.resume(c, std::move(lock));
 }
 
 }  // namespace rodpile
