@@ -7,7 +7,8 @@ Run directories live outside the work tree (the sweep files' out = /work/runs/ca
 only the small results are committed, under results/calibration/<variant>/<point id>/.
 
   scripts/calibration.py run [VARIANT...]     run (or resume) the sweeps in this order
-  scripts/calibration.py screen               first one seed of each variant at l = 40, mu = 0.1,
+  [SCREEN_THREADS=1] scripts/calibration.py screen
+                                              first one seed of each variant at l = 40, mu = 0.1,
                                               then the mu_c(40) points (SCREEN below)
   scripts/calibration.py harvest              copy finished points into results/calibration/
   scripts/calibration.py table                results/calibration/table.md from results/ alone
@@ -32,6 +33,7 @@ VARIANTS = ["baseline", "c0.1", "c2", "mass", "g"]
 RESULTS = os.path.join(ROOT, "results", "calibration")
 RODPILE = os.environ.get("RODPILE", os.path.join(ROOT, "build", "rodpile"))
 KEEP = ["summary.json", "collapse_nout.csv", "config.toml"]
+THREADS = os.environ.get("SCREEN_THREADS", "")  # e.g. 1, to leave a core free for other work
 T_SLIP = 1000.0  # the paper's Fig. 12 moment [tau after the walls go], scaled by sqrt(1e-3/g)
 
 
@@ -72,8 +74,15 @@ def cmd_screen(_args):
         if len(lines) != 1:
             print(f"screen: {v} {prefix}seed{seed}: {len(lines)} matching points, skipped", flush=True)
             continue
+        point = os.path.basename(lines[0].split("'")[1])
+        if os.path.exists(os.path.join(RESULTS, v, point, "summary.json")):
+            print(f"screen: {v}/{point} is committed, skipped", flush=True)
+            continue
         print(f"== screen {v} {prefix}seed{seed}", flush=True)
-        subprocess.run(["bash", "-c", lines[0]], check=False, env=dict(os.environ, RODPILE=RODPILE))
+        line = lines[0]
+        if THREADS:  # results are bitwise independent of the thread count
+            line = line.replace("--threads 2", f"--threads {THREADS}")
+        subprocess.run(["bash", "-c", line], check=False, env=dict(os.environ, RODPILE=RODPILE))
         cmd_harvest([v])
 
 

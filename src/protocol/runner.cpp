@@ -218,6 +218,11 @@ ContactParams floor_params(const FloorSection& c) {
                        c.mu, c.gamma, c.clip_normal, coulomb_rule_named(c.coulomb_rule)};
 }
 
+/// A pause of Job::run inside a stage (its step budget ran out); the state stays in memory.
+struct Paused {};
+
+}  // namespace
+
 class Runner {
  public:
   Runner(RunConfig cfg, RunOptions opt)
@@ -225,7 +230,8 @@ class Runner {
     progress_.set_dt(cfg_.integration.dt);
   }
 
-  json start() {
+  /// A new run's directory: locked, its config, summary and logs written.
+  void setup_fresh() {
     take_fresh_directory();
     fs::create_directories(opt_.out_dir + "/traj");
     write_file_atomic(opt_.out_dir + "/config.toml", std::string_view(to_toml(cfg_)));
@@ -235,14 +241,13 @@ class Runner {
     summary_["config"] = to_json(cfg_);
     summary_["stages"] = json::array();
     start_logs();
-    return loop();
   }
 
   /// A new run in out_dir that starts from another run's checkpoint `c` under this Runner's
   /// config (the checkpoint's own, with overrides): the stage and stage step continue, the
   /// histories and forces are the checkpoint's, the files are new. `parent` lists the finished
   /// stages of the parent run (from its summary.json, may be empty); `info` goes to summary.json.
-  json branch(CheckpointData c, const json& parent, json info, bool zero_velocities) {
+  void setup_branch(CheckpointData c, const json& parent, json info, bool zero_velocities) {
     take_fresh_directory();
     const RunConfig parent_cfg = parse_config_string(c.config_toml, "the checkpoint's config");
     const auto& st0 = parent_cfg.run.stages;
@@ -303,7 +308,7 @@ class Runner {
     log("branch of " + info.value("from", std::string("a checkpoint")) + " at stage " + st1[c.stage_index] +
         " t = " + std::to_string(c.state.time) + (zero_velocities ? ", velocities set to zero" : ""));
     const State st = c.state;
-    sim_ = std::make_unique<Simulation>(st, force_field(stage_name()), engine_options());
+    sim_ = std::make_shared<Simulation>(st, force_field(stage_name()), engine_options());
     sim_->restore(c);
     // restore() took the checkpoint's forces, evaluated under the parent's law: with a changed
     // law the first half-kick needs the new one's.
@@ -317,12 +322,11 @@ class Runner {
     }
     resumed_ = true;
     write_summary();
-    return loop();
   }
 
   /// Resume from the checkpoint `c`, read by resume_job under the directory's `lock` after it had
   /// checked the directory and the config against it.
-  json resume(const CheckpointData& c, std::unique_ptr<DirLock> lock) {
+  void setup_resume(const CheckpointData& c, std::unique_ptr<DirLock> lock) {
     lock_ = std::move(lock);
     stage_index_ = c.stage_index;
     stage_step_ = c.stage_step;
@@ -348,10 +352,9 @@ class Runner {
     truncate_csv_after(opt_.out_dir + "/thermo.csv", step, redo, 2, stage_name());
     upgrade_thermo_csv(opt_.out_dir + "/thermo.csv");
     truncate_csv_after(opt_.out_dir + "/collapse_nout.csv", step, redo && stage_step_ > 0);
-    sim_ = std::make_unique<Simulation>(c.state, force_field(stage_name()), engine_options());
+    sim_ = std::make_shared<Simulation>(c.state, force_field(stage_name()), engine_options());
     sim_->restore(c);
     resumed_ = true;
-    return loop();
   }
 
  private:
@@ -385,6 +388,13 @@ class Runner {
   std::string progress_mode() const { return opt_.progress.empty() ? cfg_.output.progress : opt_.progress; }
   std::string ckpt_path() const { return opt_.out_dir + "/checkpoint.bin"; }
   const std::string& stage_name() const { return cfg_.run.stages.at(stage_index_); }
+  /// A stage's t_max [tau] (0 for prepare and minimize, which count FIRE steps).
+  double stage_t_max(const std::string& name) const {
+    if (name == "settle") return cfg_.settle.t_max;
+    if (name == "collapse") return cfg_.collapse.t_max;
+    if (name == "dynamics") return cfg_.dynamics.t_max;
+    return 0.0;
+  }
 
   void log(const std::string& m) {
     progress_.message(m);
@@ -438,16 +448,48 @@ class Runner {
   }
 
   void ensure_sim(const std::string& stage) {
-    if (!sim_) sim_ = std::make_unique<Simulation>(initial_state(), force_field(stage), engine_options());
+    if (!sim_) sim_ = std::make_shared<Simulation>(initial_state(), force_field(stage), engine_options());
   }
 
   /// The stages, with a failed write turned into a stop that names the file: the checkpoint of
   /// the step whose outputs failed is written when it still can be (see advance), else the last
   /// periodic one stays; summary.json records the error.
-  json loop() {
+ public:
+  /// The stages from where the run stands; with Job::run's stop conditions (an MD step budget,
+  /// -1: none; the stage after whose end to stop, "": none) it may stop short, at a pause.
+  json loop(std::int64_t budget = -1, const std::string& until_stage = "") {
+    if (!broken_.empty()) throw InputError(broken_);
+    if (stage_index_ >= static_cast<int>(cfg_.run.stages.size())) return summary_;
+    budget_ = budget;
+    until_stage_ = until_stage;
+    pause_pending_ = false;
+    if (continued_) {  // the wall clocks of a run continued in memory skip the pause
+      wall_start_ = wall_now();
+      continued_ = false;
+    }
     try {
       return loop_stages();
+    } catch (const Paused&) {
+      note_pause(true);
+      write_checkpoint_now();
+      write_summary();
+      return summary_;
+    } catch (const Interrupted&) {
+      const std::string& st = stage_name();
+      if (st == "prepare" || st == "minimize")
+        broken_ = "the run was interrupted inside its " + st +
+                  " stage, which cannot continue in memory: resume it from its directory "
+                  "(rodpile run --resume " +
+                  opt_.out_dir + ") or start it afresh";
+      else
+        note_pause(true);
+      throw;
+    } catch (const BlowUpError& e) {
+      broken_ = std::string("the run failed: ") + e.what();
+      throw;
     } catch (const WriteError& e) {
+      broken_ = std::string("the run stopped on a failed write (") + e.what() +
+                "): resume it from its directory (rodpile run --resume " + opt_.out_dir + ")";
       std::string what = e.what(), after;
       if (sim_ && in_outputs_ && stage_step_ > 0) {
         in_outputs_ = false;
@@ -475,6 +517,51 @@ class Runner {
     }
   }
 
+ private:
+  /// The bookkeeping of a stop that the next loop() continues in memory: inside a stage
+  /// (its wall clock carries on) or at a stage's end.
+  void note_pause(bool inside_stage) {
+    if (inside_stage) scalars_["stage_wall_s"] = stage_wall();
+    resumed_ = inside_stage;
+    run_wall_prior_ = run_wall();
+    continued_ = true;
+  }
+
+  /// The progress callback, if any; false: it asked the run to stop.
+  bool notify(const std::string& name, int index, std::int64_t step_in_stage, double t_max, bool done) {
+    if (!opt_.on_progress || !sim_) return true;
+    const Thermo t = sim_->thermo();
+    ProgressInfo p;
+    p.stage = name;
+    p.stage_index = index;
+    p.stages = static_cast<int>(cfg_.run.stages.size());
+    p.step = t.step;
+    p.time = t.time;
+    p.stage_time = done && (name == "prepare" || name == "minimize")
+                       ? 0.0
+                       : static_cast<double>(step_in_stage) * cfg_.integration.dt;
+    p.t_max = t_max;
+    p.ke_per_rod =
+        (t.ke_trans + t.ke_rot) / static_cast<double>(std::max<std::size_t>(1, sim_->state().size()));
+    p.max_speed = t.max_speed;
+    p.contacts = t.contacts;
+    p.sliding_fraction = t.sliding_fraction;
+    p.stage_done = done;
+    return opt_.on_progress(p);
+  }
+
+ public:
+  // What Job reads.
+  const json& summary() const { return summary_; }
+  int stage_index() const { return stage_index_; }
+  std::int64_t stage_step() const { return stage_step_; }
+  bool finished() const { return stage_index_ >= static_cast<int>(cfg_.run.stages.size()); }
+  std::shared_ptr<Simulation> simulation() const { return sim_; }
+  const RunConfig& config() const { return cfg_; }
+  const RunOptions& options() const { return opt_; }
+  void set_progress(ProgressCallback cb) { opt_.on_progress = std::move(cb); }
+
+ private:
   json loop_stages() {
     install_signal_handlers();
     while (stage_index_ < static_cast<int>(cfg_.run.stages.size())) {
@@ -507,6 +594,7 @@ class Runner {
       write_file_atomic(opt_.out_dir + "/" + name + ".contacts.dump",
                         std::string_view(format_contacts_frame(contact_frame())));
       log("stage " + name + " done: " + res.dump());
+      const std::int64_t steps_done = stage_step_;
       ++stage_index_;
       stage_step_ = 0;
       resumed_ = false;
@@ -514,6 +602,15 @@ class Runner {
       stage_w0_ = wall_now();
       write_checkpoint_now();
       write_summary();
+      if (!notify(name, stage_index_ - 1, steps_done, stage_t_max(name), true)) {
+        note_pause(false);
+        throw Interrupted("stopped by the progress callback at the end of stage " + name +
+                          "; checkpoint written");
+      }
+      if (!finished() && (pause_pending_ || name == until_stage_)) {
+        note_pause(false);
+        return summary_;
+      }
     }
     summary_["status"] = "done";
     summary_["wall_s"] = run_wall();
@@ -678,7 +775,7 @@ class Runner {
                   static_cast<double>(trials) / static_cast<double>(std::max<std::int64_t>(1, g.rods)),
                   wall_now() - w0, g.phi0, 100 * pp.growth);
     log(b);
-    sim_ = std::make_unique<Simulation>(std::move(st), force_field("prepare"), engine_options());
+    sim_ = std::make_shared<Simulation>(std::move(st), force_field("prepare"), engine_options());
     CompressSettings cs;
     cs.phi_target = g.phi0;
     cs.growth = pp.growth;
@@ -719,7 +816,7 @@ class Runner {
   /// inflate: uniform random placement at phi0, rods grown from grow_start d, then FIRE at d.
   MinimizeResult prepare_inflate(const std::function<void(const MinimizeResult&)>& progress, json& j) {
     const PrepareSection& m = cfg_.prepare;
-    sim_ = std::make_unique<Simulation>(initial_state(), force_field("prepare"), engine_options());
+    sim_ = std::make_shared<Simulation>(initial_state(), force_field("prepare"), engine_options());
     std::int64_t grow_steps = 0;
     json stages = json::array();
     if (m.grow_stages > 0) {
@@ -821,10 +918,12 @@ class Runner {
     auto after_steps = [&]() -> bool {
       auto hit = [&](std::int64_t e) { return e > 0 && stage_step_ % e == 0; };
       in_outputs_ = true;
-      if (hit(thermo_every)) thermo_line(name);
+      const bool thermo_row = hit(thermo_every);
+      if (thermo_row) thermo_line(name);
       if (hit(dump_every)) write_frame();
       if (hit(extra_every) && extra) extra();
       in_outputs_ = false;
+      const bool callback_stop = thermo_row && !notify(name, stage_index_, stage_step_, t_max, false);
       if (slip_offset >= 0 && stage_step_ % dump_every == slip_offset) sim_->reset_slip();
       if (hit(rest_every) || stage_step_ == nmax) {
         const State& st = sim_->state();
@@ -857,15 +956,24 @@ class Runner {
           }
         }
       }
-      const bool stop_now = g_stop.load();
+      const bool stop_now = g_stop.load() || callback_stop;
       if (hit(ckpt_every) || stop_now ||
           (cfg_.output.checkpoint_interval > 0 &&
            wall_now() - last_ckpt_wall_ > cfg_.output.checkpoint_interval))
         write_checkpoint_now();
       if (stop_now) {
         write_summary();
-        throw Interrupted("interrupted in stage " + name + " at step " + std::to_string(sim_->state().step) +
+        throw Interrupted(std::string(callback_stop ? "stopped by the progress callback" : "interrupted") +
+                          " in stage " + name + " at step " + std::to_string(sim_->state().step) +
                           "; checkpoint written. Continue with: rodpile run --resume " + opt_.out_dir);
+      }
+      const bool stage_over = (until_rest && (rs.at_rest || rs.plateau)) || stage_step_ >= nmax;
+      if (budget_ == 0) {  // Job::run's step budget is spent: pause here, or after the stage's end
+        budget_ = -1;
+        if (stage_over)
+          pause_pending_ = true;
+        else
+          throw Paused{};
       }
       const double now = wall_now();
       if (now - w_last > 0.5) {
@@ -889,8 +997,10 @@ class Runner {
       const long long after = g_stop_after.load();
       if (after >= 0 && after < n) n = std::max<long long>(after, 0);
       if (const long long crash = g_crash_after.load(); crash >= 0 && crash < n) n = crash;
+      if (budget_ >= 0 && budget_ < n) n = budget_;
       if (n > 0) sim_->run(n);
       stage_step_ += n;
+      if (budget_ >= 0) budget_ -= n;
       if (after >= 0) {
         g_stop_after.store(after - n);
         if (after - n <= 0) g_stop.store(true);
@@ -1046,12 +1156,20 @@ class Runner {
   Progress progress_;
   std::unique_ptr<DirLock> lock_;
   json summary_;
-  std::unique_ptr<Simulation> sim_;
+  std::shared_ptr<Simulation> sim_;
   int stage_index_ = 0;
   std::int64_t stage_step_ = 0;
   std::map<std::string, double> scalars_;
   bool resumed_ = false;
   bool in_outputs_ = false;  ///< inside advance's outputs of one step (a failure there redoes them)
+  // Job::run: the MD steps left to this call (-1: no limit), the stage after whose end it stops,
+  // a pause due at the end of the current stage, a run continued in memory after a pause, and
+  // why the run cannot go on in memory (non-empty after an interrupted prepare, a failure).
+  std::int64_t budget_ = -1;
+  std::string until_stage_;
+  bool pause_pending_ = false;
+  bool continued_ = false;
+  std::string broken_;
   std::int64_t last_frame_step_ = -1;
   double last_ckpt_wall_ = wall_now();
   double wall_start_ = wall_now();
@@ -1061,8 +1179,6 @@ class Runner {
   double run_wall() const { return run_wall_prior_ + (wall_now() - wall_start_); }
   double stage_wall() const { return stage_wall_prior_ + (wall_now() - stage_w0_); }
 };
-
-}  // namespace
 
 void install_signal_handlers() {
   std::signal(SIGINT, on_signal);
@@ -1076,15 +1192,16 @@ void request_stop_after_steps(long long steps) {
   if (steps < 0) g_stop.store(false);
 }
 
-json run_job(const RunConfig& cfg, const RunOptions& opt) {
-  g_stop.store(false);
-  Runner r(cfg, opt);
-  return r.start();
+namespace {
+
+std::unique_ptr<Runner> make_fresh(const RunConfig& cfg, const RunOptions& opt) {
+  auto r = std::make_unique<Runner>(cfg, opt);
+  r->setup_fresh();
+  return r;
 }
 
-json branch_job(const std::string& from, const std::vector<std::string>& overrides, const RunOptions& opt,
-                bool zero_velocities) {
-  g_stop.store(false);
+std::unique_ptr<Runner> make_branch(const std::string& from, const std::vector<std::string>& overrides,
+                                    const RunOptions& opt, bool zero_velocities) {
   const fs::path src = fs::is_directory(from) ? fs::path(from) / "checkpoint.bin" : fs::path(from);
   CheckpointData c = read_checkpoint(src.string());
   const RunConfig cfg =
@@ -1101,12 +1218,12 @@ json branch_job(const std::string& from, const std::vector<std::string>& overrid
           parent.push_back(x);
   }
   json info{{"from", src.string()}, {"set", overrides}};
-  Runner r(cfg, opt);
-  return r.branch(std::move(c), parent, info, zero_velocities);
+  auto r = std::make_unique<Runner>(cfg, opt);
+  r->setup_branch(std::move(c), parent, info, zero_velocities);
+  return r;
 }
 
-json resume_job(const std::string& dir, RunOptions opt) {
-  g_stop.store(false);
+std::unique_ptr<Runner> make_resume(const std::string& dir, RunOptions opt) {
   opt.out_dir = dir;
   const auto redo = [&dir] {
     return "start it again with `rodpile run " + dir + "/config.toml --out " + dir + " --overwrite`";
@@ -1166,9 +1283,73 @@ json resume_job(const std::string& dir, RunOptions opt) {
                      "current and later stages. Undo the others, or branch the run instead: rodpile run "
                      "--branch " +
                      dir + " --out NEW_DIR --set key=value");
-  Runner r(cfg, opt);
+  auto r = std::make_unique<Runner>(cfg, opt);
   if (!diff.empty()) std::fprintf(stderr, "resuming with the edited config.toml:%s\n", diff.c_str());
-  return r.resume(c, std::move(lock));
+  r->setup_resume(c, std::move(lock));
+  return r;
 }
+
+}  // namespace
+
+json run_job(const RunConfig& cfg, const RunOptions& opt) {
+  g_stop.store(false);
+  return make_fresh(cfg, opt)->loop();
+}
+
+json branch_job(const std::string& from, const std::vector<std::string>& overrides, const RunOptions& opt,
+                bool zero_velocities) {
+  g_stop.store(false);
+  return make_branch(from, overrides, opt, zero_velocities)->loop();
+}
+
+json resume_job(const std::string& dir, RunOptions opt) {
+  g_stop.store(false);
+  return make_resume(dir, std::move(opt))->loop();
+}
+
+Job::Job(std::unique_ptr<Runner> r) : r_(std::move(r)) {}
+Job::~Job() = default;
+
+std::unique_ptr<Job> Job::fresh(const RunConfig& cfg, const RunOptions& opt) {
+  return std::unique_ptr<Job>(new Job(make_fresh(cfg, opt)));
+}
+std::unique_ptr<Job> Job::resume(const std::string& dir, RunOptions opt) {
+  return std::unique_ptr<Job>(new Job(make_resume(dir, std::move(opt))));
+}
+std::unique_ptr<Job> Job::branch(const std::string& from, const std::vector<std::string>& overrides,
+                                 const RunOptions& opt, bool zero_velocities) {
+  return std::unique_ptr<Job>(new Job(make_branch(from, overrides, opt, zero_velocities)));
+}
+
+json Job::run(std::int64_t max_steps, const std::string& until_stage) {
+  if (!until_stage.empty()) {
+    const auto& st = r_->config().run.stages;
+    bool ahead = false;
+    for (std::size_t k = static_cast<std::size_t>(std::max(0, r_->stage_index())); k < st.size(); ++k)
+      ahead = ahead || st[k] == until_stage;
+    if (!ahead) {
+      std::string left;
+      for (std::size_t k = static_cast<std::size_t>(std::max(0, r_->stage_index())); k < st.size(); ++k)
+        left += (left.empty() ? "" : ", ") + st[k];
+      throw InputError("stage = \"" + until_stage + "\": not among the stages still to run (" +
+                       (left.empty() ? std::string("none: the run is finished") : left) + ")");
+    }
+  }
+  if (max_steps == 0 || r_->finished()) return r_->summary();
+  g_stop.store(false);
+  return r_->loop(max_steps < 0 ? -1 : max_steps, until_stage);
+}
+bool Job::finished() const { return r_->finished(); }
+const json& Job::summary() const { return r_->summary(); }
+std::string Job::stage() const {
+  return r_->finished() ? std::string()
+                        : r_->config().run.stages.at(static_cast<std::size_t>(r_->stage_index()));
+}
+int Job::stage_index() const { return r_->stage_index(); }
+std::int64_t Job::stage_step() const { return r_->stage_step(); }
+std::shared_ptr<Simulation> Job::simulation() const { return r_->simulation(); }
+const RunConfig& Job::config() const { return r_->config(); }
+const std::string& Job::out_dir() const { return r_->options().out_dir; }
+void Job::set_progress(ProgressCallback cb) { r_->set_progress(std::move(cb)); }
 
 }  // namespace rodpile
