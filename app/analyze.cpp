@@ -36,6 +36,7 @@
 #include "io/atomic_file.hpp"
 #include "io/contacts_dump.hpp"
 #include "io/dump.hpp"
+#include "run/run_dir.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -347,31 +348,10 @@ std::optional<std::pair<io::ContactFrame, std::string>> stage_contacts_for(const
 // ---------------------------------------------------------------------------------------------
 // Run directories
 
-struct TrajFrame {
-  std::int64_t step = 0;
-  fs::path dump, contacts;
-};
+using TrajFrame = rundir::Frame;
 
 /// traj/frame.<step>.dump[.gz] with their contact dumps, in step order.
-std::vector<TrajFrame> list_traj(const fs::path& run) {
-  std::map<std::int64_t, TrajFrame> m;
-  const fs::path t = run / "traj";
-  if (!fs::is_directory(t)) return {};
-  static const std::regex re(R"(^(frame|contacts)\.([0-9]+)\.dump(\.gz)?$)");
-  for (const auto& e : fs::directory_iterator(t)) {
-    const std::string name = e.path().filename().string();
-    std::smatch sm;
-    if (!std::regex_match(name, sm, re)) continue;
-    const std::int64_t step = std::stoll(sm[2].str());
-    TrajFrame& f = m[step];
-    f.step = step;
-    (sm[1].str() == "frame" ? f.dump : f.contacts) = e.path();
-  }
-  std::vector<TrajFrame> v;
-  for (auto& [s, f] : m)
-    if (!f.dump.empty()) v.push_back(f);
-  return v;
-}
+std::vector<TrajFrame> list_traj(const fs::path& run) { return rundir::list_frames(run); }
 
 fs::path existing(const fs::path& base) {
   if (fs::exists(base)) return base;
@@ -393,11 +373,9 @@ void require_run_dir(const fs::path& p) {
                                 "settle.dump, final.dump or traj/, as written by `rodpile run`)");
 }
 
+/// The one lookup rule of run/run_dir.hpp: the last finished stage of that name.
 const json* stage_result(const json& summary, const std::string& name) {
-  if (!summary.contains("stages")) return nullptr;
-  for (const auto& s : summary["stages"])
-    if (s.value("name", "") == name) return &s;
-  return nullptr;
+  return rundir::find_stage(summary, name);
 }
 
 double json_number(const json* j, const char* key) {
@@ -423,7 +401,7 @@ RunInfo load_run(const fs::path& dir, const Options& o) {
   require_run_dir(dir);
   RunInfo r;
   r.dir = dir;
-  r.summary = read_json_file(dir / "summary.json");
+  r.summary = read_json_file(dir / rundir::kSummary);
   r.cfg = fs::exists(dir / "config.toml") ? parse_config_file((dir / "config.toml").string()) : default_job();
   const json* settle = stage_result(r.summary, "settle");
   r.has_collapse =
@@ -870,7 +848,7 @@ int analyze_state(const fs::path& file, const Options& o) {
   p.g = cfg.gravity.g;
   p.strain.cutoff = o.strain_cutoff;
   p.label = stem;
-  const json summary = run_dir.empty() ? json::object() : read_json_file(run_dir / "summary.json");
+  const json summary = run_dir.empty() ? json::object() : read_json_file(run_dir / rundir::kSummary);
   p.z0 = json_number(stage_result(summary, "settle"), "floor_z");
   p.phi0 = json_number(stage_result(summary, "settle"), "phi0");
   if (std::isnan(p.phi0) && cfg.system.phi0) p.phi0 = *cfg.system.phi0;

@@ -13,6 +13,7 @@
 #include "io/atomic_file.hpp"
 #include "io/dir_lock.hpp"
 #include "protocol/runner.hpp"
+#include "run/run_dir.hpp"
 
 using namespace rodpile;
 
@@ -33,6 +34,7 @@ const char* kMainHelp =
     "  analyze RUN_DIR | STATE.dump | --average RUN_DIR... --out DIR      observables, figures, snapshots, "
     "movie\n"
     "  sweep SWEEP.toml [--export slurm|parallel] | --aggregate DIR         parameter sweeps, mu_c(l)\n"
+    "  status RUN_DIR... | --is STATUS RUN_DIR                             what a run directory holds\n"
     "\n"
     "options:\n"
     "  --help       help for rodpile or a command (rodpile run --help)\n"
@@ -217,6 +219,64 @@ int cmd_run(const std::vector<std::string>& argv) {
   return 0;
 }
 
+const char* kStatusHelp =
+    "usage: rodpile status RUN_DIR...\n"
+    "       rodpile status --is STATUS RUN_DIR\n"
+    "\n"
+    "Says what each run directory holds, from its files alone (one line each: DIR: STATUS, details):\n"
+    "  missing    no such directory\n"
+    "  empty      no run in it (no summary.json, no checkpoint)\n"
+    "  running    a live process holds its lock\n"
+    "  failed     summary.json says the run failed (a blow-up, a failed write)\n"
+    "  resumable  unfinished with a checkpoint: rodpile run --resume DIR continues it\n"
+    "  stopped    unfinished without a checkpoint: it must start again\n"
+    "  done       finished\n"
+    "With --is, prints nothing and exits 0 when DIR's status is STATUS, 1 when not (for scripts:\n"
+    "the exported Slurm and GNU parallel sweeps skip a point with `rodpile status --is done DIR`).\n";
+
+int cmd_status(const std::vector<std::string>& a) {
+  if (a.empty() || a[0] == "--help" || a[0] == "-h") {
+    std::fputs(kStatusHelp, a.empty() ? stderr : stdout);
+    return a.empty() ? 2 : 0;
+  }
+  if (a[0] == "--is") {
+    static const char* names[] = {"missing", "empty", "running", "failed", "resumable", "stopped", "done"};
+    if (a.size() != 3)
+      throw std::invalid_argument(
+          "status --is takes one status and one run directory (see rodpile status --help)");
+    bool known = false;
+    for (const char* n : names) known = known || a[1] == n;
+    if (!known)
+      throw std::invalid_argument(
+          "status --is " + a[1] +
+          ": unknown status (missing, empty, running, failed, resumable, stopped, done)");
+    return a[1] == rundir::status_name(rundir::status(a[2])) ? 0 : 1;
+  }
+  for (const std::string& d : a) {
+    if (!d.empty() && d[0] == '-') throw std::invalid_argument("status: unknown option '" + d + "'");
+    const rundir::Status st = rundir::status(d);
+    std::string detail;
+    if (st == rundir::Status::Running) {
+      if (const auto h = io::lock_holder(d)) detail = h->describe();
+    } else if (st != rundir::Status::Missing && st != rundir::Status::Empty) {
+      try {
+        const nlohmann::json s = rundir::read_summary(d);
+        std::string done;
+        for (const auto& x : s.value("stages", nlohmann::json::array()))
+          if (x.value("status", "") == "done") done += (done.empty() ? "" : ", ") + x.value("name", "?");
+        detail = "stages done: " + (done.empty() ? std::string("none") : done);
+        if (s.contains("error") && s["error"].is_string())
+          detail += "; error: " + s["error"].get<std::string>();
+      } catch (const std::exception& e) {
+        detail = e.what();
+      }
+    }
+    std::printf("%s: %s%s%s\n", d.c_str(), rundir::status_name(st), detail.empty() ? "" : ", ",
+                detail.c_str());
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -236,6 +296,7 @@ int main(int argc, char** argv) {
     if (cmd == "check") return cmd_check(rest);
     if (cmd == "analyze") return cmd_analyze(rest);
     if (cmd == "sweep") return cmd_sweep(rest);
+    if (cmd == "status") return cmd_status(rest);
     std::fprintf(stderr, "rodpile: unknown command '%s' (see rodpile --help)\n", cmd.c_str());
     return 2;
   } catch (const ConfigError& e) {

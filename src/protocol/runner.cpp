@@ -28,6 +28,7 @@
 #include "io/vtk.hpp"
 #include "protocol/generate.hpp"
 #include "protocol/prepare.hpp"
+#include "run/run_dir.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -100,6 +101,9 @@ class Progress {
   bool dirty_ = false;
 };
 
+/// dir/name.
+std::string in_dir(const std::string& dir, const char* name) { return dir + "/" + name; }
+
 /// Remove the rows of a CSV log that a resumed run writes again: those after the checkpoint's
 /// step (first column > step) and, with `redo`, those at the step itself (when stage_col >= 0,
 /// only the rows of `stage` there: the previous stage's last row shares its step).
@@ -133,12 +137,11 @@ void truncate_csv_after(const std::string& path, double step, bool redo = false,
 
 /// Files a run writes into its directory (besides traj/ and analysis/), removed by --overwrite.
 bool is_run_output(const std::string& name) {
-  static const char* fixed[] = {"checkpoint.bin",    "summary.json", "thermo.csv", "log.txt",
-                                "collapse_nout.csv", "config.toml",  "final.dump", "last_good.dump"};
-  for (const char* f : fixed)
+  using namespace rundir;
+  for (const char* f : {kCheckpoint, kSummary, kThermo, kLog, kNout, kConfig, kFinal, kLastGood})
     if (name == f) return true;
   for (const std::string& st : allowed_stages())
-    if (name == st + ".dump" || name == st + ".contacts.dump") return true;
+    if (name == stage_dump(st) || name == stage_contacts(st)) return true;
   return false;
 }
 
@@ -159,18 +162,15 @@ std::unique_ptr<DirLock> lock_run_dir(const std::string& dir, bool break_lock) {
 
 /// Under the directory's lock no other rodpile writes there: every leftover temporary is dead.
 void remove_leftover_tmps(const std::string& dir) {
-  for (const std::string& d : {dir, dir + "/traj"}) {
+  for (const std::string& d : {dir, in_dir(dir, rundir::kTraj)}) {
     std::error_code ec;
     for (const auto& e : fs::directory_iterator(d, ec))
       if (e.is_regular_file(ec) && is_leftover_tmp(e.path().filename().string())) fs::remove(e.path(), ec);
   }
 }
 
-constexpr const char* kNoutHeader = "step,time,stage_time,n_out,f\n";
-
-constexpr const char* kThermoHeader =
-    "step,time,stage,ke_trans,ke_rot,elastic,contacts,floor_contacts,sliding_fraction,spring_cap_fraction,"
-    "opening_fraction,max_overlap,max_speed,wall_s\n";
+using rundir::kNoutHeader;
+using rundir::kThermoHeader;
 
 /// A thermo.csv of an older version (fewer columns) rewritten in today's columns, the ones it
 /// lacks as nan, so that a resumed run appends rows under a header that matches them.
@@ -233,8 +233,8 @@ class Runner {
   /// A new run's directory: locked, its config, summary and logs written.
   void setup_fresh() {
     take_fresh_directory();
-    fs::create_directories(opt_.out_dir + "/traj");
-    write_file_atomic(opt_.out_dir + "/config.toml", std::string_view(to_toml(cfg_)));
+    fs::create_directories(in_dir(opt_.out_dir, rundir::kTraj));
+    write_file_atomic(in_dir(opt_.out_dir, rundir::kConfig), std::string_view(to_toml(cfg_)));
     summary_ = json::object();
     summary_["version"] = kVersion;
     summary_["git"] = kGitHash;
@@ -300,11 +300,11 @@ class Runner {
     info["stage_time"] = static_cast<double>(stage_step_) * dt1;
     info["zero_velocities"] = zero_velocities;
     summary_["branch"] = info;
-    write_file_atomic(opt_.out_dir + "/config.toml", std::string_view(to_toml(cfg_)));
-    fs::create_directories(opt_.out_dir + "/traj");
+    write_file_atomic(in_dir(opt_.out_dir, rundir::kConfig), std::string_view(to_toml(cfg_)));
+    fs::create_directories(in_dir(opt_.out_dir, rundir::kTraj));
     start_logs();
     if (st1[c.stage_index] == "collapse" && stage_step_ > 0)
-      write_file_atomic(opt_.out_dir + "/collapse_nout.csv", std::string_view(kNoutHeader));
+      write_file_atomic(in_dir(opt_.out_dir, rundir::kNout), std::string_view(kNoutHeader));
     log("branch of " + info.value("from", std::string("a checkpoint")) + " at stage " + st1[c.stage_index] +
         " t = " + std::to_string(c.state.time) + (zero_velocities ? ", velocities set to zero" : ""));
     const State st = c.state;
@@ -332,7 +332,7 @@ class Runner {
     stage_step_ = c.stage_step;
     scalars_ = c.scalars;
     run_wall_prior_ = scalars_.count("run_wall_s") ? scalars_.at("run_wall_s") : 0.0;
-    std::ifstream in(opt_.out_dir + "/summary.json");
+    std::ifstream in(in_dir(opt_.out_dir, rundir::kSummary));
     if (!in) throw InputError("cannot resume: " + opt_.out_dir + "/summary.json is missing");
     summary_ = json::parse(in, nullptr, false);
     if (!summary_.is_object())
@@ -349,9 +349,9 @@ class Runner {
     // stage starts there (its first row) or the step's outputs are redone (a failed write).
     const bool redo = stage_step_ == 0 || scalars_.count("redo_outputs");
     const double step = static_cast<double>(c.state.step);
-    truncate_csv_after(opt_.out_dir + "/thermo.csv", step, redo, 2, stage_name());
-    upgrade_thermo_csv(opt_.out_dir + "/thermo.csv");
-    truncate_csv_after(opt_.out_dir + "/collapse_nout.csv", step, redo && stage_step_ > 0);
+    truncate_csv_after(in_dir(opt_.out_dir, rundir::kThermo), step, redo, 2, stage_name());
+    upgrade_thermo_csv(in_dir(opt_.out_dir, rundir::kThermo));
+    truncate_csv_after(in_dir(opt_.out_dir, rundir::kNout), step, redo && stage_step_ > 0);
     sim_ = std::make_shared<Simulation>(c.state, force_field(stage_name()), engine_options());
     sim_->restore(c);
     resumed_ = true;
@@ -377,7 +377,7 @@ class Runner {
       throw InputError("run directory " + opt_.out_dir +
                        " already holds a checkpoint; continue it with `rodpile run --resume " + opt_.out_dir +
                        "`, start afresh with --overwrite (its files are removed) or choose another --out");
-    } else if (fs::exists(opt_.out_dir + "/summary.json")) {
+    } else if (fs::exists(in_dir(opt_.out_dir, rundir::kSummary))) {
       throw InputError("run directory " + opt_.out_dir +
                        " already holds a run (summary.json) without a checkpoint; start afresh with "
                        "--overwrite (its files are removed) or choose another --out");
@@ -386,7 +386,7 @@ class Runner {
   }
 
   std::string progress_mode() const { return opt_.progress.empty() ? cfg_.output.progress : opt_.progress; }
-  std::string ckpt_path() const { return opt_.out_dir + "/checkpoint.bin"; }
+  std::string ckpt_path() const { return in_dir(opt_.out_dir, rundir::kCheckpoint); }
   const std::string& stage_name() const { return cfg_.run.stages.at(stage_index_); }
   /// A stage's t_max [tau] (0 for prepare and minimize, which count FIRE steps).
   double stage_t_max(const std::string& name) const {
@@ -398,13 +398,13 @@ class Runner {
 
   void log(const std::string& m) {
     progress_.message(m);
-    append_file(opt_.out_dir + "/log.txt", m + "\n");
+    append_file(in_dir(opt_.out_dir, rundir::kLog), m + "\n");
   }
 
   /// New thermo.csv and log.txt (each written whole, so a failure names the file at once).
   void start_logs() {
-    write_file_atomic(opt_.out_dir + "/thermo.csv", std::string_view(kThermoHeader));
-    write_file_atomic(opt_.out_dir + "/log.txt",
+    write_file_atomic(in_dir(opt_.out_dir, rundir::kThermo), std::string_view(kThermoHeader));
+    write_file_atomic(in_dir(opt_.out_dir, rundir::kLog),
                       "rodpile " + std::string(kVersion) + " (" + std::string(kGitHash) + ")\n");
   }
 
@@ -579,7 +579,7 @@ class Runner {
         summary_["status"] = "failed";
         summary_["wall_s"] = run_wall();
         write_summary();
-        if (sim_) write_dump(opt_.out_dir + "/last_good.dump", sim_->state());
+        if (sim_) write_dump(in_dir(opt_.out_dir, rundir::kLastGood), sim_->state());
         log(std::string("error: ") + e.what());
         throw;
       }
@@ -589,9 +589,9 @@ class Runner {
       res["steps"] = stage_step_;
       res["end_time"] = sim_->state().time;
       summary_["stages"].push_back(res);
-      write_file_atomic(opt_.out_dir + "/" + name + ".dump",
+      write_file_atomic(opt_.out_dir + "/" + rundir::stage_dump(name),
                         std::string_view(format_dump_frame(sim_->state())));
-      write_file_atomic(opt_.out_dir + "/" + name + ".contacts.dump",
+      write_file_atomic(opt_.out_dir + "/" + rundir::stage_contacts(name),
                         std::string_view(format_contacts_frame(contact_frame())));
       log("stage " + name + " done: " + res.dump());
       const std::int64_t steps_done = stage_step_;
@@ -617,12 +617,13 @@ class Runner {
     summary_["N"] = sim_ ? sim_->state().size() : 0;
     write_summary();
     if (sim_)
-      write_file_atomic(opt_.out_dir + "/final.dump", std::string_view(format_dump_frame(sim_->state())));
+      write_file_atomic(in_dir(opt_.out_dir, rundir::kFinal),
+                        std::string_view(format_dump_frame(sim_->state())));
     return summary_;
   }
 
   void write_summary() {
-    write_file_atomic(opt_.out_dir + "/summary.json", std::string_view(summary_.dump(2)));
+    write_file_atomic(in_dir(opt_.out_dir, rundir::kSummary), std::string_view(summary_.dump(2)));
   }
 
   void write_checkpoint_now() {
@@ -1039,18 +1040,15 @@ class Runner {
     // across the periodic y boundary) instead of overwriting it with the next stage's view.
     if (st.step == last_frame_step_) return;
     last_frame_step_ = st.step;
-    char b[64];
-    std::snprintf(b, sizeof b, "%012lld", static_cast<long long>(st.step));
-    const std::string base =
-        opt_.out_dir + "/traj/frame." + b + ".dump" + (cfg_.output.dump_gzip ? ".gz" : "");
-    write_dump(base, st);
-    if (cfg_.output.vtk)  // ParaView groups traj/frame.*.vtp into one time series
-      write_vtp(opt_.out_dir + "/traj/frame." + b + ".vtp", st, VtkGeometry::Centres);
-    if (cfg_.output.contacts) {
-      write_contacts_dump(
-          opt_.out_dir + "/traj/contacts." + b + ".dump" + (cfg_.output.dump_gzip ? ".gz" : ""),
-          contact_frame());
+    const bool gz = cfg_.output.dump_gzip;
+    write_dump(opt_.out_dir + "/" + rundir::frame_file(st.step, gz), st);
+    if (cfg_.output.vtk) {  // ParaView groups traj/frame.*.vtp into one time series
+      std::string vtp = rundir::frame_file(st.step, false);
+      vtp.replace(vtp.size() - 5, 5, ".vtp");
+      write_vtp(opt_.out_dir + "/" + vtp, st, VtkGeometry::Centres);
     }
+    if (cfg_.output.contacts)
+      write_contacts_dump(opt_.out_dir + "/" + rundir::contacts_file(st.step, gz), contact_frame());
   }
 
   void thermo_line(const std::string& name) {
@@ -1062,7 +1060,7 @@ class Runner {
                   static_cast<long long>(t.contacts), static_cast<long long>(t.floor_contacts),
                   t.sliding_fraction, t.spring_cap_fraction, t.opening_fraction, t.max_overlap, t.max_speed,
                   run_wall());
-    append_file(opt_.out_dir + "/thermo.csv", b);
+    append_file(in_dir(opt_.out_dir, rundir::kThermo), b);
   }
 
   /// The stage's end: which criterion stopped it ("rest", "plateau" or "t_max") and its state then.
@@ -1114,7 +1112,7 @@ class Runner {
       scalars_["y_lo"] = st.box.lo.y;
       scalars_["y_hi"] = st.box.hi.y;
       sim_->open_axis(1);  // the walls go: two free surfaces with normals +-y
-      write_file_atomic(opt_.out_dir + "/collapse_nout.csv", std::string_view(kNoutHeader));
+      write_file_atomic(in_dir(opt_.out_dir, rundir::kNout), std::string_view(kNoutHeader));
     }
     sim_->set_force_field(force_field("collapse"));
     const double t0 = sim_->state().time - stage_step_ * cfg_.integration.dt;
@@ -1123,7 +1121,7 @@ class Runner {
       const auto c = analysis::count_outside(st, scalars_["y_lo"], scalars_["y_hi"]);
       std::ostringstream f;
       f << st.step << "," << st.time << "," << st.time - t0 << "," << c.n_out << "," << c.f << "\n";
-      append_file(opt_.out_dir + "/collapse_nout.csv", f.str());
+      append_file(in_dir(opt_.out_dir, rundir::kNout), f.str());
     };
     const RestState rs = advance("collapse", cfg_.collapse.t_max, cfg_.collapse.until_rest,
                                  cfg_.collapse.rest, cfg_.collapse.nout_interval, record);
@@ -1234,9 +1232,9 @@ std::unique_ptr<Runner> make_resume(const std::string& dir, RunOptions opt) {
     throw InputError("cannot resume: " + dir + " is not a directory (--resume takes the run directory)");
   // The lock first: the checkpoint read below must not be overtaken by a writer that holds it.
   std::unique_ptr<DirLock> lock = lock_run_dir(dir, opt.break_lock);
-  const std::string ckpt = dir + "/checkpoint.bin";
+  const std::string ckpt = in_dir(dir, rundir::kCheckpoint);
   if (!fs::exists(ckpt)) {
-    if (!fs::exists(dir + "/config.toml"))
+    if (!fs::exists(in_dir(dir, rundir::kConfig)))
       throw InputError("cannot resume: " + dir + " holds no run (no config.toml, no checkpoint.bin)");
     throw InputError("cannot resume: " + dir +
                      " holds no checkpoint: the run stopped before its first one (written when the first "
@@ -1251,9 +1249,9 @@ std::unique_ptr<Runner> make_resume(const std::string& dir, RunOptions opt) {
                           " stages done): nothing to resume. To go on from its end, branch it: rodpile run "
                           "--branch " +
                           dir + " --out NEW_DIR --set 'run.stages=[...]'");
-  if (!fs::exists(dir + "/config.toml"))
+  if (!fs::exists(in_dir(dir, rundir::kConfig)))
     throw InputError("cannot resume: " + dir + "/config.toml is missing (the run's resolved config)");
-  const RunConfig cfg = parse_config_file(dir + "/config.toml");
+  const RunConfig cfg = parse_config_file(in_dir(dir, rundir::kConfig));
   // An edited config.toml: only what does not change the physics already run may change.
   std::vector<std::string> refused;
   std::string diff;

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "io/atomic_file.hpp"
+#include "run/run_dir.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -44,13 +45,7 @@ double key9(double v) {
   return std::strtod(b, nullptr);
 }
 
-const json* find_stage(const json& summary, const std::string& name) {
-  const json* found = nullptr;
-  if (!summary.contains("stages") || !summary["stages"].is_array()) return nullptr;
-  for (const auto& s : summary["stages"])
-    if (s.value("name", "") == name && s.value("status", "") == "done") found = &s;
-  return found;
-}
+using rundir::find_stage;  // the one lookup rule: the last finished stage of that name
 
 double num_at(const json& j, const char* a, const char* b, double dflt) {
   if (j.contains(a) && j[a].is_object() && j[a].contains(b) && j[a][b].is_number())
@@ -352,7 +347,7 @@ AggregateResult aggregate_dir(const std::string& dir, double threshold, Interp i
     throw std::invalid_argument("aggregate: " + dir + " holds neither sweep.json nor runs/");
   }
   for (const auto& [id, d] : points) {
-    const fs::path sp = fs::path(d) / "summary.json";
+    const fs::path sp = fs::path(d) / rundir::kSummary;
     if (!fs::exists(sp)) {
       ++res.missing;
       continue;

@@ -495,9 +495,7 @@ std::string slurm_script(const SweepSpec& spec, const std::string& dir, const st
   s << ")\n"
     << "id=\"${ids[$SLURM_ARRAY_TASK_ID]}\"\n"
     << "d=\"$SWEEP_DIR/runs/$id\"\n"
-    << "# summary.json is written with 2-space indentation: the top-level status is the one at 2 spaces.\n"
-    << "if grep -qsE '^  \"status\": \"done\"' \"$d/summary.json\"; then echo \"$id: already done\"; exit 0; "
-       "fi\n"
+    << "if \"$RODPILE\" status --is done \"$d\"; then echo \"$id: already done\"; exit 0; fi\n"
     << "echo \"=== rodpile sweep: slurm task ${SLURM_ARRAY_JOB_ID:-?}_${SLURM_ARRAY_TASK_ID} on $(hostname) "
        "at "
        "$(date -Iseconds) ===\" >> \"$d/stderr.txt\"\n"
@@ -519,8 +517,7 @@ std::string parallel_jobs(const SweepSpec& spec, const std::string& dir, const s
   const std::string t = std::to_string(threads);
   for (const auto& p : spec.points) {
     const std::string d = shq(dir + "/runs/" + p.id);
-    s << "d=" << d
-      << "; grep -qsE '^  \"status\": \"done\"' \"$d/summary.json\" || { if [ -f \"$d/checkpoint.bin\" ]; "
+    s << "d=" << d << "; " << r << " status --is done \"$d\" || { if [ -f \"$d/checkpoint.bin\" ]; "
       << "then " << r << " run --resume \"$d\" --threads " << t << " --progress off; else " << r
       << " run \"$d/config.input.toml\" --out \"$d\" --overwrite --threads " << t
       << " --progress off; fi; } 2>>\"$d/stderr.txt\"\n";

@@ -108,4 +108,11 @@ rc=$?
 check "resume of a finished run says so and exits 0" bash -c "test $rc -eq 0 && grep -q 'is finished' '$tmp/done.out'"
 "$rp" run --resume "$tmp/nothing-here" >"$tmp/missing.out" 2>&1
 check "resume of a missing directory says so" grep -q "does not exist" "$tmp/missing.out"
+# rodpile status: what a run directory holds, for people and (with --is) for scripts.
+"$rp" status "$tmp/straight" "$tmp/nothing-here" >"$tmp/status.out" 2>&1
+check "status says done with the stages" grep -q "straight: done, stages done: prepare, settle, collapse" "$tmp/status.out"
+check "status says missing" grep -q "nothing-here: missing" "$tmp/status.out"
+check "status --is done of a finished run exits 0" "$rp" status --is done "$tmp/straight"
+check "status --is done of a missing run exits 1" bash -c "'$rp' status --is done '$tmp/nothing-here'; test \$? -eq 1"
+check "status --is with an unknown status exits 2" bash -c "'$rp' status --is finished '$tmp/straight' 2>/dev/null; test \$? -eq 2"
 exit $fail
