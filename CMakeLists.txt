@@ -75,17 +75,21 @@ if(RODPILE_SANITIZE)
 endif()
 
 file(GLOB_RECURSE RODPILE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cpp)
-add_library(rodpile_core STATIC ${RODPILE_SOURCES})
-target_include_directories(rodpile_core PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/generated)
-add_dependencies(rodpile_core rodpile_version)
-target_link_libraries(rodpile_core PUBLIC OpenMP::OpenMP_CXX ZLIB::ZLIB nlohmann_json::nlohmann_json)
-if(tomlplusplus_FOUND)
-  target_link_libraries(rodpile_core PUBLIC tomlplusplus::tomlplusplus)
-else()
-  # Debian's libtomlplusplus-dev ships the header-only library; fall back to the include path.
-  find_path(TOMLPP_INCLUDE toml++/toml.h REQUIRED)
-  target_include_directories(rodpile_core PUBLIC ${TOMLPP_INCLUDE})
-endif()
+# The library's includes and dependencies, for rodpile_core and the Python module's PIC copy.
+function(rodpile_library name)
+  add_library(${name} STATIC ${RODPILE_SOURCES})
+  target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR}/src ${CMAKE_BINARY_DIR}/generated)
+  add_dependencies(${name} rodpile_version)
+  target_link_libraries(${name} PUBLIC OpenMP::OpenMP_CXX ZLIB::ZLIB nlohmann_json::nlohmann_json)
+  if(tomlplusplus_FOUND)
+    target_link_libraries(${name} PUBLIC tomlplusplus::tomlplusplus)
+  else()
+    # Debian's libtomlplusplus-dev ships the header-only library; fall back to the include path.
+    find_path(TOMLPP_INCLUDE toml++/toml.h REQUIRED)
+    target_include_directories(${name} PUBLIC ${TOMLPP_INCLUDE})
+  endif()
+endfunction()
+rodpile_library(rodpile_core)
 
 file(GLOB RODPILE_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/app/*.cpp)
 add_executable(rodpile ${RODPILE_APP_SOURCES})
@@ -147,5 +151,45 @@ if(RODPILE_BENCH)
     endforeach()
   endif()
 endif()
+# The Python module `rodpile` (python/, docs/python.md), built with Debian's pybind11 against
+# Debian's /usr/bin/python3: the first python3 on PATH may be another interpreter, without numpy.
+# The module needs position-independent code, so it links a PIC copy of the library (the CLI's
+# library stays as it is, and so does its speed). Not under the sanitizers: an instrumented
+# module would need the sanitizer runtime preloaded into the interpreter.
+option(RODPILE_PYTHON "Build the Python module (needs pybind11-dev and python3-dev)" ON)
+if(RODPILE_PYTHON AND NOT RODPILE_SANITIZE)
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)
+  endif()
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(Python COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG QUIET)
+  if(Python_FOUND AND pybind11_FOUND)
+    rodpile_library(rodpile_core_pic)
+    set_target_properties(rodpile_core_pic PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    # NO_EXTRAS: no link-time optimisation (a long serial link for nothing the engine needs).
+    pybind11_add_module(_rodpile NO_EXTRAS ${CMAKE_SOURCE_DIR}/python/rodpile_module.cpp)
+    target_link_libraries(_rodpile PRIVATE rodpile_core_pic)
+    set(RODPILE_PY_DIR ${CMAKE_BINARY_DIR}/python/rodpile)
+    set_target_properties(_rodpile PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${RODPILE_PY_DIR})
+    configure_file(${CMAKE_SOURCE_DIR}/python/rodpile/__init__.py.in ${RODPILE_PY_DIR}/__init__.py @ONLY)
+    # Installed where Debian's python finds it (/usr/local/lib/python3.X/dist-packages).
+    set(RODPILE_PYTHON_INSTALL_DIR ${Python_SITEARCH} CACHE PATH "Where cmake --install puts the rodpile package")
+    install(TARGETS _rodpile LIBRARY DESTINATION ${RODPILE_PYTHON_INSTALL_DIR}/rodpile)
+    install(FILES ${RODPILE_PY_DIR}/__init__.py DESTINATION ${RODPILE_PYTHON_INSTALL_DIR}/rodpile)
+    # pytest, one CTest test per file, in the Release pass (label "release").
+    file(GLOB RODPILE_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/python/test_*.py)
+    foreach(t ${RODPILE_PY_TESTS})
+      get_filename_component(name ${t} NAME_WE)
+      add_test(NAME python.${name} COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${t})
+      set_tests_properties(python.${name} PROPERTIES LABELS "release" TIMEOUT ${RODPILE_TEST_TIMEOUT}
+                           ENVIRONMENT "${RODPILE_TEST_ENV};PYTHONPATH=${CMAKE_BINARY_DIR}/python;RODPILE=${CMAKE_BINARY_DIR}/rodpile")
+    endforeach()
+  else()
+    message(STATUS "rodpile: pybind11 or Python's development files not found: no Python module "
+                   "(scripts/setup.sh installs pybind11-dev and python3-dev)")
+  endif()
+endif()
+
 add_subdirectory(bench)
 add_subdirectory(tests/validation)

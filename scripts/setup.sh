@@ -8,7 +8,8 @@ shift || true
 
 pkgs=(build-essential cmake ninja-build git pkg-config libgtest-dev libbenchmark-dev libomp-dev zlib1g-dev
       libtomlplusplus-dev nlohmann-json3-dev python3 python3-matplotlib python3-numpy python3-vtk9 python3-ase
-      ffmpeg lammps ccache parallel slurmctld slurmd slurm-client munge)
+      ffmpeg lammps ccache parallel slurmctld slurmd slurm-client munge
+      pybind11-dev python3-pybind11 python3-dev python3-pytest)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

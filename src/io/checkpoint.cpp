@@ -10,6 +10,7 @@
 #include <type_traits>
 
 #include "io/atomic_file.hpp"
+#include "io/text_io.hpp"
 
 namespace rodpile::io {
 namespace {
@@ -90,7 +91,7 @@ class ByteReader {
   void expect_end() const {
     if (off_ != n_) fail("section has " + std::to_string(n_ - off_) + " unexpected trailing bytes");
   }
-  [[noreturn]] void fail(const std::string& what) const { throw std::runtime_error(where_ + ": " + what); }
+  [[noreturn]] void fail(const std::string& what) const { throw FormatError(where_ + ": " + what); }
 
  private:
   void need(std::uint64_t k) const {
@@ -265,9 +266,7 @@ std::vector<std::uint8_t> encode_checkpoint(const CheckpointData& d) {
 
 CheckpointData decode_checkpoint(const std::vector<std::uint8_t>& bytes, const std::string& name) {
   const std::string who = "checkpoint '" + name + "'";
-  const auto fail = [&who](const std::string& what) -> std::runtime_error {
-    return std::runtime_error(who + ": " + what);
-  };
+  const auto fail = [&who](const std::string& what) -> FormatError { return FormatError(who + ": " + what); };
   const std::size_t probe = std::min(bytes.size(), sizeof kMagic);
   if (probe == 0 || std::memcmp(bytes.data(), kMagic, probe) != 0)
     throw fail(bytes.empty() ? "not a rodpile checkpoint (empty file)"

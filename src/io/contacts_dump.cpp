@@ -213,8 +213,8 @@ ContactFrame read_contacts_dump(const std::string& path, std::size_t frame) {
   ContactFrame f;
   for (std::size_t k = 0; k <= frame; ++k)
     if (!r.next(f))
-      throw std::runtime_error(path + ": frame " + std::to_string(frame) +
-                               " requested but the file has only " + std::to_string(k) + " frame(s)");
+      throw FormatError(path + ": frame " + std::to_string(frame) + " requested but the file has only " +
+                        std::to_string(k) + " frame(s)");
   return f;
 }
 

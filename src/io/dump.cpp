@@ -375,19 +375,19 @@ State read_dump(const std::string& path, std::size_t frame) {
   DumpReader r(path);
   for (std::size_t k = 0; k < frame; ++k)
     if (!r.skip())
-      throw std::runtime_error(path + ": frame " + std::to_string(frame) +
-                               " requested but the dump has only " + std::to_string(k) + " frame(s)");
+      throw FormatError(path + ": frame " + std::to_string(frame) + " requested but the dump has only " +
+                        std::to_string(k) + " frame(s)");
   State s;
   if (!r.next(s))
-    throw std::runtime_error(path + ": frame " + std::to_string(frame) + " requested but the dump has only " +
-                             std::to_string(frame) + " frame(s)");
+    throw FormatError(path + ": frame " + std::to_string(frame) + " requested but the dump has only " +
+                      std::to_string(frame) + " frame(s)");
   return s;
 }
 
 State read_initial_state(const std::string& path) {
   DumpReader r(path, /*initial_state=*/true);
   State s;
-  if (!r.next(s)) throw std::runtime_error(path + ": no frame (an initial state needs one)");
+  if (!r.next(s)) throw FormatError(path + ": no frame (an initial state needs one)");
   return s;
 }
 

@@ -77,7 +77,7 @@ void TextWriter::close() {
 
 LineReader::LineReader(const std::string& path) : path_(path), buf_(1 << 16) {
   gz_ = gzopen(path.c_str(), "rb");
-  if (!gz_) throw std::runtime_error("cannot open '" + path + "' for reading: " + std::strerror(errno));
+  if (!gz_) throw FormatError("cannot open '" + path + "' for reading: " + std::strerror(errno));
   gzbuffer(static_cast<gzFile>(gz_), 1 << 17);
 }
 
@@ -101,7 +101,7 @@ bool LineReader::next(std::string& line) {
       int err = Z_OK;
       const char* msg = gzerror(gz, &err);
       if (err != Z_OK && err != Z_STREAM_END)
-        throw std::runtime_error(path_ + ":" + std::to_string(line_no_ + 1) + ": read error: " + msg);
+        throw FormatError(path_ + ":" + std::to_string(line_no_ + 1) + ": read error: " + msg);
       break;
     }
     got_any = true;
@@ -122,7 +122,7 @@ void LineReader::push_back(std::string line) {
 }
 
 void LineReader::fail(const std::string& message) const {
-  throw std::runtime_error(path_ + ":" + std::to_string(line_no_) + ": " + message);
+  throw FormatError(path_ + ":" + std::to_string(line_no_) + ": " + message);
 }
 
 void write_text_file(const std::string& path, std::string_view text) {

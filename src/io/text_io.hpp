@@ -7,11 +7,22 @@
 #include <cstdio>
 #include <functional>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "core/box.hpp"
+
+namespace rodpile::io {
+
+/// A file that cannot be read as what it should be (a dump, a contact dump, a checkpoint); the
+/// message names the file and, for text, the line.
+struct FormatError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace rodpile::io
 
 namespace rodpile::io::detail {
 
