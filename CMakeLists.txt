@@ -173,8 +173,11 @@ if(RODPILE_PYTHON AND NOT RODPILE_SANITIZE)
     set(RODPILE_PY_DIR ${CMAKE_BINARY_DIR}/python/rodpile)
     set_target_properties(_rodpile PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${RODPILE_PY_DIR})
     configure_file(${CMAKE_SOURCE_DIR}/python/rodpile/__init__.py.in ${RODPILE_PY_DIR}/__init__.py @ONLY)
-    # Installed where Debian's python finds it (/usr/local/lib/python3.X/dist-packages).
-    set(RODPILE_PYTHON_INSTALL_DIR ${Python_SITEARCH} CACHE PATH "Where cmake --install puts the rodpile package")
+    # Installed where Debian's python finds it: PREFIX/lib/python3.X/dist-packages, on its path
+    # for the default prefix /usr/local (Python_SITEARCH would be /usr/lib/python3/dist-packages,
+    # which belongs to Debian's packages).
+    set(RODPILE_PYTHON_INSTALL_DIR lib/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/dist-packages
+        CACHE STRING "Where cmake --install puts the rodpile package (relative: under the prefix)")
     install(TARGETS _rodpile LIBRARY DESTINATION ${RODPILE_PYTHON_INSTALL_DIR}/rodpile)
     install(FILES ${RODPILE_PY_DIR}/__init__.py DESTINATION ${RODPILE_PYTHON_INSTALL_DIR}/rodpile)
     # pytest, one CTest test per file, in the Release pass (label "release").
