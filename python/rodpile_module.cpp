@@ -21,6 +21,7 @@
 #include "analysis/frame_analysis.hpp"
 #include "analysis/orientation.hpp"
 #include "analysis/outside.hpp"
+#include "analysis/report.hpp"
 #include "config/config.hpp"
 #include "core/version.hpp"
 #include "engine/simulation.hpp"
@@ -604,6 +605,26 @@ PYBIND11_MODULE(_rodpile, m) {
         return py::dict("n"_a = c.n, "n_out"_a = c.n_out, "f"_a = c.f, "time"_a = c.time);
       },
       "state"_a, "y_lo"_a, "y_hi"_a, "N_out (centres outside [y_lo, y_hi]) and f = N_out / N");
+
+  m.def(
+      "analyze_run",
+      [](const std::string& dir, const std::string& out, bool plots, bool render, bool movie,
+         double slip_threshold, double strain_cutoff, const std::string& progress) {
+        analysis::AnalyzeOptions o;
+        o.out = out;
+        o.plots = plots;
+        o.render = render;
+        o.movie = movie;
+        o.slip_threshold = slip_threshold;
+        o.strain_cutoff = strain_cutoff;
+        o.progress = progress;
+        py::gil_scoped_release nogil;
+        return analysis::analyze_run(dir, o);
+      },
+      "dir"_a, "out"_a = "", "plots"_a = true, "render"_a = true, "movie"_a = false,
+      "slip_threshold"_a = 1e-3, "strain_cutoff"_a = 0.0, "progress"_a = "off",
+      "`rodpile analyze RUN_DIR`: every frame's observables, plots, snapshots (and a movie) under out "
+      "(default RUN_DIR/analysis); returns its exit status");
 
   // ---- runs ------------------------------------------------------------------------------
   py::class_<PyJob>(m, "Job", "A run driven from Python (see rodpile.Job)")

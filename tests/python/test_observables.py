@@ -69,3 +69,17 @@ def test_local_strain_with_a_reference(run):
     z = run.analyze(ref, None, reference=ref)["strain"]
     v = z["valid"].astype(bool)
     assert np.allclose(z["shear"][v], 0, atol=1e-9)
+
+
+def test_analyze_run_writes_what_the_cli_writes(run, tmp_path):
+    import os
+    import subprocess
+
+    from conftest import RODPILE
+    assert rodpile.analyze_run(run.dir, out=str(tmp_path / "py"), plots=False, render=False) == 0
+    subprocess.run([RODPILE, "analyze", run.dir, "--out", str(tmp_path / "cli"), "--no-plots", "--no-render",
+                    "--no-movie", "--progress", "off"], check=True, stdout=subprocess.DEVNULL)
+    for name in ["series.csv", "fout.csv", os.path.join("final", "orientation.csv"),
+                 os.path.join("settled", "contacts_profile.csv")]:
+        with open(tmp_path / "py" / name) as a, open(tmp_path / "cli" / name) as b:
+            assert a.read() == b.read(), name
