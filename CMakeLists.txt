@@ -182,9 +182,13 @@ if(RODPILE_PYTHON AND NOT RODPILE_SANITIZE)
     install(FILES ${RODPILE_PY_DIR}/__init__.py DESTINATION ${RODPILE_PYTHON_INSTALL_DIR}/rodpile)
     # pytest, one CTest test per file, in the Release pass (label "release").
     file(GLOB RODPILE_PY_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/python/test_*.py)
+    file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/pytest)
     foreach(t ${RODPILE_PY_TESTS})
       get_filename_component(name ${t} NAME_WE)
-      add_test(NAME python.${name} COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${t})
+      # Each file its own --basetemp: CTest runs them in parallel, and pytest's shared numbered
+      # temporary folders would be cleaned under each other.
+      add_test(NAME python.${name} COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+               --basetemp=${CMAKE_BINARY_DIR}/pytest/${name} ${t})
       set_tests_properties(python.${name} PROPERTIES LABELS "release" TIMEOUT ${RODPILE_TEST_TIMEOUT}
                            ENVIRONMENT "${RODPILE_TEST_ENV};PYTHONPATH=${CMAKE_BINARY_DIR}/python;RODPILE=${CMAKE_BINARY_DIR}/rodpile")
     endforeach()

@@ -38,9 +38,11 @@ void expect_same_run(const std::string& ref, const std::string& dir, const std::
   EXPECT_EQ(thermo_physics(ref), thermo_physics(dir)) << "thermo.csv: " << what;
 }
 
+/// The uninterrupted run, in a directory of the test's own (CTest runs the tests in parallel).
 std::string reference_run() {
   static const std::string dir = [] {
-    const RunOptions o = opts("job_reference");
+    const RunOptions o =
+        opts(std::string("job_reference_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
     run_job(tiny(), o);
     return o.out_dir;
   }();
@@ -129,4 +131,11 @@ TEST(Job, ProgressCallbackSeesTheRunAndCanStopIt) {
   EXPECT_EQ(collapse_rows, 20);
   EXPECT_DOUBLE_EQ(seen.back().stage_time, 40.0);
   EXPECT_DOUBLE_EQ(seen.back().t_max, 40.0);
+}
+
+// Every name run.stages accepts is a stage object of the runner's table.
+TEST(Job, EveryAllowedStageIsAStageObject) {
+  const std::vector<std::string> names = stage_names();
+  EXPECT_EQ(names, allowed_stages());
+  EXPECT_EQ(names.size(), 5u);
 }

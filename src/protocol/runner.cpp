@@ -223,7 +223,51 @@ struct Paused {};
 
 }  // namespace
 
+class Runner;
+
+/// One stage of a run: it runs on the run's engine (or, at a nonzero stage step, continues
+/// there) and returns its results for summary.json. Every stage is an object of the table in
+/// stage_named(); run.stages names them. A new stage is a class here and a row of that table.
+class Stage {
+ public:
+  virtual ~Stage() = default;
+  virtual json run(Runner& rn) const = 0;
+  /// The stage's t_max [tau]; 0 for a stage that counts FIRE iterations instead of time.
+  virtual double t_max(const RunConfig&) const { return 0.0; }
+};
+
+/// The stage of that name (config validation has refused any other).
+const Stage& stage_named(const std::string& name);
+
+/// An output that a time-stepping stage declares beside the run's own (its thermo row and
+/// frame): fired at the stage's first step, every `interval` of stage time, and (at_end) at the
+/// stage's last step when that is off its grid; inside the block of outputs that a failed write
+/// redoes.
+struct StageOutput {
+  std::string key;      ///< the interval's config key (in messages)
+  double interval = 0;  ///< [tau]; 0: only at the stage's first step
+  bool at_end = false;
+  std::function<void()> fire;
+};
+
+/// How a time-stepping stage advances: to t_max (stage time), or earlier at rest or at the
+/// creep plateau when until_rest, with its own outputs.
+struct StagePlan {
+  double t_max = 0;
+  bool until_rest = false;
+  RestCriteria rest;
+  std::vector<StageOutput> outputs;
+};
+
 class Runner {
+  // The stages work on the run's engine and bookkeeping.
+  friend class FireStage;
+  friend class PrepareStage;
+  friend class MinimizeStage;
+  friend class SettleStage;
+  friend class CollapseStage;
+  friend class DynamicsStage;
+
  public:
   Runner(RunConfig cfg, RunOptions opt)
       : cfg_(std::move(cfg)), opt_(std::move(opt)), progress_(progress_mode()) {
@@ -388,13 +432,7 @@ class Runner {
   std::string progress_mode() const { return opt_.progress.empty() ? cfg_.output.progress : opt_.progress; }
   std::string ckpt_path() const { return in_dir(opt_.out_dir, rundir::kCheckpoint); }
   const std::string& stage_name() const { return cfg_.run.stages.at(stage_index_); }
-  /// A stage's t_max [tau] (0 for prepare and minimize, which count FIRE steps).
-  double stage_t_max(const std::string& name) const {
-    if (name == "settle") return cfg_.settle.t_max;
-    if (name == "collapse") return cfg_.collapse.t_max;
-    if (name == "dynamics") return cfg_.dynamics.t_max;
-    return 0.0;
-  }
+  double stage_t_max(const std::string& name) const { return stage_named(name).t_max(cfg_); }
 
   void log(const std::string& m) {
     progress_.message(m);
@@ -639,221 +677,7 @@ class Runner {
     last_ckpt_wall_ = wall_now();
   }
 
-  json run_stage(const std::string& name) {
-    if (name == "prepare") return stage_prepare(cfg_.prepare, true);
-    if (name == "minimize") return stage_prepare(cfg_.minimize, false);
-    if (name == "settle") return stage_settle();
-    if (name == "collapse") return stage_collapse();
-    if (name == "dynamics") return stage_dynamics();
-    throw std::runtime_error("unknown stage '" + name + "'");
-  }
-
-  static MinimizeParams minimize_params(const MinimizeSection& m) {
-    MinimizeParams p;
-    p.max_overlap = m.max_overlap;
-    p.force_tol = m.force_tol;
-    p.max_steps = m.max_steps;
-    p.dt_start = m.dt_init;
-    p.dt_max = m.dt_max;
-    p.n_min = static_cast<int>(m.n_min);
-    p.f_inc = m.f_inc;
-    p.f_dec = m.f_dec;
-    p.alpha_start = m.alpha_start;
-    p.f_alpha = m.f_alpha;
-    return p;
-  }
-
-  /// prepare: a packing at phi0 by prepare.protocol (unless a state is given: then FIRE only);
-  /// minimize: FIRE only. Not resumable mid-way: a run killed inside restarts the stage from the
-  /// last checkpoint.
-  json stage_prepare(const MinimizeSection& m, bool generate) {
-    const double w0 = wall_now();
-    const std::string label = generate ? "prepare" : "minimize";
-    auto progress = [&](const MinimizeResult& x) {
-      char b[160];
-      std::snprintf(b, sizeof b, "FIRE step %lld  max overlap %.3g  max |F| %.3g",
-                    static_cast<long long>(x.steps), x.max_overlap, x.max_force);
-      progress_.update(label, 0, 0, x.steps / std::max(1e-9, wall_now() - w0), b, false);
-      if (g_stop.load()) throw Interrupted("interrupted during " + label);
-    };
-    const bool build = generate && !sim_ && cfg_.system.from.empty();
-    const PrepareSection& pp = cfg_.prepare;
-    json j;
-    MinimizeResult r;
-    if (build && pp.protocol == "compress") {
-      r = prepare_compress(progress, j);
-    } else if (build) {
-      r = prepare_inflate(progress, j);
-    } else {
-      ensure_sim("minimize");
-      sim_->set_force_field(force_field("prepare"));
-      r = sim_->minimize(minimize_params(m), progress);
-      stage_step_ = r.steps;
-      if (generate) j["protocol"] = "minimise the given state";
-    }
-    const State& st = sim_->state();
-    j["minimizer_steps"] = stage_step_;
-    j["converged"] = r.converged;
-    j["stop"] = stop_name(r.stop);
-    j["max_overlap"] = r.max_overlap;
-    j["energy"] = r.energy;
-    j["max_force"] = r.max_force;
-    j["max_torque"] = r.max_torque;
-    j["N"] = st.size();
-    j["overlaps"] = overlap_report();
-    if (generate) {
-      j["phi0"] = static_cast<double>(st.size()) * st.shape.volume() / st.box.volume();
-      j["box"] = {st.box.length(0), st.box.length(1), st.box.length(2)};
-      j["orientation"] = orientation_report(st);
-    }
-    if (r.max_overlap > m.max_overlap) {
-      char b[320];
-      std::snprintf(b, sizeof b,
-                    "warning: %s ended (%s criterion) with overlaps it could not remove: largest %.3g d "
-                    "(target %.3g d), energy %.3g k_n d^2; phi0 is above what it can reach without "
-                    "overlaps. Continuing, as the paper did (overlaps removed as much as possible)",
-                    label.c_str(), stop_name(r.stop), r.max_overlap, m.max_overlap, r.energy);
-      log(b);
-      j["overlaps_removed"] = false;
-    } else {
-      j["overlaps_removed"] = true;
-    }
-    return j;
-  }
-
-  /// Largest overlap and quantiles of the overlaps of the touching pairs [d].
-  json overlap_report() const {
-    std::vector<double> o;
-    for (const ContactRecord& c : sim_->contacts())
-      if (c.id_j >= 0 && c.overlap > 0) o.push_back(c.overlap);
-    std::sort(o.begin(), o.end());
-    auto q = [&](double p) {
-      return o.empty() ? 0.0 : o[std::min(o.size() - 1, static_cast<std::size_t>(p * (o.size() - 1) + 0.5))];
-    };
-    return json{{"touching_pairs", o.size()},
-                {"per_rod", static_cast<double>(o.size()) / std::max<std::size_t>(1, sim_->state().size())},
-                {"q50", q(0.5)},
-                {"q90", q(0.9)},
-                {"q99", q(0.99)},
-                {"max", o.empty() ? 0.0 : o.back()}};
-  }
-
-  /// Isotropy of the axes: 1 - 3 <cos^2 theta> (theta to z) with its standard error, nematic S,
-  /// P(|cos theta|) in 10 bins and its chi^2 against uniform (9 degrees of freedom).
-  static json orientation_report(const State& st) {
-    const analysis::OrientationStats o = analysis::orientation_stats(st, 10);
-    std::vector<Vec3> axes(st.size());
-    for (std::size_t i = 0; i < st.size(); ++i) axes[i] = st.axis(i);
-    json dens = json::array();
-    for (int k = 0; k < o.n_bins; ++k) dens.push_back(o.density(k));
-    return json{{"order_parameter", o.order_parameter()},
-                {"order_parameter_error", o.order_parameter_error()},
-                {"nematic_S", analysis::nematic_order(axes)},
-                {"nematic_S_isotropic_scale", 1.0 / std::sqrt(std::max<std::size_t>(1, st.size()))},
-                {"p_abs_cos", dens},
-                {"chi2_uniform", analysis::isotropy_chi2(o)},
-                {"chi2_dof", o.n_bins - 1}};
-  }
-
-  /// compress: RSA at phi_start in the box scaled up from the configured one, then compression.
-  MinimizeResult prepare_compress(const std::function<void(const MinimizeResult&)>& progress, json& j) {
-    const PrepareSection& pp = cfg_.prepare;
-    const SystemGeometry g = resolve_system(cfg_);
-    scalars_["phi0"] = g.phi0;
-    const RodShape shape = RodShape::uniform(cfg_.system.diameter, cfg_.system.length, cfg_.system.mass);
-    // finalize_config resolves prepare.phi_start (from start_contacts when not given).
-    if (!pp.phi_start) throw std::logic_error("prepare.phi_start is not resolved");
-    const double phi_start = std::min(g.phi0, *pp.phi_start);
-    const double s = std::cbrt(g.phi0 / phi_start);
-    std::int64_t trials = 0;
-    const double w0 = wall_now();
-    State st = rsa_rods(g.rods, s * g.lx, s * g.ly, s * g.lz, shape, cfg_.run.seed, 1000000, &trials);
-    char b[320];
-    std::snprintf(b, sizeof b,
-                  "prepare: %lld rods of l = %g placed by random sequential addition at phi = %.4g "
-                  "(%.3g trials per rod, %.1f s); compressing to phi0 = %.4g in steps of %.3g %%",
-                  static_cast<long long>(g.rods), cfg_.system.length, phi_start,
-                  static_cast<double>(trials) / static_cast<double>(std::max<std::int64_t>(1, g.rods)),
-                  wall_now() - w0, g.phi0, 100 * pp.growth);
-    log(b);
-    sim_ = std::make_shared<Simulation>(std::move(st), force_field("prepare"), engine_options());
-    CompressSettings cs;
-    cs.phi_target = g.phi0;
-    cs.growth = pp.growth;
-    cs.step = minimize_params(pp);
-    cs.step.max_steps = pp.step_max_steps;
-    cs.final_ = minimize_params(pp);
-    cs.target_lengths = Vec3{g.lx, g.ly, g.lz};
-    int k = 0;
-    const CompressReport rep = compress_to(
-        *sim_, cs,
-        [&](const CompressStepResult& x) {
-          if (x.r.stop != MinimizeStop::overlap || ++k % 10 == 0 || x.phi >= g.phi0) {
-            char c[240];
-            std::snprintf(
-                c, sizeof c, "prepare: phi = %.5f  %lld FIRE steps (%s)  largest overlap %.3g d  E = %.3g",
-                x.phi, static_cast<long long>(x.r.steps), stop_name(x.r.stop), x.r.max_overlap, x.r.energy);
-            log(c);
-          }
-        },
-        progress);
-    stage_step_ = rep.fire_steps;
-    j["protocol"] = "compress";
-    j["phi_start"] = phi_start;
-    j["rsa_trials_per_rod"] =
-        static_cast<double>(trials) / static_cast<double>(std::max<std::int64_t>(1, g.rods));
-    j["compression_steps"] = rep.steps.size();
-    j["growth"] = pp.growth;
-    if (rep.phi_jam > 0) {
-      j["phi_jam"] = rep.phi_jam;
-      log("prepare: the overlaps could not be removed from phi = " + std::to_string(rep.phi_jam) +
-          " on (this protocol's jamming density for this packing)");
-    } else {
-      j["phi_jam"] = nullptr;
-    }
-    return rep.final_;
-  }
-
-  /// inflate: uniform random placement at phi0, rods grown from grow_start d, then FIRE at d.
-  MinimizeResult prepare_inflate(const std::function<void(const MinimizeResult&)>& progress, json& j) {
-    const PrepareSection& m = cfg_.prepare;
-    sim_ = std::make_shared<Simulation>(initial_state(), force_field("prepare"), engine_options());
-    std::int64_t grow_steps = 0;
-    json stages = json::array();
-    if (m.grow_stages > 0) {
-      // Thin rods untangle the deep crossings of a random placement, then grow to d.
-      const double d = sim_->state().shape.diameter;
-      MinimizeParams gp = minimize_params(m);
-      gp.max_steps = std::max<std::int64_t>(1000, m.max_steps / (4 * m.grow_stages));
-      for (std::int64_t k = 0; k < m.grow_stages; ++k) {
-        const double frac =
-            m.grow_start * std::pow(1.0 / m.grow_start, static_cast<double>(k) / m.grow_stages);
-        sim_->mutable_state().shape.diameter = frac * d;
-        sim_->invalidate();
-        gp.max_overlap = 1e-2 * frac * d;
-        gp.force_tol = 1e-4;
-        const MinimizeResult g = sim_->minimize(gp, progress);
-        grow_steps += g.steps;
-        stages.push_back(json{{"diameter", frac * d},
-                              {"steps", g.steps},
-                              {"stop", stop_name(g.stop)},
-                              {"max_overlap", g.max_overlap},
-                              {"energy", g.energy}});
-        char b[200];
-        std::snprintf(b, sizeof b,
-                      "prepare: inflated to d = %.4f in %lld FIRE steps (%s), largest overlap %.3g, E = %.3g",
-                      frac * d, static_cast<long long>(g.steps), stop_name(g.stop), g.max_overlap, g.energy);
-        log(b);
-      }
-      sim_->mutable_state().shape.diameter = d;
-      sim_->invalidate();
-    }
-    MinimizeResult r = sim_->minimize(minimize_params(m), progress);
-    stage_step_ = r.steps + grow_steps;
-    j["protocol"] = "inflate";
-    j["inflation"] = stages;
-    return r;
-  }
+  json run_stage(const std::string& name) { return stage_named(name).run(*this); }
 
   struct RestState {
     bool at_rest = false;
@@ -864,8 +688,10 @@ class Runner {
 
   /// Integrate the current stage up to t_max (stage time), optionally until at rest. Handles thermo,
   /// frames, periodic callbacks, checkpoints, signals and progress. Returns the final rest state.
-  RestState advance(const std::string& name, double t_max, bool until_rest, const RestCriteria& rest,
-                    double extra_interval, const std::function<void()>& extra) {
+  RestState advance(const std::string& name, const StagePlan& plan) {
+    const double t_max = plan.t_max;
+    const bool until_rest = plan.until_rest;
+    const RestCriteria& rest = plan.rest;
     const double dt = cfg_.integration.dt;
     // The config refuses durations below one step or beyond 2^53 steps; this guards the
     // conversion itself (a wrapped llround would end a stage at once or dump every step).
@@ -878,11 +704,18 @@ class Runner {
       return std::llround(k);
     };
     const std::int64_t nmax = steps_of(t_max, "t_max");
-    const std::int64_t thermo_every = steps_of(cfg_.output.thermo_interval, "output.thermo_interval");
-    const std::int64_t dump_every = steps_of(cfg_.output.dump_interval, "output.dump_interval");
+    // The outputs: the run's thermo row and frame (first: the progress callback follows the
+    // thermo row), then the stage's own, each on its own grid of steps.
+    std::vector<StageOutput> outs{
+        {"output.thermo_interval", cfg_.output.thermo_interval, true, [&] { thermo_line(name); }},
+        {"output.dump_interval", cfg_.output.dump_interval, true, [&] { write_frame(); }}};
+    outs.insert(outs.end(), plan.outputs.begin(), plan.outputs.end());
+    std::vector<std::int64_t> every;
+    for (const StageOutput& o : outs) every.push_back(steps_of(o.interval, o.key.c_str()));
+    const std::int64_t thermo_every = every[0];
+    const std::int64_t dump_every = every[1];
     const std::int64_t rest_every = steps_of(rest.check_interval, "check_interval");
     const std::int64_t ckpt_every = steps_of(cfg_.output.checkpoint_every, "output.checkpoint_every");
-    const std::int64_t extra_every = steps_of(extra_interval, "collapse.nout_interval");
     const std::int64_t window = steps_of(rest.window, "rest_window");
     // Slip windows: the contacts' slip accumulators are zeroed slip_window before each frame on
     // the dump grid (at the frame itself when the window is the whole interval), so each contact
@@ -903,10 +736,8 @@ class Runner {
       scalars_["plateau_n"] = 0;
       scalars_["plateau_start"] = 0;
       scalars_["plateau_prev"] = -1;
-      if (extra) extra();
-      write_frame();
-      if (slip_offset == 0) sim_->reset_slip();  // the window is the whole frame interval
-      thermo_line(name);
+      for (const StageOutput& o : outs) o.fire();  // each enabled one (an interval > 0) writes
+      if (slip_offset == 0) sim_->reset_slip();    // the window is the whole frame interval
     }
     RestState rs;
     double w_last = wall_now();
@@ -920,9 +751,8 @@ class Runner {
       auto hit = [&](std::int64_t e) { return e > 0 && stage_step_ % e == 0; };
       in_outputs_ = true;
       const bool thermo_row = hit(thermo_every);
-      if (thermo_row) thermo_line(name);
-      if (hit(dump_every)) write_frame();
-      if (hit(extra_every) && extra) extra();
+      for (std::size_t k = 0; k < outs.size(); ++k)
+        if (hit(every[k])) outs[k].fire();
       in_outputs_ = false;
       const bool callback_stop = thermo_row && !notify(name, stage_index_, stage_step_, t_max, false);
       if (slip_offset >= 0 && stage_step_ % dump_every == slip_offset) sim_->reset_slip();
@@ -991,7 +821,9 @@ class Runner {
     if (scalars_.erase("redo_outputs") && stage_step_ > 0) over = after_steps();
     while (!over && stage_step_ < nmax) {
       std::int64_t next = std::min(nmax, stage_step_ + chunk_max);
-      for (std::int64_t e : {thermo_every, dump_every, rest_every, ckpt_every, extra_every})
+      for (std::int64_t e : every)
+        if (e > 0) next = std::min(next, (stage_step_ / e + 1) * e);
+      for (std::int64_t e : {rest_every, ckpt_every})
         if (e > 0) next = std::min(next, (stage_step_ / e + 1) * e);
       if (slip_offset >= 0) next = std::min(next, next_slip_reset(stage_step_));
       std::int64_t n = next - stage_step_;
@@ -1015,8 +847,8 @@ class Runner {
       }
       over = after_steps();
     }
-    if (!hit_last(thermo_every)) thermo_line(name);
-    write_frame();
+    for (std::size_t k = 0; k < outs.size(); ++k)
+      if (outs[k].at_end && !hit_last(every[k])) outs[k].fire();
     return rs;
   }
 
@@ -1073,82 +905,6 @@ class Runner {
     return j;
   }
 
-  json stage_settle() {
-    ensure_sim("settle");
-    if (stage_step_ == 0) {
-      // Friction, gravity and the floor on, directly below the lowest rod; z open above.
-      State& st = sim_->mutable_state();
-      st.box.periodic[2] = false;
-      sim_->invalidate();
-      scalars_["floor_z"] = lowest_surface_z(st);
-      if (!scalars_.count("phi0"))
-        scalars_["phi0"] = static_cast<double>(st.size()) * st.shape.volume() / st.box.volume();
-    }
-    sim_->set_force_field(force_field("settle"));
-    const RestState rs = advance("settle", cfg_.settle.t_max, true, cfg_.settle.rest, 0, {});
-    const State& st = sim_->state();
-    const auto pf = analysis::packing_fraction(st, scalars_["floor_z"]);
-    double floor_fz = 0;
-    for (const ContactRecord& c : sim_->contacts())
-      if (c.id_j < 0) floor_fz += c.fn.z;
-    const double weight = static_cast<double>(st.size()) * st.shape.mass * cfg_.gravity.g;
-    json j = rest_json(rs);
-    j["floor_z"] = scalars_["floor_z"];
-    j["h_max"] = pf.h_max;
-    j["phi0"] = scalars_["phi0"];
-    j["phi_settled"] = pf.phi;
-    j["phi_bulk"] = pf.phi_bulk;
-    j["compaction"] = analysis::compaction(scalars_["phi0"], pf.phi);
-    j["compaction_bulk"] = analysis::compaction(scalars_["phi0"], pf.phi_bulk);
-    j["floor_force_over_weight"] = weight > 0 ? floor_fz / weight : 0.0;
-    return j;
-  }
-
-  json stage_collapse() {
-    ensure_sim("collapse");
-    if (stage_step_ == 0) {
-      const State& st = sim_->state();
-      if (!scalars_.count("floor_z")) scalars_["floor_z"] = lowest_surface_z(st);
-      scalars_["y_lo"] = st.box.lo.y;
-      scalars_["y_hi"] = st.box.hi.y;
-      sim_->open_axis(1);  // the walls go: two free surfaces with normals +-y
-      write_file_atomic(in_dir(opt_.out_dir, rundir::kNout), std::string_view(kNoutHeader));
-    }
-    sim_->set_force_field(force_field("collapse"));
-    const double t0 = sim_->state().time - stage_step_ * cfg_.integration.dt;
-    auto record = [&]() {
-      const State& st = sim_->state();
-      const auto c = analysis::count_outside(st, scalars_["y_lo"], scalars_["y_hi"]);
-      std::ostringstream f;
-      f << st.step << "," << st.time << "," << st.time - t0 << "," << c.n_out << "," << c.f << "\n";
-      append_file(in_dir(opt_.out_dir, rundir::kNout), f.str());
-    };
-    const RestState rs = advance("collapse", cfg_.collapse.t_max, cfg_.collapse.until_rest,
-                                 cfg_.collapse.rest, cfg_.collapse.nout_interval, record);
-    const State& st = sim_->state();
-    const auto c = analysis::count_outside(st, scalars_["y_lo"], scalars_["y_hi"]);
-    std::vector<double> ys;
-    for (std::size_t i = 0; i < st.size(); ++i) ys.push_back(st.pos[i].y);
-    std::sort(ys.begin(), ys.end());
-    auto pct = [&](double p) { return ys.empty() ? 0.0 : ys[static_cast<std::size_t>(p * (ys.size() - 1))]; };
-    json j = rest_json(rs);
-    j["n_out"] = c.n_out;
-    j["f"] = c.f;
-    j["y_p01"] = pct(0.01);
-    j["y_p99"] = pct(0.99);
-    j["runout"] = 0.5 * ((pct(0.99) - pct(0.01)) - (scalars_["y_hi"] - scalars_["y_lo"]));
-    return j;
-  }
-
-  json stage_dynamics() {
-    ensure_sim("dynamics");
-    if (stage_step_ == 0 && cfg_.floor.enabled && !scalars_.count("floor_z"))
-      scalars_["floor_z"] = lowest_surface_z(sim_->state());
-    sim_->set_force_field(force_field("dynamics"));
-    return rest_json(
-        advance("dynamics", cfg_.dynamics.t_max, cfg_.dynamics.until_rest, cfg_.dynamics.rest, 0, {}));
-  }
-
   RunConfig cfg_;
   RunOptions opt_;
   Progress progress_;
@@ -1177,6 +933,357 @@ class Runner {
   double run_wall() const { return run_wall_prior_ + (wall_now() - wall_start_); }
   double stage_wall() const { return stage_wall_prior_ + (wall_now() - stage_w0_); }
 };
+
+// ---- the stages ------------------------------------------------------------------------------
+
+/// Shared by prepare and minimize: FIRE on the run's engine (prepare first builds the packing).
+class FireStage : public Stage {
+ protected:
+  static MinimizeParams minimize_params(const MinimizeSection& m) {
+    MinimizeParams p;
+    p.max_overlap = m.max_overlap;
+    p.force_tol = m.force_tol;
+    p.max_steps = m.max_steps;
+    p.dt_start = m.dt_init;
+    p.dt_max = m.dt_max;
+    p.n_min = static_cast<int>(m.n_min);
+    p.f_inc = m.f_inc;
+    p.f_dec = m.f_dec;
+    p.alpha_start = m.alpha_start;
+    p.f_alpha = m.f_alpha;
+    return p;
+  }
+
+  /// prepare: a packing at phi0 by prepare.protocol (unless a state is given: then FIRE only);
+  /// minimize: FIRE only. Not resumable mid-way: a run killed inside restarts the stage from the
+  /// last checkpoint.
+  static json prepare_or_minimize(Runner& rn, const MinimizeSection& m, bool generate) {
+    const double w0 = wall_now();
+    const std::string label = generate ? "prepare" : "minimize";
+    auto progress = [&](const MinimizeResult& x) {
+      char b[160];
+      std::snprintf(b, sizeof b, "FIRE step %lld  max overlap %.3g  max |F| %.3g",
+                    static_cast<long long>(x.steps), x.max_overlap, x.max_force);
+      rn.progress_.update(label, 0, 0, x.steps / std::max(1e-9, wall_now() - w0), b, false);
+      if (g_stop.load()) throw Interrupted("interrupted during " + label);
+    };
+    const bool build = generate && !rn.sim_ && rn.cfg_.system.from.empty();
+    const PrepareSection& pp = rn.cfg_.prepare;
+    json j;
+    MinimizeResult r;
+    if (build && pp.protocol == "compress") {
+      r = prepare_compress(rn, progress, j);
+    } else if (build) {
+      r = prepare_inflate(rn, progress, j);
+    } else {
+      rn.ensure_sim("minimize");
+      rn.sim_->set_force_field(rn.force_field("prepare"));
+      r = rn.sim_->minimize(minimize_params(m), progress);
+      rn.stage_step_ = r.steps;
+      if (generate) j["protocol"] = "minimise the given state";
+    }
+    const State& st = rn.sim_->state();
+    j["minimizer_steps"] = rn.stage_step_;
+    j["converged"] = r.converged;
+    j["stop"] = stop_name(r.stop);
+    j["max_overlap"] = r.max_overlap;
+    j["energy"] = r.energy;
+    j["max_force"] = r.max_force;
+    j["max_torque"] = r.max_torque;
+    j["N"] = st.size();
+    j["overlaps"] = overlap_report(rn);
+    if (generate) {
+      j["phi0"] = static_cast<double>(st.size()) * st.shape.volume() / st.box.volume();
+      j["box"] = {st.box.length(0), st.box.length(1), st.box.length(2)};
+      j["orientation"] = orientation_report(st);
+    }
+    if (r.max_overlap > m.max_overlap) {
+      char b[320];
+      std::snprintf(b, sizeof b,
+                    "warning: %s ended (%s criterion) with overlaps it could not remove: largest %.3g d "
+                    "(target %.3g d), energy %.3g k_n d^2; phi0 is above what it can reach without "
+                    "overlaps. Continuing, as the paper did (overlaps removed as much as possible)",
+                    label.c_str(), stop_name(r.stop), r.max_overlap, m.max_overlap, r.energy);
+      rn.log(b);
+      j["overlaps_removed"] = false;
+    } else {
+      j["overlaps_removed"] = true;
+    }
+    return j;
+  }
+
+  /// Largest overlap and quantiles of the overlaps of the touching pairs [d].
+  static json overlap_report(const Runner& rn) {
+    std::vector<double> o;
+    for (const ContactRecord& c : rn.sim_->contacts())
+      if (c.id_j >= 0 && c.overlap > 0) o.push_back(c.overlap);
+    std::sort(o.begin(), o.end());
+    auto q = [&](double p) {
+      return o.empty() ? 0.0 : o[std::min(o.size() - 1, static_cast<std::size_t>(p * (o.size() - 1) + 0.5))];
+    };
+    return json{
+        {"touching_pairs", o.size()},
+        {"per_rod", static_cast<double>(o.size()) / std::max<std::size_t>(1, rn.sim_->state().size())},
+        {"q50", q(0.5)},
+        {"q90", q(0.9)},
+        {"q99", q(0.99)},
+        {"max", o.empty() ? 0.0 : o.back()}};
+  }
+
+  /// Isotropy of the axes: 1 - 3 <cos^2 theta> (theta to z) with its standard error, nematic S,
+  /// P(|cos theta|) in 10 bins and its chi^2 against uniform (9 degrees of freedom).
+  static json orientation_report(const State& st) {
+    const analysis::OrientationStats o = analysis::orientation_stats(st, 10);
+    std::vector<Vec3> axes(st.size());
+    for (std::size_t i = 0; i < st.size(); ++i) axes[i] = st.axis(i);
+    json dens = json::array();
+    for (int k = 0; k < o.n_bins; ++k) dens.push_back(o.density(k));
+    return json{{"order_parameter", o.order_parameter()},
+                {"order_parameter_error", o.order_parameter_error()},
+                {"nematic_S", analysis::nematic_order(axes)},
+                {"nematic_S_isotropic_scale", 1.0 / std::sqrt(std::max<std::size_t>(1, st.size()))},
+                {"p_abs_cos", dens},
+                {"chi2_uniform", analysis::isotropy_chi2(o)},
+                {"chi2_dof", o.n_bins - 1}};
+  }
+
+  /// compress: RSA at phi_start in the box scaled up from the configured one, then compression.
+  static MinimizeResult prepare_compress(Runner& rn,
+                                         const std::function<void(const MinimizeResult&)>& progress,
+                                         json& j) {
+    const PrepareSection& pp = rn.cfg_.prepare;
+    const SystemGeometry g = resolve_system(rn.cfg_);
+    rn.scalars_["phi0"] = g.phi0;
+    const RodShape shape =
+        RodShape::uniform(rn.cfg_.system.diameter, rn.cfg_.system.length, rn.cfg_.system.mass);
+    // finalize_config resolves prepare.phi_start (from start_contacts when not given).
+    if (!pp.phi_start) throw std::logic_error("prepare.phi_start is not resolved");
+    const double phi_start = std::min(g.phi0, *pp.phi_start);
+    const double s = std::cbrt(g.phi0 / phi_start);
+    std::int64_t trials = 0;
+    const double w0 = wall_now();
+    State st = rsa_rods(g.rods, s * g.lx, s * g.ly, s * g.lz, shape, rn.cfg_.run.seed, 1000000, &trials);
+    char b[320];
+    std::snprintf(b, sizeof b,
+                  "prepare: %lld rods of l = %g placed by random sequential addition at phi = %.4g "
+                  "(%.3g trials per rod, %.1f s); compressing to phi0 = %.4g in steps of %.3g %%",
+                  static_cast<long long>(g.rods), rn.cfg_.system.length, phi_start,
+                  static_cast<double>(trials) / static_cast<double>(std::max<std::int64_t>(1, g.rods)),
+                  wall_now() - w0, g.phi0, 100 * pp.growth);
+    rn.log(b);
+    rn.sim_ = std::make_shared<Simulation>(std::move(st), rn.force_field("prepare"), rn.engine_options());
+    CompressSettings cs;
+    cs.phi_target = g.phi0;
+    cs.growth = pp.growth;
+    cs.step = minimize_params(pp);
+    cs.step.max_steps = pp.step_max_steps;
+    cs.final_ = minimize_params(pp);
+    cs.target_lengths = Vec3{g.lx, g.ly, g.lz};
+    int k = 0;
+    const CompressReport rep = compress_to(
+        *rn.sim_, cs,
+        [&](const CompressStepResult& x) {
+          if (x.r.stop != MinimizeStop::overlap || ++k % 10 == 0 || x.phi >= g.phi0) {
+            char c[240];
+            std::snprintf(
+                c, sizeof c, "prepare: phi = %.5f  %lld FIRE steps (%s)  largest overlap %.3g d  E = %.3g",
+                x.phi, static_cast<long long>(x.r.steps), stop_name(x.r.stop), x.r.max_overlap, x.r.energy);
+            rn.log(c);
+          }
+        },
+        progress);
+    rn.stage_step_ = rep.fire_steps;
+    j["protocol"] = "compress";
+    j["phi_start"] = phi_start;
+    j["rsa_trials_per_rod"] =
+        static_cast<double>(trials) / static_cast<double>(std::max<std::int64_t>(1, g.rods));
+    j["compression_steps"] = rep.steps.size();
+    j["growth"] = pp.growth;
+    if (rep.phi_jam > 0) {
+      j["phi_jam"] = rep.phi_jam;
+      rn.log("prepare: the overlaps could not be removed from phi = " + std::to_string(rep.phi_jam) +
+             " on (this protocol's jamming density for this packing)");
+    } else {
+      j["phi_jam"] = nullptr;
+    }
+    return rep.final_;
+  }
+
+  /// inflate: uniform random placement at phi0, rods grown from grow_start d, then FIRE at d.
+  static MinimizeResult prepare_inflate(Runner& rn,
+                                        const std::function<void(const MinimizeResult&)>& progress, json& j) {
+    const PrepareSection& m = rn.cfg_.prepare;
+    rn.sim_ =
+        std::make_shared<Simulation>(rn.initial_state(), rn.force_field("prepare"), rn.engine_options());
+    std::int64_t grow_steps = 0;
+    json stages = json::array();
+    if (m.grow_stages > 0) {
+      // Thin rods untangle the deep crossings of a random placement, then grow to d.
+      const double d = rn.sim_->state().shape.diameter;
+      MinimizeParams gp = minimize_params(m);
+      gp.max_steps = std::max<std::int64_t>(1000, m.max_steps / (4 * m.grow_stages));
+      for (std::int64_t k = 0; k < m.grow_stages; ++k) {
+        const double frac =
+            m.grow_start * std::pow(1.0 / m.grow_start, static_cast<double>(k) / m.grow_stages);
+        rn.sim_->mutable_state().shape.diameter = frac * d;
+        rn.sim_->invalidate();
+        gp.max_overlap = 1e-2 * frac * d;
+        gp.force_tol = 1e-4;
+        const MinimizeResult g = rn.sim_->minimize(gp, progress);
+        grow_steps += g.steps;
+        stages.push_back(json{{"diameter", frac * d},
+                              {"steps", g.steps},
+                              {"stop", stop_name(g.stop)},
+                              {"max_overlap", g.max_overlap},
+                              {"energy", g.energy}});
+        char b[200];
+        std::snprintf(b, sizeof b,
+                      "prepare: inflated to d = %.4f in %lld FIRE steps (%s), largest overlap %.3g, E = %.3g",
+                      frac * d, static_cast<long long>(g.steps), stop_name(g.stop), g.max_overlap, g.energy);
+        rn.log(b);
+      }
+      rn.sim_->mutable_state().shape.diameter = d;
+      rn.sim_->invalidate();
+    }
+    MinimizeResult r = rn.sim_->minimize(minimize_params(m), progress);
+    rn.stage_step_ = r.steps + grow_steps;
+    j["protocol"] = "inflate";
+    j["inflation"] = stages;
+    return r;
+  }
+};
+
+/// prepare: a packing at phi0 by prepare.protocol (unless a state is given: then FIRE only).
+/// Not resumable mid-way: a run killed inside restarts the stage from the last checkpoint.
+class PrepareStage : public FireStage {
+ public:
+  json run(Runner& rn) const override { return prepare_or_minimize(rn, rn.cfg_.prepare, true); }
+};
+
+/// minimize: FIRE only, from the state the run holds.
+class MinimizeStage : public FireStage {
+ public:
+  json run(Runner& rn) const override { return prepare_or_minimize(rn, rn.cfg_.minimize, false); }
+};
+
+/// settle: friction, gravity and the floor on; to rest, the creep plateau or t_max.
+class SettleStage : public Stage {
+ public:
+  double t_max(const RunConfig& c) const override { return c.settle.t_max; }
+  json run(Runner& rn) const override {
+    rn.ensure_sim("settle");
+    if (rn.stage_step_ == 0) {
+      // Friction, gravity and the floor on, directly below the lowest rod; z open above.
+      State& st = rn.sim_->mutable_state();
+      st.box.periodic[2] = false;
+      rn.sim_->invalidate();
+      rn.scalars_["floor_z"] = lowest_surface_z(st);
+      if (!rn.scalars_.count("phi0"))
+        rn.scalars_["phi0"] = static_cast<double>(st.size()) * st.shape.volume() / st.box.volume();
+    }
+    rn.sim_->set_force_field(rn.force_field("settle"));
+    const Runner::RestState rs = rn.advance("settle", {rn.cfg_.settle.t_max, true, rn.cfg_.settle.rest, {}});
+    const State& st = rn.sim_->state();
+    const auto pf = analysis::packing_fraction(st, rn.scalars_["floor_z"]);
+    double floor_fz = 0;
+    for (const ContactRecord& c : rn.sim_->contacts())
+      if (c.id_j < 0) floor_fz += c.fn.z;
+    const double weight = static_cast<double>(st.size()) * st.shape.mass * rn.cfg_.gravity.g;
+    json j = rn.rest_json(rs);
+    j["floor_z"] = rn.scalars_["floor_z"];
+    j["h_max"] = pf.h_max;
+    j["phi0"] = rn.scalars_["phi0"];
+    j["phi_settled"] = pf.phi;
+    j["phi_bulk"] = pf.phi_bulk;
+    j["compaction"] = analysis::compaction(rn.scalars_["phi0"], pf.phi);
+    j["compaction_bulk"] = analysis::compaction(rn.scalars_["phi0"], pf.phi_bulk);
+    j["floor_force_over_weight"] = weight > 0 ? floor_fz / weight : 0.0;
+    return j;
+  }
+};
+
+/// collapse: the y walls go (y opens); N_out(t) and f(t) into collapse_nout.csv.
+class CollapseStage : public Stage {
+ public:
+  double t_max(const RunConfig& c) const override { return c.collapse.t_max; }
+  json run(Runner& rn) const override {
+    rn.ensure_sim("collapse");
+    if (rn.stage_step_ == 0) {
+      const State& st = rn.sim_->state();
+      if (!rn.scalars_.count("floor_z")) rn.scalars_["floor_z"] = lowest_surface_z(st);
+      rn.scalars_["y_lo"] = st.box.lo.y;
+      rn.scalars_["y_hi"] = st.box.hi.y;
+      rn.sim_->open_axis(1);  // the walls go: two free surfaces with normals +-y
+      write_file_atomic(in_dir(rn.opt_.out_dir, rundir::kNout), std::string_view(kNoutHeader));
+    }
+    rn.sim_->set_force_field(rn.force_field("collapse"));
+    const double t0 = rn.sim_->state().time - rn.stage_step_ * rn.cfg_.integration.dt;
+    auto record = [&]() {
+      const State& st = rn.sim_->state();
+      const auto c = analysis::count_outside(st, rn.scalars_["y_lo"], rn.scalars_["y_hi"]);
+      std::ostringstream f;
+      f << st.step << "," << st.time << "," << st.time - t0 << "," << c.n_out << "," << c.f << "\n";
+      append_file(in_dir(rn.opt_.out_dir, rundir::kNout), f.str());
+    };
+    const Runner::RestState rs =
+        rn.advance("collapse", {rn.cfg_.collapse.t_max,
+                                rn.cfg_.collapse.until_rest,
+                                rn.cfg_.collapse.rest,
+                                {{"collapse.nout_interval", rn.cfg_.collapse.nout_interval, false, record}}});
+    const State& st = rn.sim_->state();
+    const auto c = analysis::count_outside(st, rn.scalars_["y_lo"], rn.scalars_["y_hi"]);
+    std::vector<double> ys;
+    for (std::size_t i = 0; i < st.size(); ++i) ys.push_back(st.pos[i].y);
+    std::sort(ys.begin(), ys.end());
+    auto pct = [&](double p) { return ys.empty() ? 0.0 : ys[static_cast<std::size_t>(p * (ys.size() - 1))]; };
+    json j = rn.rest_json(rs);
+    j["n_out"] = c.n_out;
+    j["f"] = c.f;
+    j["y_p01"] = pct(0.01);
+    j["y_p99"] = pct(0.99);
+    j["runout"] = 0.5 * ((pct(0.99) - pct(0.01)) - (rn.scalars_["y_hi"] - rn.scalars_["y_lo"]));
+    return j;
+  }
+};
+
+/// dynamics: plain time integration under the run's force field.
+class DynamicsStage : public Stage {
+ public:
+  double t_max(const RunConfig& c) const override { return c.dynamics.t_max; }
+  json run(Runner& rn) const override {
+    rn.ensure_sim("dynamics");
+    if (rn.stage_step_ == 0 && rn.cfg_.floor.enabled && !rn.scalars_.count("floor_z"))
+      rn.scalars_["floor_z"] = lowest_surface_z(rn.sim_->state());
+    rn.sim_->set_force_field(rn.force_field("dynamics"));
+    return rn.rest_json(rn.advance(
+        "dynamics", {rn.cfg_.dynamics.t_max, rn.cfg_.dynamics.until_rest, rn.cfg_.dynamics.rest, {}}));
+  }
+};
+
+const Stage& stage_named(const std::string& name) {
+  static const PrepareStage prepare;
+  static const MinimizeStage minimize;
+  static const SettleStage settle;
+  static const CollapseStage collapse;
+  static const DynamicsStage dynamics;
+  static const std::map<std::string, const Stage*> table{{"prepare", &prepare},
+                                                         {"minimize", &minimize},
+                                                         {"settle", &settle},
+                                                         {"collapse", &collapse},
+                                                         {"dynamics", &dynamics}};
+  const auto it = table.find(name);
+  if (it == table.end()) throw std::logic_error("no stage named '" + name + "'");
+  return *it->second;
+}
+
+std::vector<std::string> stage_names() {
+  std::vector<std::string> v;
+  for (const std::string& n : allowed_stages()) {
+    (void)stage_named(n);  // throws for a name the table lacks
+    v.push_back(n);
+  }
+  return v;
+}
 
 void install_signal_handlers() {
   std::signal(SIGINT, on_signal);

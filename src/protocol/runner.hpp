@@ -118,6 +118,10 @@ nlohmann::json branch_job(const std::string& from, const std::vector<std::string
 /// t_max / until_rest of the current and later stages; any other change is refused with the diff.
 nlohmann::json resume_job(const std::string& dir, RunOptions opt);
 
+/// The stages a run can have: run.stages' allowed names, each checked against the runner's table
+/// of stage objects (throws for one the table lacks).
+std::vector<std::string> stage_names();
+
 /// SIGINT / SIGTERM set a flag that the stage loops poll; they checkpoint and stop cleanly.
 void install_signal_handlers();
 /// For tests: request a stop as if a signal had arrived after `steps` more MD steps (-1: never).
