@@ -50,7 +50,8 @@ std::vector<Frame> list_frames(const std::filesystem::path& run);
 ///   missing    no such directory;
 ///   empty      no run in it (no summary.json, no checkpoint);
 ///   running    a live process holds its lock (.rodpile.lock);
-///   failed     summary.json says "status": "failed" (a blow-up, a failed write);
+///   failed     summary.json says "status": "failed" (a blow-up; or a failed write, which a
+///              resume redoes once there is room);
 ///   resumable  a checkpoint, not finished: `rodpile run --resume` continues it;
 ///   stopped    a summary.json, not finished, and no checkpoint: it must start again;
 ///   done       summary.json says "status": "done".

@@ -169,3 +169,22 @@ def test_branch_from_python(tmp_path):
     assert b.config.to_dict()["contact"]["mu"] == 0.3
     assert b.summary["branch"]["set"] == ["contact.mu = 0.3"]
     b.close()
+
+
+def test_a_failed_write_raises_write_error_and_resume_redoes_it(cli_run, tmp_path):
+    d = tmp_path / "py"
+    job = rodpile.Job(TINY, d, threads=1)
+    job.run(steps=2500)
+    os.rename(d / "traj", d / "traj.away")
+    (d / "traj").write_text("not a directory\n")
+    with pytest.raises(rodpile.WriteError, match=r"traj/frame\.000000004000\.dump.*checkpoint written at step 4000"):
+        job.run()
+    with pytest.raises(rodpile.InputError, match="failed write"):
+        job.run()  # it cannot go on in memory
+    job.close()
+    assert rodpile.run_status(str(d)) == "failed"
+    os.remove(d / "traj")
+    os.rename(d / "traj.away", d / "traj")
+    with rodpile.Job.resume(d, threads=1) as again:
+        again.run()
+    same_files(cli_run, str(d))
