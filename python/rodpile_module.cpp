@@ -11,6 +11,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <atomic>
 #include <cmath>
 #include <csignal>
 #include <memory>
@@ -217,17 +218,28 @@ struct SignalGuard {
   }
 };
 
+/// Jobs of this process running now: at most one, because the stop flag that SIGINT and the
+/// callbacks set is the process's (protocol/runner.cpp), and so are the signal handlers.
+std::atomic<int> g_running{0};
+
 /// A Job and the Python side of its progress callback.
 struct PyJob {
   std::unique_ptr<Job> job;
   py::object callback = py::none();
   bool callback_stopped = false;
+  bool running = false;                        ///< inside run() (the GIL released, or in the callback)
+  bool in_callback = false;                    ///< the progress callback is being called, on the run's thread
   std::optional<py::error_already_set> error;  ///< raised inside the callback
 
   void hook() {
     job->set_progress([this](const ProgressInfo& p) {
       py::gil_scoped_acquire gil;
       if (callback.is_none()) return true;
+      struct InCallback {
+        bool& b;
+        explicit InCallback(bool& x) : b(x) { b = true; }
+        ~InCallback() { b = false; }
+      } in{in_callback};
       try {
         const py::dict d("stage"_a = p.stage, "stage_index"_a = p.stage_index, "stages"_a = p.stages,
                          "step"_a = p.step, "time"_a = p.time, "stage_time"_a = p.stage_time,
@@ -251,27 +263,66 @@ struct PyJob {
     if (!job) throw InputError("this Job is closed");
     return *job;
   }
+  /// The Job, for calls that change it: refused while it runs (from its callback or a thread).
+  Job& idle(const char* what) {
+    Job& j = get();
+    if (running)
+      throw InputError(std::string(what) +
+                       ": the Job is running (a call from its progress callback or from another thread); "
+                       "wait for run() to return");
+    return j;
+  }
+  /// The Job, for calls that read its engine: from its own callback, or while it does not run.
+  Job& readable(const char* what) {
+    Job& j = get();
+    if (running && !in_callback)
+      throw InputError(std::string(what) +
+                       ": the Job is running in another thread; call it from the progress callback or after "
+                       "run() returns");
+    return j;
+  }
 
   py::object run(std::optional<long long> steps, std::optional<std::string> stage, py::object progress) {
-    Job& j = get();
+    Job& j = idle("run");
     if (steps && *steps < 0)
       throw InputError("steps = " + std::to_string(*steps) + ": must be >= 0 (or None)");
-    py::object saved = callback;
+    if (g_running.fetch_add(1) > 0) {
+      g_running.fetch_sub(1);
+      throw InputError(
+          "another Job of this process is running: run one at a time (SIGINT and the stop request are the "
+          "process's)");
+    }
+    struct Restore {  // what this call changed, put back however it ends
+      PyJob& p;
+      py::object saved;
+      ~Restore() {
+        p.callback = std::move(saved);
+        p.running = false;
+        g_running.fetch_sub(1);
+      }
+    } restore{*this, callback};
     if (!progress.is_none()) callback = progress;
     callback_stopped = false;
-    json s;
+    error.reset();
+    running = true;
     std::string stopped;
-    {
+    try {
       SignalGuard signals;
       py::gil_scoped_release nogil;
       try {
-        s = j.run(steps ? *steps : -1, stage ? *stage : std::string());
+        j.run(steps ? *steps : -1, stage ? *stage : std::string());
       } catch (const Interrupted& e) {
         stopped = e.what();
         if (stopped.empty()) stopped = "interrupted";
       }
+    } catch (...) {
+      if (error) {  // the callback's own exception, which stopped the run, comes first
+        py::error_already_set e = std::move(*error);
+        error.reset();
+        throw e;
+      }
+      throw;
     }
-    callback = saved;
     if (error) {
       py::error_already_set e = std::move(*error);
       error.reset();
@@ -284,8 +335,9 @@ struct PyJob {
     return from_json(j.summary());
   }
 
-  std::shared_ptr<Simulation> sim() {
-    auto s = get().simulation();
+  /// The engine, for reading (edit = false) or changing it.
+  std::shared_ptr<Simulation> sim(const char* what, bool edit) {
+    auto s = (edit ? idle(what) : readable(what)).simulation();
     if (!s)
       throw InputError("the run has no state yet: its first stage has not run (job.run(stage=\"prepare\"))");
     return s;
@@ -664,7 +716,7 @@ PYBIND11_MODULE(_rodpile, m) {
       .def(
           "state",
           [](PyJob& j) {
-            const std::shared_ptr<Simulation> sim = j.sim();
+            const std::shared_ptr<Simulation> sim = j.sim("state", false);
             const State& st = sim->state();  // brings the slot-order copy up to date
             return PyState{std::shared_ptr<const State>(sim, &st), true};
           },
@@ -672,7 +724,7 @@ PYBIND11_MODULE(_rodpile, m) {
       .def(
           "contacts",
           [](PyJob& j) {
-            const std::shared_ptr<Simulation> sim = j.sim();
+            const std::shared_ptr<Simulation> sim = j.sim("contacts", false);
             const State& st = sim->state();
             return PyContacts{std::make_shared<const ContactList>(sim->contacts()), st.step, st.time, st.box};
           },
@@ -680,19 +732,19 @@ PYBIND11_MODULE(_rodpile, m) {
       .def(
           "set_state",
           [](PyJob& j, py::object positions, py::object velocities, py::object angular_momenta) {
-            const std::shared_ptr<Simulation> sim = j.sim();
+            const std::shared_ptr<Simulation> sim = j.sim("set_state", true);
             const std::size_t n = sim->state().size();
             std::optional<std::vector<Vec3>> x, v, L;
             if (!positions.is_none()) {
+              // Rods may lie anywhere on open axes (a collapse spreads them beyond the walls'
+              // box); the bound keeps the image counters and the cell grid in range.
+              constexpr double kFar = 1e9;
               x = vec3_in(positions, n, "positions");
-              const Box& b = sim->state().box;
               for (std::size_t i = 0; i < n; ++i)
                 for (int k = 0; k < 3; ++k)
-                  if (!b.periodic[k] && k < 2 && ((*x)[i][k] < b.lo[k] || (*x)[i][k] > b.hi[k]))
+                  if (std::fabs((*x)[i][k]) > kFar)
                     throw InputError("positions[" + std::to_string(i) + ", " + std::to_string(k) +
-                                     "] = " + std::to_string((*x)[i][k]) + ": outside the box [" +
-                                     std::to_string(b.lo[k]) + ", " + std::to_string(b.hi[k]) +
-                                     "] on a non-periodic axis");
+                                     "] = " + std::to_string((*x)[i][k]) + ": beyond |x| <= 1e9 d");
             }
             if (!velocities.is_none()) v = vec3_in(velocities, n, "velocities");
             if (!angular_momenta.is_none()) L = vec3_in(angular_momenta, n, "angular_momenta");
@@ -718,6 +770,10 @@ PYBIND11_MODULE(_rodpile, m) {
           "positions"_a = py::none(), "velocities"_a = py::none(), "angular_momenta"_a = py::none(),
           "Edit the state, in slot order (as state() gives it); checked before anything changes")
       .def(
-          "close", [](PyJob& j) { j.job.reset(); },
+          "close",
+          [](PyJob& j) {
+            if (j.job) j.idle("close");
+            j.job.reset();
+          },
           "Release the run directory's lock (the Job cannot run after)");
 }

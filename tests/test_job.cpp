@@ -139,3 +139,59 @@ TEST(Job, EveryAllowedStageIsAStageObject) {
   EXPECT_EQ(names, allowed_stages());
   EXPECT_EQ(names.size(), 5u);
 }
+
+namespace {
+/// tiny.toml whose settle ends at rest at t = 10 (step 1000, a thermo row): a loose rest test
+/// (every rod "quiet") held for rest_window = 9 from the first check at t = 1.
+RunConfig rest_ends_settle() {
+  RunConfig c = tiny();
+  c.settle.rest.ke = 1e3;
+  c.settle.rest.speed = 1e3;
+  c.settle.rest.window = 9;
+  return c;
+}
+}  // namespace
+
+// A stop asked for at the very step that ends a stage (here by rest) waits for the stage's end:
+// stopping there and going on gives the uninterrupted run's files, whether the callback, a
+// signal (request_stop_after_steps) or the end-of-stage callback asks; a stop asked at the last
+// stage's end is moot, the run finishes.
+TEST(Job, AStopAtAStagesLastStepWaitsForItsEnd) {
+  RunOptions ref = opts("job_rest_reference");
+  const nlohmann::json s0 = run_job(rest_ends_settle(), ref);
+  ASSERT_EQ(s0["stages"][1].value("stop", ""), "rest");
+  ASSERT_EQ(s0["stages"][1]["steps"].get<std::int64_t>(), 1000);
+
+  RunOptions a = opts("job_rest_callback");
+  a.on_progress = [](const ProgressInfo& p) {
+    return !(p.stage == "settle" && !p.stage_done && p.stage_time >= 10 - 1e-9);
+  };
+  auto job = Job::fresh(rest_ends_settle(), a);
+  EXPECT_THROW(job->run(), Interrupted);
+  EXPECT_EQ(job->stage(), "collapse");  // settle ended (at rest) before the stop
+  EXPECT_EQ(job->stage_step(), 0);
+  EXPECT_EQ(job->summary()["stages"][1].value("stop", ""), "rest");
+  job->set_progress({});
+  job->run();
+  job.reset();
+  expect_same_run(ref.out_dir, a.out_dir, "a callback stop at settle's last step");
+
+  RunOptions b = opts("job_rest_signal");
+  request_stop_after_steps(1000);
+  EXPECT_THROW(run_job(rest_ends_settle(), b), Interrupted);
+  request_stop_after_steps(-1);
+  resume_job(b.out_dir, b);
+  expect_same_run(ref.out_dir, b.out_dir, "a signal at settle's last step, resumed");
+
+  RunOptions c = opts("job_rest_stage_done");
+  c.on_progress = [](const ProgressInfo& p) { return !p.stage_done; };  // stop at every stage's end
+  auto j2 = Job::fresh(rest_ends_settle(), c);
+  EXPECT_THROW(j2->run(), Interrupted);  // after prepare
+  EXPECT_EQ(j2->stage(), "settle");
+  EXPECT_THROW(j2->run(), Interrupted);  // after settle
+  EXPECT_EQ(j2->stage(), "collapse");
+  EXPECT_EQ(j2->run().value("status", ""), "done");  // after the last: nothing left to stop
+  EXPECT_TRUE(j2->finished());
+  j2.reset();
+  expect_same_run(ref.out_dir, c.out_dir, "stopped at each stage's end");
+}

@@ -507,18 +507,17 @@ class Runner {
     }
     try {
       return loop_stages();
-    } catch (const Paused&) {
-      note_pause(true);
-      write_checkpoint_now();
-      write_summary();
-      return summary_;
     } catch (const Interrupted&) {
+      if (boundary_stop_) {  // between two stages: note_pause(false) is done
+        boundary_stop_ = false;
+        throw;
+      }
       const std::string& st = stage_name();
       if (st == "prepare" || st == "minimize")
-        broken_ = "the run was interrupted inside its " + st +
-                  " stage, which cannot continue in memory: resume it from its directory "
-                  "(rodpile run --resume " +
-                  opt_.out_dir + ") or start it afresh";
+        broken_ = "the run was interrupted inside its " + st + " stage, which cannot continue in memory: " +
+                  (fs::exists(ckpt_path()) ? "resume it from its directory (rodpile run --resume " +
+                                                 opt_.out_dir + ") or start it afresh"
+                                           : std::string("start it afresh (it has no checkpoint yet)"));
       else
         note_pause(true);
       throw;
@@ -600,6 +599,13 @@ class Runner {
   void set_progress(ProgressCallback cb) { opt_.on_progress = std::move(cb); }
 
  private:
+ public:
+  /// Usable for another Job::run: throws the reason when not (a failure, an interrupted prepare).
+  void check_usable() const {
+    if (!broken_.empty()) throw InputError(broken_);
+  }
+
+ private:
   json loop_stages() {
     install_signal_handlers();
     while (stage_index_ < static_cast<int>(cfg_.run.stages.size())) {
@@ -611,6 +617,11 @@ class Runner {
       json res;
       try {
         res = run_stage(name);
+      } catch (const Paused&) {  // Job::run's step budget ran out inside the stage
+        note_pause(true);
+        write_checkpoint_now();
+        write_summary();
+        return summary_;
       } catch (const BlowUpError& e) {
         json fail{{"name", name}, {"status", "failed"}, {"error", e.what()}};
         summary_["stages"].push_back(fail);
@@ -626,11 +637,12 @@ class Runner {
       res["wall_s"] = res.value("wall_s", 0.0) + stage_wall();
       res["steps"] = stage_step_;
       res["end_time"] = sim_->state().time;
-      summary_["stages"].push_back(res);
+      // The dumps first: a failed write leaves no entry that a resumed stage would add again.
       write_file_atomic(opt_.out_dir + "/" + rundir::stage_dump(name),
                         std::string_view(format_dump_frame(sim_->state())));
       write_file_atomic(opt_.out_dir + "/" + rundir::stage_contacts(name),
                         std::string_view(format_contacts_frame(contact_frame())));
+      summary_["stages"].push_back(res);
       log("stage " + name + " done: " + res.dump());
       const std::int64_t steps_done = stage_step_;
       ++stage_index_;
@@ -640,10 +652,20 @@ class Runner {
       stage_w0_ = wall_now();
       write_checkpoint_now();
       write_summary();
-      if (!notify(name, stage_index_ - 1, steps_done, stage_t_max(name), true)) {
+      // A stop asked for at the stage's last step (deferred so that the stage could end), or by
+      // the callback at its end, stops here, between stages; after the last stage the run ends.
+      const bool callback_stop = !notify(name, stage_index_ - 1, steps_done, stage_t_max(name), true);
+      const bool stop = callback_stop || stop_pending_ || g_stop.load();
+      const bool by_callback = callback_stop || stop_by_callback_;
+      stop_pending_ = stop_by_callback_ = false;
+      if (stop && !finished()) {
         note_pause(false);
-        throw Interrupted("stopped by the progress callback at the end of stage " + name +
-                          "; checkpoint written");
+        boundary_stop_ = true;
+        throw Interrupted(std::string(by_callback ? "stopped by the progress callback" : "interrupted") +
+                          " at the end of stage " + name +
+                          "; checkpoint written. Continue with: rodpile run "
+                          "--resume " +
+                          opt_.out_dir);
       }
       if (!finished() && (pause_pending_ || name == until_stage_)) {
         note_pause(false);
@@ -740,6 +762,20 @@ class Runner {
       if (slip_offset == 0) sim_->reset_slip();    // the window is the whole frame interval
     }
     RestState rs;
+    if (stage_step_ == 0) {
+      for (const char* k : {"rest_ke", "rest_vmax", "rest_at", "rest_plateau", "rest_plateau_ke"})
+        scalars_.erase(k);
+    } else {  // a stage continued (a pause, a resume): its last rest test
+      const auto get = [&](const char* k, double d) {
+        const auto it = scalars_.find(k);
+        return it == scalars_.end() ? d : it->second;
+      };
+      rs.ke_per_rod = get("rest_ke", 0.0);
+      rs.max_speed = get("rest_vmax", 0.0);
+      rs.at_rest = get("rest_at", 0.0) != 0.0;
+      rs.plateau = get("rest_plateau", 0.0) != 0.0;
+      rs.plateau_ke = get("rest_plateau_ke", -1.0);
+    }
     double w_last = wall_now();
     std::int64_t s_last = stage_step_;
     // Everything that happens after the steps up to stage_step_: outputs, slip reset, rest and
@@ -780,14 +816,26 @@ class Runner {
             rs.plateau = until_rest && prev >= 0 && mean <= rest.plateau_ke &&
                          mean >= (1.0 - rest.plateau_drop) * prev;
             rs.plateau_ke = mean;
+            scalars_["rest_plateau_ke"] = mean;
             scalars_["plateau_prev"] = mean;
             scalars_["plateau_sum"] = 0;
             scalars_["plateau_n"] = 0;
             scalars_["plateau_start"] = static_cast<double>(stage_step_);
           }
         }
+        // The rest state in the checkpoint too, for a run resumed at the stage's last step.
+        scalars_["rest_ke"] = rs.ke_per_rod;
+        scalars_["rest_vmax"] = rs.max_speed;
+        scalars_["rest_at"] = rs.at_rest;
+        scalars_["rest_plateau"] = rs.plateau;
       }
-      const bool stop_now = g_stop.load() || callback_stop;
+      const bool stage_over = (until_rest && (rs.at_rest || rs.plateau)) || stage_step_ >= nmax;
+      // A stop asked for at a step that ends the stage waits for the stage's end (loop_stages).
+      if (stage_over && (g_stop.load() || callback_stop)) {
+        stop_pending_ = true;
+        stop_by_callback_ = stop_by_callback_ || callback_stop;
+      }
+      const bool stop_now = !stage_over && (g_stop.load() || callback_stop);
       if (hit(ckpt_every) || stop_now ||
           (cfg_.output.checkpoint_interval > 0 &&
            wall_now() - last_ckpt_wall_ > cfg_.output.checkpoint_interval))
@@ -798,7 +846,6 @@ class Runner {
                           " in stage " + name + " at step " + std::to_string(sim_->state().step) +
                           "; checkpoint written. Continue with: rodpile run --resume " + opt_.out_dir);
       }
-      const bool stage_over = (until_rest && (rs.at_rest || rs.plateau)) || stage_step_ >= nmax;
       if (budget_ == 0) {  // Job::run's step budget is spent: pause here, or after the stage's end
         budget_ = -1;
         if (stage_over)
@@ -817,7 +864,7 @@ class Runner {
       }
       return until_rest && (rs.at_rest || rs.plateau);
     };
-    bool over = false;
+    bool over = stage_step_ > 0 && until_rest && (rs.at_rest || rs.plateau);
     if (scalars_.erase("redo_outputs") && stage_step_ > 0) over = after_steps();
     while (!over && stage_step_ < nmax) {
       std::int64_t next = std::min(nmax, stage_step_ + chunk_max);
@@ -924,6 +971,11 @@ class Runner {
   bool pause_pending_ = false;
   bool continued_ = false;
   std::string broken_;
+  // A stop asked for at a step that ends its stage, carried out at the stage's end (and whether
+  // the progress callback asked for it); a stop thrown there, between stages.
+  bool stop_pending_ = false;
+  bool stop_by_callback_ = false;
+  bool boundary_stop_ = false;
   std::int64_t last_frame_step_ = -1;
   double last_ckpt_wall_ = wall_now();
   double wall_start_ = wall_now();
@@ -1440,6 +1492,7 @@ json Job::run(std::int64_t max_steps, const std::string& until_stage) {
                        (left.empty() ? std::string("none: the run is finished") : left) + ")");
     }
   }
+  r_->check_usable();
   if (max_steps == 0 || r_->finished()) return r_->summary();
   g_stop.store(false);
   return r_->loop(max_steps < 0 ? -1 : max_steps, until_stage);

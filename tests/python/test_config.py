@@ -53,3 +53,13 @@ def test_the_errors_are_value_errors():
     assert issubclass(rodpile.ConfigError, ValueError)
     assert issubclass(rodpile.InputError, ValueError)
     assert issubclass(rodpile.WriteError, OSError)
+
+
+def test_strings_and_numpy_values_become_toml():
+    import numpy as np
+    path = '/tmp/a "quoted"\\ name \U0001F600\t.dump'
+    c = rodpile.Config.from_dict({"system.from": path, "collapse.until_rest": np.bool_(True),
+                                  "system.rods": np.int64(300), "contact.mu": np.float64(0.25)}, base=TINY)
+    d = c.to_dict()
+    assert d["system"]["from"] == path and d["collapse"]["until_rest"] is True
+    assert d["contact"]["mu"] == 0.25 and d["system"]["rods"] == 300

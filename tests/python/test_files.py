@@ -116,3 +116,13 @@ def test_one_summary_reader_for_a_repeated_stage(tmp_path):
     last = r.stage("settle")
     assert last == s["stages"][3] != s["stages"][1]
     assert r.stage_state("settle").time == pytest.approx(last["end_time"], abs=1e-9)
+
+
+def test_csv_edge_cases(tmp_path):
+    p = tmp_path / "thermo.csv"
+    p.write_text(rodpile._rodpile.THERMO_COLUMNS)
+    t = rodpile.read_thermo(p)  # header only
+    assert len(t) == 0 and t["stage"].dtype.kind == "U"
+    p.write_text("step,stage,contacts\n0,settle,nan\n100,settle,3\n")
+    t = rodpile.read_thermo(p)  # an older log's missing column (nan) stays float
+    assert t["step"].dtype == np.int64 and t["contacts"].dtype == np.float64 and np.isnan(t["contacts"][0])

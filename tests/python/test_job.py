@@ -93,7 +93,10 @@ def test_ctrl_c_writes_a_checkpoint_and_raises_keyboard_interrupt(cli_run, tmp_p
     job = rodpile.Job(TINY, tmp_path / "py", threads=1, progress=cb)
     with pytest.raises(KeyboardInterrupt, match="checkpoint written"):
         job.run()
-    assert signal.getsignal(signal.SIGINT) is before  # the interpreter's handler is back
+    assert signal.getsignal(signal.SIGINT) is before
+    with pytest.raises(KeyboardInterrupt):  # the interpreter's own C handler is back too
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.5)
     assert job.stage == "collapse" and os.path.exists(tmp_path / "py" / "checkpoint.bin")
     job.close()
     # The checkpoint continues in another process, the CLI, to the same files.
@@ -120,8 +123,8 @@ def test_the_gil_is_released_while_stepping(tmp_path):
     stop.set()
     t.join()
     during = [x for x in ticks if t0 < x < t1]
-    assert t1 - t0 > 0.05, "settle too short to tell"
-    assert len(during) >= 5, f"the other thread ran {len(during)} times in {t1 - t0:.2f} s of stepping"
+    # Held, the GIL would keep the other thread from running at all while settle steps.
+    assert len(during) >= 3, f"the other thread ran {len(during)} times in {t1 - t0:.3f} s of stepping"
 
 
 def test_one_writer_per_directory(tmp_path):
@@ -188,3 +191,58 @@ def test_a_failed_write_raises_write_error_and_resume_redoes_it(cli_run, tmp_pat
     with rodpile.Job.resume(d, threads=1) as again:
         again.run()
     same_files(cli_run, str(d))
+
+
+def test_a_stop_at_a_stage_end_and_the_last_stage_end(cli_run, tmp_path):
+    job = rodpile.Job(TINY, tmp_path / "py", threads=1, progress=lambda p: not p["stage_done"])
+    assert job.run()["stages"][-1]["name"] == "prepare"
+    assert job.stage == "settle" and job.stage_step == 0
+    job.run()
+    assert job.stage == "collapse"
+    s = job.run()  # the stop at the last stage's end is moot: the run finishes
+    assert job.finished and s["status"] == "done"
+    job.close()
+    same_files(cli_run, str(tmp_path / "py"))
+
+
+def test_the_callback_may_read_but_not_drive_the_job(cli_run, tmp_path):
+    seen = {}
+
+    def cb(p):
+        if p["stage"] == "settle" and not p["stage_done"] and "z" not in seen:
+            seen["z"] = float(np.max(job.state().positions[:, 2]))  # reading is fine
+            seen["contacts"] = len(job.contacts())
+            job.run()  # driving is refused: the error propagates and stops the run
+
+    import numpy as np
+    job = rodpile.Job(TINY, tmp_path / "py", threads=1, progress=cb)
+    with pytest.raises(rodpile.InputError, match="the Job is running"):
+        job.run()
+    assert np.isfinite(seen["z"]) and seen["contacts"] >= 0
+    with pytest.raises(rodpile.InputError, match="the Job is running"):
+        def closer(p):
+            job.close()
+        job.run(progress=closer)
+    job.progress = None  # the per-call callback did not stick, the Job's own is replaced here
+    job.run()
+    job.close()
+    same_files(cli_run, str(tmp_path / "py"))
+
+
+def test_one_job_runs_at_a_time(tmp_path):
+    a = rodpile.Job(TINY, tmp_path / "a", threads=1)
+    b = rodpile.Job(TINY, tmp_path / "b", threads=1)
+    errors = []
+
+    def cb(p):
+        if not errors:
+            try:
+                b.run(steps=10)
+            except rodpile.InputError as e:
+                errors.append(str(e))
+
+    a.run(stage="settle", progress=cb)
+    assert errors and "another Job of this process is running" in errors[0]
+    b.run(steps=10)  # and when a is done, b runs
+    a.close()
+    b.close()

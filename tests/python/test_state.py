@@ -50,8 +50,6 @@ def test_views_are_read_only_and_refreshed_by_the_next_state_call(settled):
     fresh = settled.state().positions
     assert not np.array_equal(fresh, kept)
     assert np.array_equal(x, fresh)  # the same memory, refreshed in place
-    del st, settled  # the arrays keep their memory alive on their own
-    assert np.isfinite(x).all()
 
 
 def test_every_contact_array_has_its_shape_and_dtype(settled):
@@ -103,14 +101,35 @@ def test_state_edits_are_checked_then_applied(settled):
     assert settled.state().step == st.step  # (the same views, refreshed)
 
 
-def test_positions_outside_an_open_axis_are_refused(tmp_path):
+def test_rods_beyond_an_open_axis_are_accepted(tmp_path):
     job = rodpile.Job(TINY, tmp_path / "py", threads=1)
     job.run(stage="settle")
-    job.run(steps=1)  # the collapse opened y
+    job.run(steps=3000)  # the collapse opened y, and rods spread beyond the walls' box
     st = job.state()
     assert st.box["periodic"][1] is False
     p = np.array(st.positions)
-    p[0, 1] = st.box["hi"][1] + 50
-    with pytest.raises(rodpile.InputError, match=r"positions\[0, 1\].*outside the box"):
+    assert ((p[:, 1] < st.box["lo"][1]) | (p[:, 1] > st.box["hi"][1])).any()
+    job.set_state(positions=p)  # the engine's own positions are valid input
+    p[0, 1] = 2e9
+    with pytest.raises(rodpile.InputError, match=r"positions\[0, 1\] = 2000000000.*beyond \|x\| <= 1e9 d"):
         job.set_state(positions=p)
     job.close()
+
+
+def test_views_outlive_their_job(tmp_path):
+    import gc
+    job = rodpile.Job(TINY, tmp_path / "py", threads=1)
+    job.run(stage="settle")
+    x = job.state().positions
+    kept = np.array(x)
+    job.close()
+    del job
+    gc.collect()
+    assert np.array_equal(x, kept)  # the view keeps the engine's memory alive
+
+
+def test_repulsive_contacts_push_apart(settled):
+    a = settled.contacts().arrays()
+    touching = (a["overlap"] > 0) & ~a["opening"]
+    assert touching.any()
+    assert (a["f_n"][touching] > 0).all()  # f_n = fn . normal, the normal from j to i
