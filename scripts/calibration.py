@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Issue 26, item 3: the sensitivity of the paper's headline numbers to its unstated parameters.
 
 Each variant is a sweep file examples/sweeps/calibration_<variant>.toml (baseline, c0.1, c2, mass,
@@ -27,6 +27,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import slip_table  # noqa: E402  (the frame analysis both slip scripts share)
+from run_layer import stages  # noqa: E402  (summary.json by the code base's one rule)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 VARIANTS = ["baseline", "c0.1", "c2", "mass", "g"]
@@ -180,7 +181,7 @@ def load_points():
         cfg = s["config"]
         l, mu = cfg["system"]["length"], cfg["contact"]["mu"]
         scale = math.sqrt(1e-3 / cfg["gravity"]["g"])
-        st = {x["name"]: x for x in s["stages"]}
+        st = stages(s)
         rows = []
         with open(os.path.join(d, "collapse_nout.csv")) as fh:
             rows = [(float(r["stage_time"]), float(r["f"])) for r in csv.DictReader(fh)]

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """The jamming curve of the preparation protocols (docs/validation.md, "Preparation and jamming").
 
 For each rod length l, protocol and seed, find the packing fraction at which `rodpile run` with
@@ -23,6 +23,9 @@ import shutil
 import subprocess
 import sys
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from run_layer import stages  # noqa: E402  (summary.json by the code base's one rule)
 
 # Rods per length: the cube must keep L >= 2 (l + d) (minimum image) up to the highest trial
 # density, and short rods get a few hundred for statistics.
@@ -72,7 +75,7 @@ progress = "off"
         sys.exit(f"rodpile failed for {tag}:\n{p.stderr}")
     with open(os.path.join(out_dir, "summary.json")) as f:
         s = json.load(f)
-    prep = [x for x in s["stages"] if x["name"] == "prepare"][-1]
+    prep = stages(s)["prepare"]
     shutil.rmtree(out_dir, ignore_errors=True)
     keep = {k: prep.get(k) for k in ("phi0", "overlaps_removed", "stop", "max_overlap", "energy",
                                      "minimizer_steps", "phi_jam", "phi_start")}

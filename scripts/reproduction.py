@@ -37,6 +37,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 # The CSV readers of the figure scripts (scripts/plots/plotlib.py).
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "plots"))
 from plotlib import num, read_csv_rows  # noqa: E402
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from run_layer import stages  # noqa: E402  (summary.json by the code base's one rule)
 
 # ------------------------------------------------------------------------------------------------
 # The paper's numbers: C. Heussinger, "Collapse of columns of granular rods" (arXiv:2301.05596;
@@ -327,7 +329,7 @@ class Run:
         p = os.path.join(d, "summary.json")
         self.summary = read_json(p) if os.path.isfile(p) else None
         s = self.summary or {}
-        self.stages = {x.get("name"): x for x in s.get("stages", [])}
+        self.stages = stages(s)  # the last finished entry of each name
         cfg = s.get("config", {})
         # The config in effect: config.toml (a resumed run may have an edited one), else summary.json's.
         ct = os.path.join(d, "config.toml")

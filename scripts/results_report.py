@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Write docs/results.md from the run directories of scripts/central_result.sh (no physics here:
 only the numbers the runs recorded in summary.json and collapse_nout.csv).
 
@@ -11,6 +11,9 @@ import glob
 import json
 import os
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from run_layer import stages  # noqa: E402  (summary.json by the code base's one rule)
 
 out = sys.argv[1]
 sources = [("reduced", sys.argv[2], "examples/central")]
@@ -34,7 +37,7 @@ def load(runs, name):
         return None
     with open(p) as fh:
         s = json.load(fh)
-    st = {x["name"]: x for x in s.get("stages", [])}
+    st = stages(s)
     # /usr/bin/time -f %e of the whole run, or of its parts when it was stopped and resumed
     # (NAME.time.part1, NAME.time.part2, ...).
     parts = sorted(glob.glob(os.path.join(runs, name + ".time.part*"))) or [os.path.join(runs, name + ".time")]
