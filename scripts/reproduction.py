@@ -36,6 +36,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 # The CSV readers of the figure scripts (scripts/plots/plotlib.py).
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "plots"))
+import figures  # noqa: E402  (the drawing of the paper's figures, shared with the figure scripts)
 from plotlib import num, read_csv_rows  # noqa: E402
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from run_layer import stages  # noqa: E402  (summary.json by the code base's one rule)
@@ -850,20 +851,11 @@ def section_fig4(ctx, sweep, agg):
     col = colors_for(ls)
     fig, axs = plt.subplots(1, 2, figsize=(10, 4))
     ax = axs[0]
-    for l in ls:
-        rr = sorted((r for r in rows if num(r["l"]) == l), key=lambda r: num(r["mu"]))
-        mu = [num(r["mu"]) for r in rr]
-        f = [num(r["f_mean"]) for r in rr]
-        e = [num(r["f_sem"]) if isnum(num(r["f_sem"])) else 0.0 for r in rr]
-        ax.errorbar(mu, f, yerr=e, marker="o", capsize=3, color=col[l], label=f"ℓ = {lstr(l)}")
-        per = [r for r in sweep["runs"] if r.done and same(r.l, l)]
-        ax.plot([r.mu for r in per], [r.stage("collapse", "f") for r in per], "x", color=col[l], alpha=0.5, ms=5)
-    ax.axhline(PAPER_THRESHOLD, ls=":", c="k", lw=1)
+    by_l = {l: [(num(r["mu"]), num(r["f_mean"]), num(r["f_sem"])) for r in rows if num(r["l"]) == l] for l in ls}
+    singles = {l: [(r.mu, r.stage("collapse", "f")) for r in sweep["runs"] if r.done and same(r.l, l)] for l in ls}
+    figures.f_vs_mu(ax, by_l, PAPER_THRESHOLD, colors=col, singles=singles)
     ax.text(min(num(r["mu"]) for r in rows), PAPER_THRESHOLD + 0.01,
             f"threshold {PAPER_THRESHOLD:g}", fontsize=8)
-    ax.set_xscale("log")
-    ax.set_xlabel("μ")
-    ax.set_ylabel("f = N_out / N (final)")
     ax.set_ylim(0, max(0.8, max(num(r["f_mean"]) for r in rows) + 0.05))
     legend(ax, fontsize=8)
     ax.set_title("mean over seeds ± sem (crosses: single runs)", fontsize=9)
@@ -874,17 +866,15 @@ def section_fig4(ctx, sweep, agg):
     mus = sorted({r.mu for r in runs})
     cm = colors_for(mus)
     seen = set()
+    curves = []
     for r in sorted(runs, key=lambda r: (r.mu, r.seed or 0)):
         p = os.path.join(r.dir, "collapse_nout.csv")
         if not os.path.isfile(p):
             continue
         c = read_csv(p)
-        lab = f"μ = {lstr(r.mu)}" if r.mu not in seen else None
+        curves.append((c["stage_time"], c["f"], f"μ = {lstr(r.mu)}" if r.mu not in seen else None, cm[r.mu]))
         seen.add(r.mu)
-        ax.plot(c["stage_time"], c["f"], color=cm[r.mu], lw=1.2, label=lab)
-    ax.axhline(PAPER_THRESHOLD, ls=":", c="k", lw=1)
-    ax.set_xlabel("t − t_wall [τ]")
-    ax.set_ylabel("f(t)")
+    figures.f_of_t(ax, curves, PAPER_THRESHOLD)
     ax.set_title(f"f(t) after the walls go, ℓ = {lstr(lmax)} (each seed)", fontsize=9)
     if seen:
         legend(ax, fontsize=8)
@@ -969,22 +959,8 @@ def section_fig5(ctx, sweep, agg):
         return L + ["Not available yet: no sweep run has finished its collapse.", ""]
     rows = sorted(agg["mu_c"], key=lambda r: num(r["l"]))
     fig, ax = plt.subplots(figsize=(5.5, 4))
-    labelled = False
-    for r in rows:
-        l, m = num(r["l"]), num(r["mu_c"])
-        if isnum(m):
-            lo, hi = num(r["mu_c_lo"]), num(r["mu_c_hi"])
-            ax.errorbar([l], [m], yerr=[[max(0, m - lo) if isnum(lo) else 0], [max(0, hi - m) if isnum(hi) else 0]],
-                        marker="o", c="C0", capsize=3, label=None if labelled else "μ_c here (interval from f ± sem)")
-            labelled = True
-        elif r["flag"] == "always_collapses":
-            ax.plot([l], [num(r["mu_max"])], marker="^", c="C3", ls="none", ms=9)
-            ax.annotate("collapses at every μ ≤ " + lstr(num(r["mu_max"])), (l, num(r["mu_max"])),
-                        textcoords="offset points", xytext=(6, -12), fontsize=8)
-        elif r["flag"] == "always_stands":
-            ax.plot([l], [num(r["mu_min"])], marker="v", c="C2", ls="none", ms=9)
-            ax.annotate("stands at every μ ≥ " + lstr(num(r["mu_min"])), (l, num(r["mu_min"])),
-                        textcoords="offset points", xytext=(6, 4), fontsize=8)
+    keys = ("l", "mu_c", "mu_c_lo", "mu_c_hi", "mu_left", "mu_right", "mu_min", "mu_max")
+    figures.mu_c_line(ax, [dict({k: num(r.get(k, "nan")) for k in keys}, flag=r.get("flag", "")) for r in rows])
     # the paper's brackets
     ax.plot([40, 40], [PAPER_L40_COLLAPSES_MU, PAPER_L40_STANDS_MU], c="0.5", lw=6, alpha=0.4,
             solid_capstyle="butt", label="paper: bracket of μ_c (a = 3 statements)")
@@ -993,7 +969,7 @@ def section_fig5(ctx, sweep, agg):
     ax.set_xlabel("rod length ℓ")
     ax.set_ylabel("μ")
     ax.set_xlim(-2, 45)
-    legend(ax, fontsize=8, loc="lower left")
+    legend(ax, fontsize=8, loc="center left")
     ax.set_title("Fig. 5 (paper): μ_c(ℓ) at f = 0.3 — reduced sweep", fontsize=10)
     name = save(fig, ctx, "fig5_mu_c.png")
     L += [f"![Fig. 5]({ctx.img_link(name)})", ""]
@@ -1117,17 +1093,14 @@ def section_fig6(ctx, prof, sweep):
     col = colors_for(list(av))
     fig, ax = plt.subplots(figsize=(5.5, 4))
     ops = {}
+    curves = []
     for l, p in sorted(av.items()):
         o = read_csv(os.path.join(p["dir"], "settled", "orientation.csv"))
         s = scalars(os.path.join(p["dir"], "settled"))
         ops[l] = (s.get("order_parameter"), s.get("order_parameter_err"), s.get("N"), len(p["used"]),
                   (read_json(os.path.join(p["dir"], "settled", "summary.json")).get("scalars_std", {}) or {}).get("order_parameter"))
-        ax.step(o["cos"], o["density"], where="mid", color=col[l],
-                label=f"ℓ = {lstr(l)}: 1−3⟨cos²θ⟩ = {fmt(ops[l][0], 3)}")
-    ax.axhline(1.0, ls=":", c="k", lw=1, label="isotropic")
-    ax.set_xlabel("|cos θ| (θ: rod axis to the vertical)")
-    ax.set_ylabel("P(cos θ)")
-    ax.set_xlim(0, 1)
+        curves.append((o["cos"], o["density"], f"ℓ = {lstr(l)}: 1−3⟨cos²θ⟩ = {fmt(ops[l][0], 3)}", col[l]))
+    figures.orientation(ax, curves)
     legend(ax, fontsize=8)
     ax.set_title(f"Fig. 6 (paper): settled, μ = {lstr(ctx.profile_mu)}, pooled over seeds", fontsize=10)
     name = save(fig, ctx, "fig6_orientation.png")
@@ -1183,22 +1156,16 @@ def section_fig7(ctx, prof, sweep):
         c = read_csv(os.path.join(p["dir"], "settled", "contacts_profile.csv"))
         s = scalars(os.path.join(p["dir"], "settled"))
         x, w = c["h_over_hmax"], c["rods"]
-        ok = w > 0
-        axs[0].plot(x[ok], c["side_per_rod"][ok], "o-", ms=3, color=col[l], label=f"ℓ = {lstr(l)}")
-        axs[1].plot(x[ok], c["end_per_rod"][ok], "o-", ms=3, color=col[l], label=f"ℓ = {lstr(l)}")
+        figures.contacts_side_end(axs[0], axs[1], [(x, c["side_per_rod"], c["end_per_rod"], w, f"ℓ = {lstr(l)}", col[l])])
         res[l] = dict(top=band_mean(x, c["side_per_rod"], w, TOP_BAND), deep=band_mean(x, c["side_per_rod"], w, BOTTOM_BAND),
                       floor=band_mean(x, c["side_per_rod"], w, FLOOR_BAND),
                       end=s.get("end_per_rod"), side=s.get("side_per_rod"), z=s.get("z_per_rod"),
                       both=s.get("frac_both_ends"), iso=s.get("z_isostatic_8_2f"))
     axs[0].axhspan(*PAPER_SIDE_TOP, color="0.5", alpha=0.25, label="paper near the top: 7–7.5")
-    axs[0].set_xlabel("h / h_max")
-    axs[0].set_ylabel("side contacts per rod")
     legend(axs[0], fontsize=8)
     for l, v in PAPER_END_PER_ROD.items():
         axs[1].axhline(v, ls=":", c="0.4", lw=1)
         axs[1].text(0.02, v, f" paper, all heights, ℓ = {l}", fontsize=7, va="bottom", transform=axs[1].get_yaxis_transform())
-    axs[1].set_xlabel("h / h_max")
-    axs[1].set_ylabel("end contacts per rod")
     legend(axs[1], fontsize=8)
     fig.suptitle(f"Fig. 7 (paper): contacts per rod vs height, settled, μ = {lstr(ctx.profile_mu)}, pooled over seeds",
                  fontsize=11)
@@ -1265,11 +1232,9 @@ def section_fig9(ctx, prof, sweep):
         ok = w > 0
         depth = 1.0 - x
         fn, ftm = fp["fn_mean"], fp["ft_over_mu"]
-        axs[0].plot(x[ok], fn[ok], "o-", ms=3, color=col[l], label=f"⟨f_n⟩ ℓ = {lstr(l)}")
-        axs[0].plot(x[ok], ftm[ok], "s--", ms=3, color=col[l], label=f"⟨f_t⟩/μ ℓ = {lstr(l)}")
-        if l >= 1:
-            axs[1].plot(x[ok], fn[ok] / l, "o-", ms=3, color=col[l], label=f"⟨f_n⟩/ℓ ℓ = {lstr(l)}")
-            axs[1].plot(x[ok], ftm[ok] / l, "s--", ms=3, color=col[l], label=f"⟨f_t⟩/(μℓ) ℓ = {lstr(l)}")
+        figures.forces(axs[0], [(x, fn, ftm, w, f"ℓ = {lstr(l)}", col[l])])
+        if l >= 1:  # the same per unit length
+            figures.forces(axs[1], [(x, fn / l, ftm / l, w, f"ℓ = {lstr(l)} (÷ ℓ)", col[l])])
         xp_ = pp["h_over_hmax"]
         with np.errstate(divide="ignore", invalid="ignore"):
             p_base = pp["hydrostatic"] / (1.0 - xp_)  # rho_m g h_max, the same in every bin
@@ -1287,12 +1252,9 @@ def section_fig9(ctx, prof, sweep):
         res[l] = dict(sl_fn=sl_fn, ic_fn=ic_fn, r2=r2_fn, sl_ft=sl_ft, sl_p=sl_p, ratio=ratio, fn_mid=band_mean(x, fn, w, (0.4, 0.6)),
                       mob=band_mean(x, fp["mobilised"], w, FIT_BAND), slid=band_mean(x, fp["sliding_fraction"], w, FIT_BAND),
                       hmax=scalars(os.path.join(p["dir"], "settled")).get("h_max"))
-    axs[0].set_xlabel("h / h_max")
-    axs[0].set_ylabel("force [k_n d]")
     legend(axs[0], fontsize=7)
     axs[0].set_title("⟨|f_n|⟩ (solid) and ⟨|f_t|⟩/μ (dashed)", fontsize=9)
-    axs[1].set_xlabel("h / h_max")
-    axs[1].set_ylabel("force / ℓ")
+    axs[1].set_ylabel("force / ℓ [k_n]")
     axs[1].set_title("divided by ℓ (rods only): with f ∝ ℓ they coincide", fontsize=9)
     legend(axs[1], fontsize=7)
     axs[2].plot([0, 1], [1, 0], "k:", lw=1, label="p_v = ρ_m g (h_max − h)")
@@ -1394,18 +1356,11 @@ def section_fig11(ctx, central, cen_an):
     hs = [v for P in panels for v in list(P["a"]["z"] - P["z0"]) + list(P["b"]["z"] - P["z0"])]
     stats = []
     for ax, P in zip(side_axes, panels):
-        ms = max(1.0, min(10.0, 6000.0 / max(1, len(P["a"]["y"]))))
-        ax.scatter(P["b"]["y"], P["b"]["z"] - P["z0"], s=ms, c="black", lw=0, label=f"end, t = {fmt_g(P['tf'], 5)}")
-        ax.scatter(P["a"]["y"], P["a"]["z"] - P["z0"], s=ms, c="red", lw=0, alpha=0.6,
-                   label=f"t = {fmt_g(P['t'], 5)}")
-        if isnum(P["y_lo"]) and isnum(P["y_hi"]):
-            for yy in (P["y_lo"], P["y_hi"]):
-                ax.axvline(yy, c="0.6", lw=0.8, ls="--")
+        walls = (P["y_lo"], P["y_hi"]) if isnum(P["y_lo"]) and isnum(P["y_hi"]) else None
+        figures.side_view(ax, (P["a"]["y"], P["a"]["z"] - P["z0"], f"t = {fmt_g(P['t'], 5)}"),
+                          (P["b"]["y"], P["b"]["z"] - P["z0"], f"end, t = {fmt_g(P['tf'], 5)}"), walls)
         ax.set_xlim(min(ys) - 2, max(ys) + 2)
         ax.set_ylim(min(0.0, min(hs)) - 1, max(hs) + 2)
-        ax.set_aspect("equal")
-        ax.set_xlabel("y [d]")
-        ax.set_ylabel("h = z − z₀ [d]")
         ax.set_title(f"μ = {lstr(P['r'].mu)}: f = {fmt(P['fa'], 2)} at t ≈ {fmt_g(P['t'], 5)}, {fmt(P['fb'], 2)} at the end; "
                      "dashed: the box before the walls went", fontsize=9)
         legend(ax, fontsize=7, markerscale=3, loc="upper right")
@@ -1506,8 +1461,8 @@ def section_fig12(ctx, central, cen_an):
         if fr is None or not os.path.isfile(os.path.join(fr[1], "sliding_z.csv")):
             continue
         c = read_csv(os.path.join(fr[1], "sliding_z.csv"))
-        ok = c["contacts"] > 0
-        ax.plot(c["sliding_fraction"][ok], c["z"][ok], "o-", ms=3, color=cm[r.mu], label=f"μ = {lstr(r.mu)}")
+        figures.sliding_z(ax, [(c["z"], c["sliding_fraction"], c.get("slipping_fraction"), c["contacts"],
+                                f"μ = {lstr(r.mu)}", cm[r.mu])])
         s = scalars(fr[1])
         hm = scalars(os.path.join(an["dir"], "settled")).get("h_max")
         z, w, f = c["z"], c["contacts"], c["sliding_fraction"]
@@ -1518,8 +1473,6 @@ def section_fig12(ctx, central, cen_an):
                           fa=s.get("f_out")))
     if not stats:
         return L + ["Not available yet: no analysed frame near t = 1000 with a sliding profile.", ""]
-    ax.set_xlabel("fraction of sliding contacts f_sl")
-    ax.set_ylabel("height z − z₀ of the contact [d]")
     legend(ax, fontsize=8)
     ax.set_title(f"Fig. 12 (paper): f_sl(z) at t ≈ {PAPER_T_INTERMEDIATE:g}, ℓ = {lstr(ctx.collapse_l)}", fontsize=10)
     name = save(fig, ctx, "fig12_sliding.png")
@@ -1688,7 +1641,7 @@ def main():
          "hand. Every number about our runs is computed by the script from the runs' summary.json, sweep.json, "
          "collapse_nout.csv and the outputs of `rodpile analyze` and `rodpile sweep --aggregate` (written under "
          f"`{ctx.rel(ctx.work)}`). The paper's numbers are constants in the script, each with the place in the paper "
-         "it comes from. Figures are drawn by the script; each names the paper figure it corresponds to.", ""]
+         "it comes from. Figures are drawn by scripts/plots/figures.py, the drawing the figure scripts of `rodpile analyze` share; each names the paper figure it corresponds to.", ""]
     L += section_status(ctx, sweep, central, prof)
     L += section_sizes(ctx, sweep, used)
     L += body

@@ -5,6 +5,7 @@ time (--times 1000 20000, the paper's choice); default: the two last frames. Hei
 h = z - z0 above the floor."""
 import os
 
+import figures
 from plotlib import (find_frame, floor_z, frame_dirs, frame_label, labels_for, marker_size, parser, plt, read_csv,
                      save, side_view_figure, title)
 
@@ -36,11 +37,8 @@ def main():
         ranges.append((max(ys) - min(ys) if ys else 1.0, max(hs) - min(hs) if hs else 1.0))
     fig, axes = side_view_figure(args.dirs, ranges)
     for ax, cs, lab in zip(axes[0], panels, labels_for(args)):
-        for (fd, c), col in zip(cs, ("red", "black")):
-            ax.scatter(c["y"], c["h"], s=marker_size(len(c["y"])), c=col, lw=0, label=frame_label(fd))
-        ax.set_aspect("equal")
-        ax.set_xlabel("y [d]")
-        ax.set_ylabel("h = z − z₀ [d]")
+        (fa, ca), (fb, cb) = cs[0], cs[-1]
+        figures.side_view(ax, (ca["y"], ca["h"], frame_label(fa)), (cb["y"], cb["h"], frame_label(fb)))
         ax.set_title(lab, fontsize=9)
         ax.legend(markerscale=2, fontsize=7, loc="upper right")
     title(fig, "Fig. 11 (paper): centres of mass at an intermediate (red) and a late (black) time")

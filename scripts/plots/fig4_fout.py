@@ -9,6 +9,7 @@ import math
 import os
 from collections import defaultdict
 
+import figures
 from plotlib import analysis_root, labels_for, meta, parser, plt, read_csv, save, title
 
 
@@ -29,30 +30,23 @@ def main():
     labs = labels_for(args)
     fig, (ax_t, ax_mu) = plt.subplots(1, 2, figsize=(10, 4))
     groups = defaultdict(lambda: defaultdict(list))
+    curves = []
     for d, lab in zip(args.dirs, labs):
         t, f = f_series(d)
-        ax_t.plot(t, f, label=lab)
+        curves.append((t, f, lab, None))
         m = meta(d)
         if f and m.get("mu") is not None:
             groups[m.get("l", math.nan)][m["mu"]].append(f[-1])
-    ax_t.set_xlabel("time since wall removal t [τ]")
-    ax_t.set_ylabel("f = N_out / N")
-    ax_t.axhline(args.threshold, ls=":", c="k")
+    figures.f_of_t(ax_t, curves, args.threshold)
     if len(args.dirs) <= 12:
         ax_t.legend(fontsize=7)
-    for l in sorted(groups):
-        mus = sorted(groups[l])
-        mean = [sum(groups[l][mu]) / len(groups[l][mu]) for mu in mus]
-        err = [
-            (max(groups[l][mu]) - min(groups[l][mu])) / 2 if len(groups[l][mu]) > 1 else 0.0 for mu in mus
-        ]
-        ax_mu.errorbar(mus, mean, yerr=err, marker="o", capsize=3, label=f"ℓ={l:g}")
-    ax_mu.axhline(args.threshold, ls=":", c="k")
+    # mean and half the spread over the runs with the same l and mu
+    by_l = {l: [(mu, sum(v) / len(v), (max(v) - min(v)) / 2 if len(v) > 1 else 0.0) for mu, v in sorted(g.items())]
+            for l, g in groups.items()}
+    figures.f_vs_mu(ax_mu, by_l, args.threshold)
+    ax_mu.set_ylim(-0.02, 1.02)
     ax_t.set_title("f(t) after the walls were removed", fontsize=9)
     ax_mu.set_title("final f versus friction μ", fontsize=9)
-    ax_mu.set_xlabel("friction coefficient μ")
-    ax_mu.set_ylabel("final f = N_out / N")
-    ax_mu.set_ylim(-0.02, 1.02)
     if groups:
         ax_mu.legend()
     title(fig, "Fig. 4 (paper): fraction f = N_out/N of rods outside the original box")

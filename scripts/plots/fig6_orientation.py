@@ -3,6 +3,7 @@
 the legend gives the order parameter 1 - 3<cos^2 theta> from summary.json."""
 import os
 
+import figures
 from plotlib import find_frame, labels_for, parser, plt, read_csv, read_json, save, title
 
 
@@ -11,16 +12,13 @@ def main():
     ap.add_argument("--frame", default=None, help="frame sub-directory (default: settled if present, else last)")
     args = ap.parse_args()
     fig, ax = plt.subplots(figsize=(5, 4))
+    curves = []
     for d, lab in zip(args.dirs, labels_for(args)):
         fd = pick(d, args.frame)
         c = read_csv(os.path.join(fd, "orientation.csv"))
-        s = read_json(os.path.join(fd, "summary.json")).get("scalars", {})
-        op = s.get("order_parameter")
-        ax.plot(c["cos"], c["density"], marker="o", ms=3, label=f"{lab}  (1-3⟨cos²θ⟩={op:.3f})" if op is not None else lab)
-    ax.axhline(1.0, ls=":", c="gray", lw=1)
-    ax.set_xlabel("|cos θ|  (θ: rod axis to the vertical)")
-    ax.set_ylabel("probability density P(cos θ)")
-    ax.set_xlim(0, 1)
+        op = read_json(os.path.join(fd, "summary.json")).get("scalars", {}).get("order_parameter")
+        curves.append((c["cos"], c["density"], f"{lab}  (1-3⟨cos²θ⟩={op:.3f})" if op is not None else lab, None))
+    figures.orientation(ax, curves)
     ax.legend(fontsize=7)
     title(ax, "Fig. 6 (paper): rod orientations after settling")
     save(fig, args.out, args.dpi)

@@ -5,6 +5,7 @@ import math
 import os
 
 from fig6_orientation import pick
+import figures
 from plotlib import labels_for, parser, plt, read_csv, save, title
 
 
@@ -13,16 +14,12 @@ def main():
     ap.add_argument("--frame", default=None, help="frame sub-directory (default: settled if present, else last)")
     args = ap.parse_args()
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 4))
+    curves = []
     for d, lab in zip(args.dirs, labels_for(args)):
         c = read_csv(os.path.join(pick(d, args.frame), "contacts_profile.csv"))
-        ok = [not math.isnan(v) for v in c["side_per_rod"]]
-        x = [v for v, k in zip(c["h_over_hmax"], ok) if k]
-        a1.plot(x, [v for v, k in zip(c["side_per_rod"], ok) if k], marker="o", ms=3, label=lab)
-        a2.plot(x, [v for v, k in zip(c["end_per_rod"], ok) if k], marker="s", ms=3, label=lab)
-    a1.set_ylabel("side contacts per rod")
-    a2.set_ylabel("end contacts per rod")
+        curves.append((c["h_over_hmax"], c["side_per_rod"], c["end_per_rod"], c.get("rods"), lab, None))
+    figures.contacts_side_end(a1, a2, curves)
     for a in (a1, a2):
-        a.set_xlabel("height of the rod centre h / h_max")
         a.legend(fontsize=7)
     title(fig, "Fig. 7 (paper): side and end contacts per rod versus height, before wall removal")
     save(fig, args.out, args.dpi)

@@ -10,6 +10,7 @@ usage: sweep_fig4.py AGG_DIR [--out fig4.png]
 import math
 import os
 
+import figures
 from plotlib import num, plt, read_csv_rows, save, sweep_args
 
 
@@ -26,20 +27,7 @@ def main():
     for r in data:
         by_l.setdefault(num(r["l"]), []).append((num(r["mu"]), num(r["f_mean"]), num(r["f_sem"])))
     fig, ax = plt.subplots(figsize=(5.5, 4))
-    positive = True
-    for l in sorted(by_l):
-        pts = sorted(by_l[l])
-        mu = [p[0] for p in pts]
-        f = [p[1] for p in pts]
-        err = [0.0 if math.isnan(p[2]) else p[2] for p in pts]
-        positive = positive and all(m > 0 for m in mu)
-        ax.errorbar(mu, f, yerr=err, marker="o", ms=4, capsize=3, label=f"l = {l:g}")
-    ax.axhline(thr, ls=":", c="k", lw=1)
-    if positive:
-        ax.set_xscale("log")
-    ax.set_xlabel("friction coefficient μ")
-    ax.set_ylabel("f = N_out / N")
-    ax.set_ylim(bottom=0)
+    figures.f_vs_mu(ax, by_l, thr)
     ax.set_title("Fraction of rods leaving the box (paper Fig. 4)")
     ax.legend(frameon=False)
     save(fig, out, 150)
