@@ -7,15 +7,18 @@ Run directories live outside the work tree (the sweep files' out = /work/runs/ca
 only the small results are committed, under results/calibration/<variant>/<point id>/.
 
   scripts/calibration.py run [VARIANT...]     run (or resume) the sweeps in this order
-  [SCREEN_THREADS=1] scripts/calibration.py screen
+  [SCREEN_THREADS=1] [SCREEN_JOBS=2] scripts/calibration.py screen [--grid]
                                               first one seed of each variant at l = 40, mu = 0.1,
-                                              then the mu_c(40) points (SCREEN below)
+                                              then the mu_c(40) points (SCREEN below); with
+                                              --grid then the three seeds of each variant at
+                                              l = 40, mu = 0.1 and 0.04 (GRID)
   scripts/calibration.py harvest              copy finished points into results/calibration/
   scripts/calibration.py table                results/calibration/table.md from results/ alone
 
 A number counts as changed against the baseline only beyond twice its combined standard error,
 2 sqrt(se_a^2 + se_b^2), the standard error being s/sqrt(n) over the seeds.
 """
+import concurrent.futures
 import csv
 import glob
 import json
@@ -24,6 +27,7 @@ import os
 import shutil
 import subprocess
 import sys
+import threading
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import slip_table  # noqa: E402  (the frame analysis both slip scripts share)
@@ -64,27 +68,48 @@ SCREEN = [(v, "l40_mu0.1_phi0.1_", 1) for v in ["g", "c2", "mass", "c0.1"]] + [
     ("g", "l40_mu0.04_phi0.1_", 1), ("c2", "l40_mu0.04_phi0.1_", 1), ("mass", "l40_mu0.04_phi0.1_", 1)]
 
 
-def cmd_screen(_args):
-    """Run (or resume) the SCREEN points one by one through each sweep's GNU parallel export (the
-    same run directories as `run`, so a later `run` skips them), harvesting each as it ends."""
-    for v, prefix, seed in SCREEN:
+# Then the seeds that decide (a change counts only beyond twice the combined standard error, which
+# needs three seeds a point): every variant at l = 40, mu = 0.1 and 0.04, the strongest effects first.
+GRID = [(v, f"l40_mu{mu}_phi0.1_", seed) for v in ["mass", "c2", "g", "c0.1"] for mu in ("0.1", "0.04")
+        for seed in (1, 2, 3)]
+
+_harvest_lock = threading.Lock()
+
+
+def _point_line(v, prefix, seed):
+    with open(os.path.join(sweep_out(v), "jobs.txt")) as fh:
+        lines = [l for l in fh if f"/runs/{prefix}" in l and l.split("'")[1].endswith(f"_seed{seed}")]
+    return lines[0] if len(lines) == 1 else None
+
+
+def _run_point(item):
+    v, prefix, seed = item
+    line = _point_line(v, prefix, seed)
+    if line is None:
+        print(f"screen: {v} {prefix}seed{seed}: no single matching point, skipped", flush=True)
+        return
+    point = os.path.basename(line.split("'")[1])
+    if os.path.exists(os.path.join(RESULTS, v, point, "summary.json")):
+        print(f"screen: {v}/{point} is committed, skipped", flush=True)
+        return
+    print(f"== screen {v} {prefix}seed{seed}", flush=True)
+    if THREADS:  # results are bitwise independent of the thread count
+        line = line.replace("--threads 2", f"--threads {THREADS}")
+    subprocess.run(["bash", "-c", line], check=False, env=dict(os.environ, RODPILE=RODPILE))
+    with _harvest_lock:
+        cmd_harvest([v])
+
+
+def cmd_screen(args):
+    """Run (or resume) the SCREEN points (with --grid, then the GRID seeds) through each sweep's
+    GNU parallel export (the same run directories as `run`, so a later `run` skips them),
+    SCREEN_JOBS at a time (default 1), harvesting each as it ends."""
+    order = SCREEN + (GRID if "--grid" in args else [])
+    for v in dict.fromkeys(v for v, _, _ in order):  # the job lists, once per variant
         subprocess.run([RODPILE, "sweep", sweep_file(v), "--export", "parallel"], check=True,
                        stdout=subprocess.DEVNULL)
-        with open(os.path.join(sweep_out(v), "jobs.txt")) as fh:
-            lines = [l for l in fh if f"/runs/{prefix}" in l and l.split("'")[1].endswith(f"_seed{seed}")]
-        if len(lines) != 1:
-            print(f"screen: {v} {prefix}seed{seed}: {len(lines)} matching points, skipped", flush=True)
-            continue
-        point = os.path.basename(lines[0].split("'")[1])
-        if os.path.exists(os.path.join(RESULTS, v, point, "summary.json")):
-            print(f"screen: {v}/{point} is committed, skipped", flush=True)
-            continue
-        print(f"== screen {v} {prefix}seed{seed}", flush=True)
-        line = lines[0]
-        if THREADS:  # results are bitwise independent of the thread count
-            line = line.replace("--threads 2", f"--threads {THREADS}")
-        subprocess.run(["bash", "-c", line], check=False, env=dict(os.environ, RODPILE=RODPILE))
-        cmd_harvest([v])
+    with concurrent.futures.ThreadPoolExecutor(max(1, int(os.environ.get("SCREEN_JOBS", "1")))) as ex:
+        list(ex.map(_run_point, order))
 
 
 def time_scale(cfg_toml):
