@@ -4,7 +4,8 @@ matplotlib (docs/python.md walks through it).
 
     PYTHONPATH=build/python /usr/bin/python3 examples/python/collapse.py --out runs/py-collapse
 
-The defaults are a reduced column (l = 10, mu = 0.1, N = 600, a = 1): a few minutes on 2 cores.
+The defaults are the reduced column of the CLI's default job (l = 10, mu = 0.1, N = 1400,
+phi0 = 0.4, a = 1; L_x = 31 d > 3 l): a few minutes on 2 cores.
 """
 import argparse
 import sys
@@ -21,7 +22,7 @@ import rodpile  # noqa: E402
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="runs/py-collapse", help="run directory")
-    ap.add_argument("--rods", type=int, default=600)
+    ap.add_argument("--rods", type=int, default=1400)
     ap.add_argument("--length", type=float, default=10.0, help="backbone length l [d]")
     ap.add_argument("--phi0", type=float, default=0.4, help="initial volume fraction")
     ap.add_argument("--mu", type=float, default=0.1, help="rod-rod friction coefficient")
