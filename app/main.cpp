@@ -241,16 +241,16 @@ int cmd_status(const std::vector<std::string>& a) {
     return a.empty() ? 2 : 0;
   }
   if (a[0] == "--is") {
-    static const char* names[] = {"missing", "empty", "running", "failed", "resumable", "stopped", "done"};
     if (a.size() != 3)
       throw std::invalid_argument(
           "status --is takes one status and one run directory (see rodpile status --help)");
     bool known = false;
-    for (const char* n : names) known = known || a[1] == n;
-    if (!known)
-      throw std::invalid_argument(
-          "status --is " + a[1] +
-          ": unknown status (missing, empty, running, failed, resumable, stopped, done)");
+    std::string names;
+    for (const rundir::Status s : rundir::kStatuses) {
+      known = known || a[1] == rundir::status_name(s);
+      names += (names.empty() ? "" : ", ") + std::string(rundir::status_name(s));
+    }
+    if (!known) throw std::invalid_argument("status --is " + a[1] + ": unknown status (" + names + ")");
     return a[1] == rundir::status_name(rundir::status(a[2])) ? 0 : 1;
   }
   for (const std::string& d : a) {

@@ -6,7 +6,7 @@ h = z - z0 above the floor."""
 import os
 
 import figures
-from plotlib import (find_frame, floor_z, frame_dirs, frame_label, labels_for, marker_size, parser, plt, read_csv,
+from plotlib import (find_frame, floor_z, frame_dirs, frame_label, labels_for, parser, plt, read_csv,
                      save, side_view_figure, title)
 
 

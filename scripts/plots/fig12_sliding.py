@@ -3,7 +3,6 @@
 run (the paper: t = 1000, several mu): at the Coulomb cap (solid) and, where the file has it,
 slipping over the run's slip window (dashed, same colour; docs/analysis.md). --normalised plots
 the at-cap fraction against h/h_max (forces_profile.csv)."""
-import math
 import os
 
 import figures

@@ -1,7 +1,6 @@
 #!/usr/bin/python3
 """Fig. 7: side contacts (left) and end contacts (right) per rod versus h/h_max before the walls
 are removed (contacts_profile.csv), one curve per run."""
-import math
 import os
 
 from fig6_orientation import pick

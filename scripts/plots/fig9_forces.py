@@ -1,17 +1,11 @@
 #!/usr/bin/python3
 """Fig. 9: mean |f_n| and |f_t|/mu of rod-rod contacts versus h/h_max (forces_profile.csv), and
 the vertical contact stress sigma_zz against rho_m g (h_max - h) (pressure_profile.csv)."""
-import math
 import os
 
 from fig6_orientation import pick
 import figures
 from plotlib import labels_for, parser, plt, read_csv, save, title
-
-
-def clean(x, y):
-    pts = [(a, b) for a, b in zip(x, y) if not (math.isnan(a) or math.isnan(b))]
-    return [p[0] for p in pts], [p[1] for p in pts]
 
 
 def main():

@@ -56,6 +56,8 @@ std::vector<Frame> list_frames(const std::filesystem::path& run);
 ///   stopped    a summary.json, not finished, and no checkpoint: it must start again;
 ///   done       summary.json says "status": "done".
 enum class Status { Missing, Empty, Running, Failed, Resumable, Stopped, Done };
+inline constexpr Status kStatuses[] = {Status::Missing,   Status::Empty,   Status::Running, Status::Failed,
+                                       Status::Resumable, Status::Stopped, Status::Done};
 const char* status_name(Status s);
 Status status(const std::filesystem::path& run);
 

@@ -23,6 +23,7 @@
 
 #include "io/atomic_file.hpp"
 #include "io/dir_lock.hpp"
+#include "run/run_dir.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -178,17 +179,10 @@ json manifest_json(const SweepSpec& spec, const ExecOptions& opt, const std::vec
 }  // namespace
 
 DiskState disk_state(const std::string& dir) {
-  const fs::path s = fs::path(dir) / "summary.json";
-  if (fs::exists(s)) {
-    try {
-      std::ifstream in(s);
-      const json j = json::parse(in);
-      if (j.is_object() && j.value("status", "") == "done") return DiskState::Done;
-    } catch (const json::exception&) {
-      // a damaged summary counts as unfinished
-    }
-  }
-  if (fs::exists(fs::path(dir) / "checkpoint.bin")) return DiskState::Resumable;
+  // The run layer says whether it is done (a damaged summary counts as unfinished); any other
+  // point with a checkpoint, a failed or a locked one too, is resumed.
+  if (rundir::status(dir) == rundir::Status::Done) return DiskState::Done;
+  if (fs::exists(fs::path(dir) / rundir::kCheckpoint)) return DiskState::Resumable;
   return DiskState::Fresh;
 }
 
