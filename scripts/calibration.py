@@ -7,11 +7,12 @@ Run directories live outside the work tree (the sweep files' out = /work/runs/ca
 only the small results are committed, under results/calibration/<variant>/<point id>/.
 
   scripts/calibration.py run [VARIANT...]     run (or resume) the sweeps in this order
-  [SCREEN_THREADS=1] [SCREEN_JOBS=2] scripts/calibration.py screen [--grid]
+  [SCREEN_THREADS=1] [SCREEN_JOBS=2] scripts/calibration.py screen [--grid | --all]
                                               first one seed of each variant at l = 40, mu = 0.1,
                                               then the mu_c(40) points (SCREEN below); with
                                               --grid then the three seeds of each variant at
-                                              l = 40, mu = 0.1 and 0.04 (GRID)
+                                              l = 40, mu = 0.1 and 0.04 (GRID); with --all
+                                              every point the table still lacks (ALL)
   scripts/calibration.py harvest              copy finished points into results/calibration/
   scripts/calibration.py table                results/calibration/table.md from results/ alone
 
@@ -73,6 +74,17 @@ SCREEN = [(v, "l40_mu0.1_phi0.1_", 1) for v in ["g", "c2", "mass", "c0.1"]] + [
 GRID = [(v, f"l40_mu{mu}_phi0.1_", seed) for v in ["mass", "c2", "g", "c0.1"] for mu in ("0.1", "0.04")
         for seed in (1, 2, 3)]
 
+# Then (with --all) everything the table still lacks, in the order that fills its empty cells first:
+# the g seeds already begun, the baseline at l = 20, the light damping's seeds, g at mu = 0.04, the
+# variants at l = 20, and the baseline's mu_c(40) bracket seeds.
+ALL = ([("g", "l40_mu0.1_phi0.1_", s) for s in (2, 3)]
+       + [("baseline", f"l20_mu{mu}_phi0.24_", s) for mu in ("0.1", "0.4") for s in (1, 2, 3)]
+       + [("c0.1", f"l40_mu{mu}_phi0.1_", s) for mu in ("0.1", "0.04") for s in (1, 2, 3)]
+       + [("g", "l40_mu0.04_phi0.1_", s) for s in (2, 3)]
+       + [(v, f"l20_mu{mu}_phi0.24_", s) for v in ["mass", "g", "c2", "c0.1"] for mu in ("0.1", "0.4")
+          for s in (1, 2, 3)]
+       + [("baseline", f"l40_mu{mu}_phi0.1_", s) for mu in ("0.06", "0.08") for s in (2, 3)])
+
 _harvest_lock = threading.Lock()
 
 
@@ -104,7 +116,7 @@ def cmd_screen(args):
     """Run (or resume) the SCREEN points (with --grid, then the GRID seeds) through each sweep's
     GNU parallel export (the same run directories as `run`, so a later `run` skips them),
     SCREEN_JOBS at a time (default 1), harvesting each as it ends."""
-    order = SCREEN + (GRID if "--grid" in args else [])
+    order = ALL if "--all" in args else SCREEN + (GRID if "--grid" in args else [])
     for v in dict.fromkeys(v for v, _, _ in order):  # the job lists, once per variant
         subprocess.run([RODPILE, "sweep", sweep_file(v), "--export", "parallel"], check=True,
                        stdout=subprocess.DEVNULL)
