@@ -116,7 +116,11 @@ py::dict contacts_dict(const PyContacts& pc) {
   py::dict d;
   d["id_i"] = column(c, [](const ContactRecord& r) { return r.id_i; });
   d["id_j"] = column(c, [](const ContactRecord& r) { return r.id_j; });
-  d["floor"] = column(c, [](const ContactRecord& r) { return r.id_j < 0; });
+  d["floor"] = column(c, [](const ContactRecord& r) { return is_floor_contact(r); });
+  // The wall's id for wall contacts (0: the floor, k: the k-th [[walls]] table), -1 for rod-rod.
+  d["wall"] = column(c, [](const ContactRecord& r) {
+    return static_cast<std::int32_t>(is_wall_contact(r) ? contact_wall_id(r) : -1);
+  });
   d["cap"] = column(c, [](const ContactRecord& r) { return static_cast<std::int32_t>(r.cap); });
   d["point"] = column3(c, [](const ContactRecord& r) { return r.point; });
   d["normal"] = column3(c, [](const ContactRecord& r) { return r.normal; });
@@ -135,7 +139,7 @@ py::dict contacts_dict(const PyContacts& pc) {
   d["slip"] = column(c, [](const ContactRecord& r) { return r.slip; });
   d["end_i"] = column(c, [](const ContactRecord& r) { return r.end_i; });
   d["end_j"] = column(c, [](const ContactRecord& r) { return r.end_j; });
-  // The paper's side/end split (Fig. 7): 0 side-side, 1 one end, 2 end-end; floor contacts -1.
+  // The paper's side/end split (Fig. 7): 0 side-side, 1 one end, 2 end-end; wall contacts -1.
   d["kind"] = column(c, [](const ContactRecord& r) {
     return static_cast<std::int8_t>(r.id_j < 0 ? -1 : static_cast<int>(r.end_i) + static_cast<int>(r.end_j));
   });

@@ -367,8 +367,26 @@ max_steps = 12345
 [output]
 vtk = true
 progress = "off"
+[[walls]]
+type = "cone"
+point = [5, 5, 0]
+radius = 3.0
+slope = 0.5
+z_lo = 0.0
+z_hi = 40.0
+move_stage = "settle"
+move_time = 100.0
+[[walls]]
+name = "lid"
+normal = [0, 0, -2]
+point = [0, 0, 60]
+velocity = [0, 0, -0.01]
+stages = ["dynamics"]
 )",
                                           "rt.toml");
+  ASSERT_EQ(a.walls.size(), 2u);
+  EXPECT_EQ(a.walls[0].name, "wall1");    // the default name
+  EXPECT_EQ(a.walls[1].normal[2], -1.0);  // normalised
   const std::string text = to_toml(a);
   const RunConfig b = parse_config_string(text, "resolved.toml");
   EXPECT_EQ(a, b) << text;
@@ -392,8 +410,21 @@ TEST(Config, JsonHasEverySectionAndDerived) {
   EXPECT_NEAR(j["derived"]["lz"].get<double>(), *c.system.lx * c.system.aspect, 1e-12);
   for (const auto& k : config_keys()) {
     const auto dot = k.find('.');
+    if (k.substr(0, dot) == "walls") continue;  // an array, below
     EXPECT_TRUE(j[k.substr(0, dot)].contains(k.substr(dot + 1))) << k;
   }
+  EXPECT_TRUE(j["walls"].is_array() && j["walls"].empty());
+  RunConfig w = c;
+  w.walls.resize(1);
+  w.walls[0].type = "cylinder";
+  w.walls[0].radius = 5;
+  const nlohmann::json jw = to_json(finalize_config(w));
+  ASSERT_EQ(jw["walls"].size(), 1u);
+  EXPECT_EQ(jw["walls"][0]["name"], "wall1");
+  for (const auto& k : config_keys())
+    if (k.rfind("walls.", 0) == 0) {
+      EXPECT_TRUE(jw["walls"][0].contains(k.substr(6))) << k;
+    }
 }
 
 TEST(Config, DefaultJobIsReducedAndValid) {
@@ -496,6 +527,53 @@ TEST(Config, DocsExamplesBehaveAsDocumented) {
 
 TEST(Config, MissingFileIsAConfigError) {
   EXPECT_THROW(parse_config_file("/nonexistent/run.toml"), ConfigError);
+}
+
+// ----- [[walls]] ---------------------------------------------------------------------------
+
+TEST(Config, WallErrorsNameTheTableKeyValueAndRange) {
+  // Each message names walls[k].key, the value, the line and what is allowed.
+  EXPECT_TRUE(
+      has(error_of("[[walls]]\ntype = \"cylinder\"\nradus = 3\n"),
+          {"unknown key 'radus' in walls[1] ([[walls]] table 1) at line 3", "did you mean 'radius'?"}));
+  EXPECT_TRUE(has(error_of("[[walls]]\ntype = \"tube\"\n"),
+                  {"walls[1].type = \"tube\" (line 2)", "must be one of: plane, cylinder, cone"}));
+  EXPECT_TRUE(has(error_of("[[walls]]\ntype = \"cylinder\"\n"),
+                  {"walls[1].radius = 0", "must be > 0 for a cylinder"}));
+  EXPECT_TRUE(has(error_of("[[walls]]\ntype = \"cylinder\"\nradius = 2\nslope = 0.1\n"),
+                  {"walls[1].slope = 0.1 (line 4)", "must be 0 for a cylinder"}));
+  EXPECT_TRUE(has(error_of("[[walls]]\ntype = \"cone\"\nradius = 2\nslope = 0.5\n"),
+                  {"walls[1].z_lo = (unset)", "apex height point.z - radius / slope = -4"}));
+  EXPECT_TRUE(has(error_of("[[walls]]\ntype = \"cone\"\nradius = 2\nslope = 0.5\nz_lo = -5\n"),
+                  {"walls[1].z_lo = -5 (line 5)"}));
+  EXPECT_TRUE(has(error_of("[[walls]]\nnormal = [0, 0, 0]\n"),
+                  {"walls[1].normal = [0, 0, 0] (line 2) out of range: must be a non-zero vector"}));
+  EXPECT_TRUE(has(error_of("[[walls]]\nname = \"a\"\n[[walls]]\nname = \"a\"\n"),
+                  {"walls[2].name = \"a\" (line 4)", "walls[1] has the same name"}));
+  EXPECT_TRUE(has(error_of("[[walls]]\nname = \"a b\"\n"), {"walls[1].name = \"a b\"", "letters, digits"}));
+  EXPECT_TRUE(
+      has(error_of("[[walls]]\nmu = -1\n"), {"walls[1].mu = -1 (line 2) out of range: must be >= 0"}));
+  EXPECT_TRUE(has(error_of("[[walls]]\nstages = [\"prepare\"]\n"),
+                  {"walls[1].stages contains \"prepare\"", "must be one of: settle, collapse, dynamics"}));
+  EXPECT_TRUE(
+      has(error_of("[[walls]]\nmove_stage = \"dynamics\"\n"),
+          {"walls[1].move_stage = \"dynamics\"", "not among run.stages (prepare, settle, collapse)"}));
+  EXPECT_TRUE(has(error_of("[[walls]]\nz_lo = 1\n"), {"walls[1].z_lo = 1", "a plane is unbounded"}));
+  EXPECT_TRUE(has(error_of("[walls]\nmu = 1\n"), {"'walls' at line 1 must be an array of tables"}));
+  EXPECT_TRUE(has(error_of("", {"walls.mu = 1"}), {"must be an array of tables"}));
+}
+
+TEST(Config, WallsOfAnOverrideReplaceTheFilesList) {
+  const RunConfig c = parse_config_string("[[walls]]\nname = \"a\"\n[[walls]]\nname = \"b\"\n", "w.toml",
+                                          {"[[walls]]\nname = \"c\"\ntype = \"cylinder\"\nradius = 4"});
+  ASSERT_EQ(c.walls.size(), 1u);
+  EXPECT_EQ(c.walls[0].name, "c");
+  EXPECT_EQ(c.walls[0].radius, 4.0);
+  EXPECT_TRUE(parse_config_string("walls = []\n").walls.empty());
+  // config_diff names the wall list as one key.
+  const auto d = config_diff(parse_config_string(""), c);
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].key, "walls");
 }
 
 }  // namespace

@@ -142,6 +142,68 @@ TEST(Runner, ResumeUpgradesAnOlderThermoHeader) {
   EXPECT_GT(new_rows, 5);
 }
 
+// [[walls]] in a run: a piston (a plane facing down) appears for the dynamics stage 2 d above the
+// settled column's top and moves down at 0.01 d/tau for 250 tau, to 0.5 d below it. Its
+// force is in thermo.csv (0 while absent, upwards once it presses), its contacts in the contact
+// dump (id_j = -1 - wall id), and a run interrupted while it moves resumes bitwise identically.
+TEST(Runner, APistonWallPressesTheSettledColumnAndResumesBitwise) {
+  RunConfig ref = tiny();
+  ref.run.stages = {"prepare", "settle"};
+  ref.settle.t_max = 600.0;  // to rest (tiny's 60 leaves it falling)
+  RunOptions r;
+  r.out_dir = fresh_dir("piston_ref");
+  const nlohmann::json sr = run_job(ref, r);
+  const double top = sr["stages"][1]["floor_z"].get<double>() + sr["stages"][1]["h_max"].get<double>();
+
+  RunConfig cfg = ref;
+  cfg.run.stages = {"prepare", "settle", "dynamics"};
+  cfg.dynamics.t_max = 300.0;
+  WallSection piston;
+  piston.name = "piston";
+  piston.point = {0.0, 0.0, top + 2.0};
+  piston.normal = {0.0, 0.0, -1.0};
+  piston.velocity = {0.0, 0.0, -0.01};
+  piston.move_stage = "dynamics";
+  piston.move_time = 250.0;
+  piston.stages = {"dynamics"};
+  cfg.walls = {piston};
+  cfg = finalize_config(cfg);
+  RunOptions a;
+  a.out_dir = fresh_dir("piston");
+  run_job(cfg, a);
+  std::istringstream in(slurp(a.out_dir + "/thermo.csv"));
+  std::string line;
+  std::getline(in, line);
+  EXPECT_NE(line.find(",max_speed,wall_piston_fx,wall_piston_fy,wall_piston_fz,wall_s"), std::string::npos)
+      << line;
+  double fz_settle = 0, fz_end = 0;
+  while (std::getline(in, line)) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    ASSERT_EQ(f.size(), 17u) << line;
+    (f[2] == "settle" ? fz_settle : fz_end) = std::stod(f[15]);
+  }
+  EXPECT_EQ(fz_settle, 0.0);
+  EXPECT_GT(fz_end, 1e-4);  // the rods push the piston up
+  int piston_contacts = 0;
+  for (const ContactRecord& c : io::read_contacts_dump(a.out_dir + "/dynamics.contacts.dump").contacts)
+    piston_contacts += c.id_j == -2 ? 1 : 0;
+  EXPECT_GT(piston_contacts, 3);
+  // The settle is the reference run's (the piston is absent there).
+  EXPECT_EQ(slurp(a.out_dir + "/settle.dump"), slurp(r.out_dir + "/settle.dump"));
+
+  RunOptions b;
+  b.out_dir = fresh_dir("piston_resumed");
+  request_stop_after_steps(72000);  // inside the dynamics stage, while the piston moves
+  EXPECT_THROW(run_job(cfg, b), Interrupted);
+  request_stop_after_steps(-1);
+  resume_job(b.out_dir, b);
+  EXPECT_EQ(slurp(a.out_dir + "/final.dump"), slurp(b.out_dir + "/final.dump"));
+  EXPECT_EQ(thermo_physics(a.out_dir), thermo_physics(b.out_dir));
+  EXPECT_EQ(slurp(a.out_dir + "/dynamics.contacts.dump"), slurp(b.out_dir + "/dynamics.contacts.dump"));
+}
+
 TEST(Runner, RefusesToOverwriteACheckpointedRun) {
   RunConfig cfg = tiny();
   cfg.run.stages = {"prepare"};

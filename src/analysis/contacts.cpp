@@ -28,6 +28,10 @@ RodContacts count_rod_contacts(const State& st, const ContactList& contacts) {
       ++rc.n_unmatched;
       continue;
     }
+    if (is_wall_contact(c) && !is_floor_contact(c)) {
+      ++rc.n_wall;
+      continue;
+    }
     if (c.id_j < 0) {
       ++rc.n_floor;
       ++rc.floor[i];

@@ -23,6 +23,7 @@ struct RodContacts {
   std::vector<std::uint8_t> end_minus, end_plus;      ///< a rod-rod end contact at s = -l/2 / +l/2
   std::vector<std::uint8_t> floor_minus, floor_plus;  ///< a floor contact at cap 0 / cap 1
   std::size_t n_rod_rod = 0, n_floor = 0;
+  std::size_t n_wall = 0;       ///< contacts with [[walls]] walls other than the floor (not counted per rod)
   std::size_t n_unmatched = 0;  ///< contacts naming an id that is not in the state (ignored)
 };
 

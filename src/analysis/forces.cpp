@@ -151,7 +151,7 @@ FloorSummary floor_summary(const ContactList& contacts) {
   FloorSummary s;
   double sl = 0;
   for (const ContactRecord& c : contacts) {
-    if (c.id_j >= 0) continue;
+    if (!is_floor_contact(c)) continue;
     ++s.contacts;
     s.fn_mean += norm(c.fn);
     s.ft_mean += norm(c.ft);

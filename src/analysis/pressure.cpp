@@ -52,8 +52,12 @@ Profile pressure_profile(const State& st, const ContactList& contacts, double z0
     if (i < 0) continue;
     const Vec3 f = c.fn + c.ft;
     const Vec3 xi = st.pos[i];
-    if (c.id_j < 0) {
+    if (is_floor_contact(c)) {
       deposit(c.point.z, xi.z, f, Vec3{0, 0, xi.z - c.point.z});
+      continue;
+    }
+    if (is_wall_contact(c)) {  // another wall: the branch vector from its contact point to the centre
+      deposit(c.point.z, xi.z, f, xi - c.point);
       continue;
     }
     const std::ptrdiff_t j = index(c.id_j);

@@ -270,6 +270,49 @@ std::vector<Field> fields(RunConfig& c) {
   return f;
 }
 
+const std::vector<std::string> kWallTypes{"plane", "cylinder", "cone"};
+const std::vector<std::string> kWallStages{"settle", "collapse", "dynamics"};
+
+/// "walls[k]" (k from 1): the name of the k-th [[walls]] table in messages and Locations.
+std::string wall_label(std::size_t k) { return "walls[" + std::to_string(k + 1) + "]"; }
+
+/// The keys of one [[walls]] table, with section = its label.
+std::vector<Field> wall_fields(WallSection& w, const std::string& s) {
+  std::vector<Field> f;
+  f.push_back({s, "name", &w.name, any(), "[A-Za-z0-9_-]+; \"\" = wall<k>"});
+  f.push_back({s, "type", &w.type, one_of(kWallTypes), ""});
+  f.push_back({s, "point", &w.point, any(), "d"});
+  f.push_back({s, "normal", &w.normal, any(), "plane: towards the rods"});
+  f.push_back({s, "radius", &w.radius, ge(0), "d; cylinder, cone: at z = point.z"});
+  f.push_back({s, "slope", &w.slope, any(), "cone: dR/dz"});
+  f.push_back({s, "z_lo", &w.z_lo, any(), "d; cylinder, cone; unset = unbounded"});
+  f.push_back({s, "z_hi", &w.z_hi, any(), "d; cylinder, cone; unset = unbounded"});
+  f.push_back({s, "kn", &w.kn, gt(0), "k_n"});
+  f.push_back({s, "kt", &w.kt, ge(0), "k_n"});
+  f.push_back({s, "cn", &w.cn, ge(0), "sqrt(m k_n)"});
+  f.push_back({s, "ct", &w.ct, ge(0), "sqrt(m k_n)"});
+  f.push_back({s, "mu", &w.mu, ge(0), "-"});
+  f.push_back({s, "gamma", &w.gamma, ge(0), "k_n d^2 tau"});
+  f.push_back({s, "clip_normal", &w.clip_normal, any(), "no attractive normal force"});
+  f.push_back({s, "coulomb_rule", &w.coulomb_rule, one_of(kCoulombRules), ""});
+  f.push_back({s, "velocity", &w.velocity, any(), "d/tau, while it moves"});
+  f.push_back({s, "move_stage", &w.move_stage, any(), "\"\" = never moves"});
+  f.push_back({s, "move_delay", &w.move_delay, ge(0), "tau after move_stage starts"});
+  f.push_back({s, "move_time", &w.move_time, gt(0), "tau; unset = to the end"});
+  f.push_back({s, "stages", &w.stages, one_of(kWallStages), "present in"});
+  return f;
+}
+
+/// fields(c) and those of every wall (what the range checks walk).
+std::vector<Field> all_fields(RunConfig& c) {
+  std::vector<Field> f = fields(c);
+  for (std::size_t k = 0; k < c.walls.size(); ++k) {
+    std::vector<Field> w = wall_fields(c.walls[k], wall_label(k));
+    f.insert(f.end(), w.begin(), w.end());
+  }
+  return f;
+}
+
 std::vector<std::string> keys_of(const std::vector<Field>& fs, const std::string& section) {
   std::vector<std::string> out;
   for (const auto& f : fs)
@@ -322,8 +365,9 @@ std::string type_name(const toml::node& n) {
 
 class Reader {
  public:
-  Reader(std::vector<Field>& fs, Locations& loc, std::vector<std::string>& errors)
-      : fields_(fs), loc_(loc), errors_(errors) {}
+  Reader(std::vector<Field>& fs, std::vector<WallSection>& walls, Locations& loc,
+         std::vector<std::string>& errors)
+      : fields_(fs), walls_(walls), loc_(loc), errors_(errors) {}
 
   /// Read one parsed document. origin describes it in messages ("" for the main file).
   void read(const toml::table& root, const std::string& origin) {
@@ -331,10 +375,14 @@ class Reader {
     for (auto&& [k, node] : root) {
       const std::string name(k.str());
       const std::string where = line_of(k.source());
+      if (name == "walls") {
+        read_walls(node, where);
+        continue;
+      }
       if (std::find(kSections.begin(), kSections.end(), name) == kSections.end()) {
         if (node.is_table())
           errors_.push_back("unknown table [" + name + "] at " + where + suggestion(name, kSections) +
-                            "; allowed: " + join(kSections, ", "));
+                            "; allowed: " + join(kSections, ", ") + " and the array [[walls]]");
         else
           errors_.push_back("unknown top-level key '" + name + "' at " + where +
                             "; keys belong in one of the tables " + join(kSections, ", "));
@@ -363,6 +411,35 @@ class Reader {
   }
 
  private:
+  /// [[walls]]: each document that has it replaces the whole list (an override too).
+  void read_walls(const toml::node& node, const std::string& where) {
+    const toml::array* arr = node.as_array();
+    if (!arr || (!arr->empty() && !arr->is_array_of_tables())) {
+      errors_.push_back("'walls' at " + where +
+                        " must be an array of tables, one [[walls]] table per wall; got " + type_name(node));
+      return;
+    }
+    walls_.assign(arr->size(), WallSection{});
+    for (std::size_t k = 0; k < arr->size(); ++k) {
+      const std::string label = wall_label(k);
+      std::vector<Field> wf = wall_fields(walls_[k], label);
+      const std::vector<std::string> allowed = keys_of(wf, label);
+      loc_[label] = line_of((*arr)[k].source());
+      for (auto&& [k2, value] : *(*arr)[k].as_table()) {
+        const std::string key(k2.str());
+        auto it = std::find_if(wf.begin(), wf.end(), [&](const Field& f) { return f.key == key; });
+        if (it == wf.end()) {
+          errors_.push_back("unknown key '" + key + "' in " + label + " ([[walls]] table " +
+                            std::to_string(k + 1) + ") at " + line_of(k2.source()) +
+                            suggestion(key, allowed) + "; allowed: " + join(allowed, ", "));
+          continue;
+        }
+        const std::string vwhere = line_of(value.source());
+        if (read_value(*it, value, vwhere)) loc_[it->dotted()] = vwhere;
+      }
+    }
+  }
+
   std::string line_of(const toml::source_region& src) const {
     std::string s = "line " + std::to_string(src.begin.line);
     if (!origin_.empty()) s += " of " + origin_;
@@ -465,6 +542,7 @@ class Reader {
   }
 
   std::vector<Field>& fields_;
+  std::vector<WallSection>& walls_;
   Locations& loc_;
   std::vector<std::string>& errors_;
   std::string origin_;
@@ -485,7 +563,7 @@ void check_number(const Field& f, double v, const Locations& loc, std::vector<st
 /// Per-key checks. Returns the dotted names of keys that failed (to avoid follow-up errors).
 std::vector<std::string> check_fields(RunConfig& c, const Locations& loc, std::vector<std::string>& errors) {
   std::vector<std::string> bad;
-  for (const Field& f : fields(c)) {
+  for (const Field& f : all_fields(c)) {
     const std::size_t before = errors.size();
     std::visit(
         [&](auto* p) {
@@ -605,6 +683,74 @@ std::optional<SystemGeometry> resolve_impl(const RunConfig& c, const Locations& 
   return g;
 }
 
+/// The [[walls]] tables' cross-key checks; fills in default names and normalises plane normals.
+void check_walls(RunConfig& c, const Locations& loc, std::vector<std::string>& errors,
+                 const std::vector<std::string>& bad) {
+  for (std::size_t k = 0; k < c.walls.size(); ++k) {
+    WallSection& w = c.walls[k];
+    const std::string s = wall_label(k);
+    const auto key = [&](const char* kk) { return s + "." + kk; };
+    const auto err = [&](const char* kk, const std::string& value, const std::string& why) {
+      errors.push_back(key(kk) + " = " + value + at(loc, key(kk)) + " " + why);
+    };
+    if (w.name.empty()) w.name = "wall" + std::to_string(k + 1);
+    const bool name_ok = std::all_of(w.name.begin(), w.name.end(), [](unsigned char ch) {
+      return std::isalnum(ch) || ch == '_' || ch == '-';
+    });
+    if (!name_ok)
+      err("name", toml_string(w.name),
+          "is not allowed: use only letters, digits, '_' and '-' (it names thermo.csv columns)");
+    for (std::size_t o = 0; o < k; ++o)
+      if (c.walls[o].name == w.name)
+        err("name", toml_string(w.name),
+            "is not allowed: " + wall_label(o) + " has the same name; names must be unique");
+    if (w.name == "floor")
+      err("name", toml_string(w.name), "is not allowed: the floor is configured in [floor]");
+    if (w.type == "plane") {
+      auto& n = w.normal;
+      const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+      if (!contains(bad, key("normal")) && (len == 0.0 || !std::isfinite(len)))
+        err("normal", "[" + num(n[0]) + ", " + num(n[1]) + ", " + num(n[2]) + "]",
+            "out of range: must be a non-zero vector");
+      else if (!contains(bad, key("normal")) && std::fabs(len - 1.0) > 1e-12)
+        for (double& x : n) x /= len;
+    } else if (!contains(bad, key("radius")) && !(w.radius > 0.0)) {
+      err("radius", num(w.radius), "out of range: must be > 0 for a " + w.type);
+    }
+    if (w.type == "cylinder" && w.slope != 0.0)
+      err("slope", num(w.slope), "out of range: must be 0 for a cylinder (use type = \"cone\" for a slope)");
+    if (w.type == "cone" && !contains(bad, key("slope")) && !contains(bad, key("radius")) && w.radius > 0.0) {
+      // R(z) = radius + slope (z - point.z) must stay >= 0 over the heights the cone spans.
+      const double z0 = w.point[2];
+      if (w.slope > 0.0 && (!w.z_lo || w.radius + w.slope * (*w.z_lo - z0) < 0.0))
+        err("z_lo", w.z_lo ? num(*w.z_lo) : "(unset)",
+            "out of range: a cone with slope > 0 needs z_lo >= its apex height point.z - radius / slope = " +
+                num(z0 - w.radius / w.slope));
+      if (w.slope < 0.0 && (!w.z_hi || w.radius + w.slope * (*w.z_hi - z0) < 0.0))
+        err("z_hi", w.z_hi ? num(*w.z_hi) : "(unset)",
+            "out of range: a cone with slope < 0 needs z_hi <= its apex height point.z - radius / slope = " +
+                num(z0 - w.radius / w.slope));
+    }
+    if (w.type == "plane" && (w.z_lo || w.z_hi))
+      err(w.z_lo ? "z_lo" : "z_hi", num(w.z_lo ? *w.z_lo : *w.z_hi),
+          "is not allowed: a plane is unbounded (z_lo and z_hi apply to cylinders and cones)");
+    if (w.z_lo && w.z_hi && !(*w.z_lo < *w.z_hi))
+      err("z_hi", num(*w.z_hi), "out of range: must be > z_lo = " + num(*w.z_lo));
+    if (w.coulomb_rule == "lammps" && !contains(bad, key("kt")) && !(w.kt > 0.0))
+      err("kt", num(w.kt),
+          "out of range: must be > 0 with coulomb_rule = \"lammps\" (it divides the damping term by k_t)");
+    if (!w.move_stage.empty() && !contains(kWallStages, w.move_stage))
+      err("move_stage", toml_string(w.move_stage),
+          "is not allowed: must be \"\" (never moves) or one of: " + join(kWallStages, ", "));
+    else if (!w.move_stage.empty() && !contains(c.run.stages, w.move_stage))
+      err("move_stage", toml_string(w.move_stage),
+          "is not allowed: it is not among run.stages (" + join(c.run.stages, ", ") + ")");
+    if (w.stages.empty())
+      err("stages", "[]",
+          "is not allowed: list the stages the wall is present in (" + join(kWallStages, ", ") + ")");
+  }
+}
+
 /// Cross-key checks and resolution. `bad` lists keys that already failed their own check.
 void finalize_impl(RunConfig& c, const Locations& loc, std::vector<std::string>& errors,
                    const std::vector<std::string>& bad) {
@@ -635,6 +781,8 @@ void finalize_impl(RunConfig& c, const Locations& loc, std::vector<std::string>&
     else if (std::fabs(norm - 1.0) > 1e-12)
       for (double& x : d) x /= norm;
   }
+
+  check_walls(c, loc, errors, bad);
 
   // The lammps rule sets the spring from the damping term divided by k_t.
   for (const auto& [sec, rule, kt] : {std::tuple{"contact", c.contact.coulomb_rule, c.contact.kt},
@@ -825,7 +973,7 @@ RunConfig parse_config_string(std::string_view text, std::string_view source_nam
   Locations loc;
   {
     std::vector<Field> fs = fields(cfg);
-    Reader reader(fs, loc, errors);
+    Reader reader(fs, cfg.walls, loc, errors);
     for (std::size_t i = 0; i < docs.size(); ++i) reader.read(docs[i], origins[i]);
   }
   RunConfig out = finalize_with(std::move(cfg), loc, errors);
@@ -885,11 +1033,7 @@ std::string to_toml(const RunConfig& cfg) {
   os << "# rodpile run configuration (fully resolved: every key, defaults filled in).\n"
      << "# Units: d = 1, k_n = 1, m = 1, tau = sqrt(m/k_n). See docs/config.md.\n";
   std::string section;
-  for (const Field& f : fields(c)) {
-    if (f.section != section) {
-      section = f.section;
-      os << "\n[" << section << "]\n";
-    }
+  const auto write_field = [&os](const Field& f) {
     std::string value;
     std::visit(
         [&](auto* p) {
@@ -924,6 +1068,17 @@ std::string to_toml(const RunConfig& cfg) {
     if (!f.unit.empty() && f.unit != "-")
       line += std::string(line.size() < 36 ? 36 - line.size() : 1, ' ') + "# " + f.unit;
     os << line << "\n";
+  };
+  for (const Field& f : fields(c)) {
+    if (f.section != section) {
+      section = f.section;
+      os << "\n[" << section << "]\n";
+    }
+    write_field(f);
+  }
+  for (std::size_t k = 0; k < c.walls.size(); ++k) {
+    os << "\n[[walls]]\n";
+    for (const Field& f : wall_fields(c.walls[k], wall_label(k))) write_field(f);
   }
   return os.str();
 }
@@ -938,14 +1093,14 @@ std::vector<ConfigChange> config_diff(const RunConfig& a, const RunConfig& b) {
     const nlohmann::json& y = jb[fb[i].section][fb[i].key];
     if (x != y) out.push_back({fa[i].dotted(), x.dump(), y.dump()});
   }
+  if (ja["walls"] != jb["walls"]) out.push_back({"walls", ja["walls"].dump(), jb["walls"].dump()});
   return out;
 }
 
 nlohmann::json to_json(const RunConfig& cfg) {
   RunConfig c = cfg;
   nlohmann::json j = nlohmann::json::object();
-  for (const Field& f : fields(c)) {
-    nlohmann::json& slot = j[f.section][f.key];
+  const auto put = [](nlohmann::json& slot, const Field& f) {
     std::visit(
         [&](auto* p) {
           using T = std::remove_pointer_t<decltype(p)>;
@@ -957,6 +1112,13 @@ nlohmann::json to_json(const RunConfig& cfg) {
           }
         },
         f.ref);
+  };
+  for (const Field& f : fields(c)) put(j[f.section][f.key], f);
+  j["walls"] = nlohmann::json::array();
+  for (std::size_t k = 0; k < c.walls.size(); ++k) {
+    nlohmann::json w = nlohmann::json::object();
+    for (const Field& f : wall_fields(c.walls[k], wall_label(k))) put(w[f.key], f);
+    j["walls"].push_back(w);
   }
   try {
     const SystemGeometry g = resolve_system(c);
@@ -972,6 +1134,8 @@ std::vector<std::string> config_keys() {
   RunConfig c;
   std::vector<std::string> out;
   for (const Field& f : fields(c)) out.push_back(f.dotted());
+  WallSection w;
+  for (const Field& f : wall_fields(w, "walls")) out.push_back(f.dotted());
   return out;
 }
 

@@ -86,6 +86,36 @@ struct FloorSection {
   bool operator==(const FloorSection&) const = default;
 };
 
+/// [[walls]]: a wall besides the floor (physics/wall.hpp, docs/walls.md); any number, in file
+/// order. Like the floor it acts on the end caps; its law defaults to the floor's damping with the
+/// rods' friction (the paper has no other wall: see docs/config.md).
+struct WallSection {
+  std::string name;            ///< [A-Za-z0-9_-]+, unique; "" = "wall<k>" (k = 1, 2, ... in file order)
+  std::string type = "plane";  ///< "plane", "cylinder" (the inside, vertical axis) or "cone" (a hopper)
+  std::array<double, 3> point{0, 0, 0};   ///< plane: a point on it; cylinder, cone: a point on the axis [d]
+  std::array<double, 3> normal{0, 0, 1};  ///< plane: normal towards the rods (normalised on load) [-]
+  double radius = 0;                      ///< cylinder, cone: radius at z = point.z [d]
+  double slope = 0;                       ///< cone: dR/dz, the tangent of the half-opening angle [-]
+  std::optional<double> z_lo;             ///< cylinder, cone: lowest height spanned at rest [d]; unset = none
+  std::optional<double> z_hi;           ///< cylinder, cone: highest height spanned at rest [d]; unset = none
+  double kn = 1.0;                      ///< normal stiffness [k_n]
+  double kt = 2.0 / 7.0;                ///< tangential stiffness [k_n]
+  double cn = 2.0;                      ///< normal damping [sqrt(m k_n)] (the floor's)
+  double ct = 2.0;                      ///< tangential damping [sqrt(m k_n)] (the floor's)
+  double mu = 0.1;                      ///< friction coefficient [-] (contact.mu's default)
+  double gamma = 0.01;                  ///< rolling + twisting viscosity [k_n d^2 tau]
+  bool clip_normal = true;              ///< never let the normal force become attractive
+  std::string coulomb_rule = "spring";  ///< "spring" or "lammps", as contact.coulomb_rule
+  std::array<double, 3> velocity{0, 0, 0};  ///< translation velocity while it moves [d/tau]
+  std::string move_stage;                   ///< the stage at whose start it begins to move; "" = never
+  double move_delay = 0;                    ///< how long after that start [tau]
+  std::optional<double> move_time;          ///< how long it moves [tau]; unset = to the end of the run
+  /// The stages it is present in (a wall not listed in a stage is removed for that stage, its
+  /// contacts forgotten); each of settle, collapse, dynamics.
+  std::vector<std::string> stages{"settle", "collapse", "dynamics"};
+  bool operator==(const WallSection&) const = default;
+};
+
 /// [gravity]
 struct GravitySection {
   double g = 1e-3;                            ///< acceleration [k_n d / m]
@@ -196,6 +226,7 @@ struct RunConfig {
   SystemSection system;
   ContactSection contact;
   FloorSection floor;
+  std::vector<WallSection> walls;  ///< [[walls]], in file order
   GravitySection gravity;
   IntegrationSection integration;
   PrepareSection prepare;

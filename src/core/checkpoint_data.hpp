@@ -18,12 +18,14 @@ struct PairHistory {
   std::uint8_t flags = 0;
 };
 
+/// One end cap's contact with a wall (the floor or another; the name is the older one).
 struct FloorHistory {
   std::int64_t id = 0;     ///< rod id
   int cap = 0;             ///< 0: end at s = -l/2, 1: end at s = +l/2 (single site 0 for spheres)
   Vec3 xi;                 ///< tangential spring [d]
   double slip = 0;         ///< slip accumulated in the current window [d] (section FSLP)
   std::uint8_t flags = 0;  ///< bit 0 sliding, 1 spring at cap, 2 opening, 7 recorded (section FFLG)
+  int wall = 0;            ///< the wall's id (0: the floor; format version 2 on; version 1 wrote 0 there)
 };
 
 struct CheckpointData {

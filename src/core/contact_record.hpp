@@ -9,10 +9,10 @@ namespace rodpile {
 
 struct ContactRecord {
   std::int64_t id_i = 0;    ///< stable id of rod i
-  std::int64_t id_j = -1;   ///< stable id of rod j; -1 for a floor contact
-  int cap = -1;             ///< floor contacts: which end cap of rod i (0: s=-l/2, 1: s=+l/2)
+  std::int64_t id_j = -1;   ///< stable id of rod j; < 0 for a wall: -1 - wall id (-1: the floor)
+  int cap = -1;             ///< wall contacts: which end cap of rod i (0: s=-l/2, 1: s=+l/2)
   Vec3 point;               ///< contact point (midway in the overlap), wrapped coordinates [d]
-  Vec3 normal;              ///< unit normal from j to i (floor: +z)
+  Vec3 normal;              ///< unit normal from j (or the wall) to i (floor: +z)
   double overlap = 0;       ///< delta = d - r > 0 [d]
   double s_i = 0, s_j = 0;  ///< arclength of the closest backbone points from the rod centres [d]
   Vec3 fn;                  ///< normal force on i [k_n d]
@@ -28,5 +28,12 @@ struct ContactRecord {
 };
 
 using ContactList = std::vector<ContactRecord>;
+
+/// ContactRecord::id_j of a contact with the wall of this id (the floor, id 0: -1).
+inline std::int64_t wall_contact_id(int wall_id) { return -1 - static_cast<std::int64_t>(wall_id); }
+/// The wall id of a wall contact (id_j < 0).
+inline int contact_wall_id(const ContactRecord& c) { return static_cast<int>(-1 - c.id_j); }
+inline bool is_wall_contact(const ContactRecord& c) { return c.id_j < 0; }
+inline bool is_floor_contact(const ContactRecord& c) { return c.id_j == -1; }
 
 }  // namespace rodpile

@@ -19,14 +19,15 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
   fl.pair.ct = 0;
   fl.pair.mu = 0;
   fl.pair.gamma = 0;
-  fl.floor_enabled = false;
+  fl.floor_enabled = false;  // and no walls (fl.walls is empty)
   fl.gravity = Vec3{};
   ff_ = fl;
+  update_walls();
   const bool saved_check = opt_.check_overlap;
   opt_.check_overlap = false;
   for (auto& s : pl_.pdat) s.xi = Vec3{};
   std::fill(pl_.pslip.begin(), pl_.pslip.end(), 0.0);
-  for (auto& f : floor_) f = FloorSlot{};
+  for (auto& f : wslot_) f = WallSlot{};
 
   const std::size_t n = st_.size();
   // Mass-weighted generalised velocities: translation with m, rotation with I_perp (frictionless
@@ -116,6 +117,7 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
   for (auto& s : pl_.pdat) s.xi = Vec3{};
   std::fill(pl_.pslip.begin(), pl_.pslip.end(), 0.0);  // mu = 0 above: nothing slipped, nothing kept
   ff_ = saved;
+  update_walls();  // the walls come back without histories
   opt_.check_overlap = saved_check;
   forces_valid_ = false;
   return r;

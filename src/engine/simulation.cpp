@@ -58,31 +58,6 @@ double oscillator_dt(double k, double m, double c) {
 /// calling thread, so independent Simulations in different threads do not share it.
 thread_local std::vector<RodKin> tl_kin;
 
-struct FloorEval {
-  bool touching = false;
-  double overlap = 0;
-  Vec3 point, f, t;
-  ContactForce cf;
-};
-
-/// One end-cap site against the floor z = zf (normal +z).
-inline FloorEval eval_floor(const ContactParams& p, double radius, double zf, const Vec3& com,
-                            const Vec3& site, const Vec3& v, const Vec3& w, Vec3& xi, double dt) {
-  FloorEval e;
-  const double gap = site.z - zf;
-  if (gap >= radius) return e;
-  e.touching = true;
-  e.overlap = radius - gap;
-  const Vec3 n{0, 0, 1};
-  e.point = Vec3{site.x, site.y, site.z - radius + 0.5 * e.overlap};
-  const Vec3 a = e.point - com;
-  const Vec3 vrel = v + cross(w, a);
-  e.cf = contact_force(p, n, e.overlap, vrel, xi, dt);
-  e.f = e.cf.fn + e.cf.ft;
-  e.t = cross(a, e.f) - p.gamma * w;
-  return e;
-}
-
 /// Rod a of `to` takes the dynamic state of rod b of `from` (what the engine's internal copy holds).
 inline void copy_dynamics(State& to, std::size_t a, const State& from, std::size_t b) {
   to.pos[a] = from.pos[b];
@@ -106,18 +81,47 @@ double stability_limit_dt(const RodShape& s, const ForceField& ff) {
   const double m_tan = 1.0 / (1.0 / s.mass + h * h / s.inertia_perp + r * r / s.inertia_axial);
   double dt = oscillator_dt(ff.pair.kn, 0.5 * m_tip, ff.pair.cn);
   dt = std::min(dt, oscillator_dt(ff.pair.kt, 0.5 * m_tan, ff.pair.ct));
-  if (ff.floor_enabled) {
-    dt = std::min(dt, oscillator_dt(ff.floor.kn, m_tip, ff.floor.cn));
-    dt = std::min(dt, oscillator_dt(ff.floor.kt, m_tan, ff.floor.ct));
+  for (const Wall& w : walls_of(ff)) {
+    dt = std::min(dt, oscillator_dt(w.law.kn, m_tip, w.law.cn));
+    dt = std::min(dt, oscillator_dt(w.law.kt, m_tan, w.law.ct));
   }
   return dt;
+}
+
+std::vector<Wall> walls_of(const ForceField& ff) {
+  std::vector<Wall> out;
+  if (ff.floor_enabled) {
+    Wall f;
+    f.id = 0;
+    f.name = "floor";
+    f.origin = Vec3{0, 0, ff.floor_z};
+    f.law = ff.floor;
+    out.push_back(f);
+  }
+  out.insert(out.end(), ff.walls.begin(), ff.walls.end());
+  return out;
+}
+
+void Simulation::update_walls() {
+  std::vector<Wall> nw = walls_of(ff_);
+  const std::size_t n = st_.size(), a = walls_.size(), b = nw.size();
+  std::vector<WallSlot> slots(2 * n * b);
+  if (wslot_.size() == 2 * n * a)
+    for (std::size_t w = 0; w < b; ++w)
+      for (std::size_t v = 0; v < a; ++v)
+        if (walls_[v].id == nw[w].id)
+          for (std::size_t k = 0; k < n; ++k)
+            for (int c = 0; c < 2; ++c) slots[(k * b + w) * 2 + c] = wslot_[slot_index(k, v, c)];
+  walls_ = std::move(nw);
+  wslot_.swap(slots);
 }
 
 Simulation::Simulation(State state, ForceField ff, EngineOptions opt)
     : st_(std::move(state)), ff_(ff), opt_(opt), nbr_(opt.skin) {
   validate();
   if (opt_.threads > 0) omp_set_num_threads(opt_.threads);
-  floor_.assign(2 * st_.size(), FloorSlot{});
+  walls_ = walls_of(ff_);
+  wslot_.assign(2 * st_.size() * walls_.size(), WallSlot{});
   force_.assign(st_.size(), Vec3{});
   torque_.assign(st_.size(), Vec3{});
   wrap_positions();
@@ -168,6 +172,25 @@ void Simulation::validate() const {
   }
   if (!isfinite(ff_.gravity)) err << "gravity must be finite\n";
   if (ff_.floor_enabled && !std::isfinite(ff_.floor_z)) err << "floor height must be finite\n";
+  for (std::size_t k = 0; k < ff_.walls.size(); ++k) {
+    const Wall& w = ff_.walls[k];
+    const std::string who = "wall '" + w.name + "' (id " + std::to_string(w.id) + ")";
+    if (w.id <= 0) err << who << ": id must be > 0 (0 is the floor)\n";
+    for (std::size_t o = 0; o < k; ++o)
+      if (ff_.walls[o].id == w.id) err << who << ": id used twice\n";
+    const ContactParams& p = w.law;
+    if (!(p.kn > 0.0) || p.kt < 0.0 || p.cn < 0.0 || p.ct < 0.0 || p.mu < 0.0 || p.gamma < 0.0)
+      err << who << ": contact parameters must satisfy kn > 0, kt, cn, ct, mu, gamma >= 0\n";
+    if (!isfinite(w.origin) || !isfinite(w.normal) || !isfinite(w.velocity) || !std::isfinite(w.radius) ||
+        !std::isfinite(w.slope) || std::isnan(w.z_lo) || std::isnan(w.z_hi) || std::isnan(w.move_start) ||
+        std::isnan(w.move_stop))
+      err << who
+          << ": geometry and motion must be finite (z_lo, z_hi, move_start and move_stop may be inf)\n";
+    if (w.shape == WallShape::plane && std::fabs(norm(w.normal) - 1.0) > 1e-12)
+      err << who << ": the plane's normal must be a unit vector (|n| = " << norm(w.normal) << ")\n";
+    if (w.shape == WallShape::cone && !(w.radius > 0.0)) err << who << ": radius must be > 0\n";
+    if (w.shape == WallShape::cone && !(w.z_lo < w.z_hi)) err << who << ": z_lo must be below z_hi\n";
+  }
   if (err.tellp() == 0 && !opt_.allow_large_dt) {
     const double lim = 0.5 * stability_limit_dt(s, ff_);
     if (opt_.dt > lim)
@@ -185,6 +208,7 @@ void Simulation::set_force_field(const ForceField& ff) {
   sync_out();             // validate() reads st_
   ff_ = ff;
   validate();
+  update_walls();
   forces_valid_ = false;
 }
 
@@ -193,7 +217,8 @@ void Simulation::invalidate() {
   in_stale_ = true;
   nbr_.invalidate();
   forces_valid_ = false;
-  if (floor_.size() != 2 * st_.size()) floor_.assign(2 * st_.size(), FloorSlot{});
+  if (wslot_.size() != 2 * st_.size() * walls_.size())
+    wslot_.assign(2 * st_.size() * walls_.size(), WallSlot{});
   force_.resize(st_.size());
   torque_.resize(st_.size());
   wrap_positions();
@@ -228,7 +253,7 @@ void Simulation::sync_in() {
     pl_.pact.clear();
     pl_.pdat.clear();
     pl_.pslip.clear();
-    floor_.assign(2 * n, FloorSlot{});
+    wslot_.assign(2 * n * walls_.size(), WallSlot{});
     layout_build_ = -1;
   }
   in_.box = st_.box;
@@ -280,15 +305,16 @@ void Simulation::relayout() {
   pl_.perm = nbr_.order();
   pl_.rank.assign(n, 0);
   for (std::size_t k = 0; k < n; ++k) pl_.rank[pl_.perm[k]] = static_cast<std::int32_t>(k);
-  // The floor slots follow their rods into the new order (without an old order they are all empty).
-  if (lay_.old_rank.size() == n && floor_.size() == 2 * n) {
-    lay_.floor.resize(2 * n);
+  // The wall slots follow their rods into the new order (without an old order they are all empty).
+  const std::size_t nws = 2 * walls_.size();
+  if (lay_.old_rank.size() == n && wslot_.size() == nws * n) {
+    lay_.wslot.resize(nws * n);
     for (std::size_t k = 0; k < n; ++k) {
       const std::size_t ko = static_cast<std::size_t>(lay_.old_rank[pl_.perm[k]]);
-      lay_.floor[2 * k] = floor_[2 * ko];
-      lay_.floor[2 * k + 1] = floor_[2 * ko + 1];
+      std::copy_n(wslot_.begin() + static_cast<std::ptrdiff_t>(nws * ko), nws,
+                  lay_.wslot.begin() + static_cast<std::ptrdiff_t>(nws * k));
     }
-    floor_.swap(lay_.floor);
+    wslot_.swap(lay_.wslot);
   }
   // Scratch kept between rebuilds (no page faults on fresh allocations at every rebuild).
   std::vector<std::int32_t>& start = lay_.start;
@@ -427,9 +453,21 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
   const PairIdx* const epos = epos_.data();
   GatherEntry* const gout = gout_.data();
   const double* const gap0 = gap0_.data();
-  const bool floor_on = ff_.floor_enabled;
+  // Walls at the time of this evaluation (after the drift: the step's end time).
+  const std::size_t nwall = walls_.size();
+  const double t_eval = st_.time + (step != nullptr ? step->dt : 0.0);
+  struct WallNow {
+    Vec3 shift, vel;
+  };
+  WallNow wall_now[8];
+  std::vector<WallNow> wall_now_big;
+  WallNow* const wnow = nwall <= 8 ? wall_now : (wall_now_big.resize(nwall), wall_now_big.data());
+  for (std::size_t w = 0; w < nwall; ++w)
+    wnow[w] = {wall_shift(walls_[w], t_eval), wall_velocity(walls_[w], t_eval)};
+  const Wall* const walls = walls_.data();
+  WallSlot* const wslot = wslot_.data();
   const int nsites = floor_sites(st_.shape);
-  const ContactParams fp = ff_.floor;
+  const double radius = st_.shape.radius();
   const Vec3 weight = st_.shape.mass * ff_.gravity;
   double worst = 0;
   std::int64_t bad = std::numeric_limits<std::int64_t>::max();
@@ -523,15 +561,15 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
         f += gout[e].f;
         t += gout[e].t;
       }
-      if (floor_on) {
+      for (std::size_t w = 0; w < nwall; ++w) {
         const RodKin& r = kin[k];
         for (int c = 0; c < nsites; ++c) {
           // The centre from the rod record: in_.pos[k]'s value, already at hand.
-          FloorSlot& fs = floor_[2 * k + c];
-          const FloorEval e = eval_floor(fp, st_.shape.radius(), ff_.floor_z, r.x, cap_centre(r.x, h, c, r.u),
-                                         r.v, r.w, fs.xi, dt_spring);
+          WallSlot& fs = wslot[(k * nwall + w) * 2 + static_cast<std::size_t>(c)];
+          const WallEval e = eval_wall(walls[w], wnow[w].shift, wnow[w].vel, radius, r.x,
+                                       cap_centre(r.x, h, c, r.u), r.v, r.w, fs.xi, dt_spring);
           if (!e.touching) {
-            fs = FloorSlot{};
+            fs = WallSlot{};
             continue;
           }
           fs.active = true;
@@ -567,23 +605,23 @@ void Simulation::recompute_forces() {
   ensure_neighbors();
   const auto saved = pl_.pdat;
   const auto saved_slip = pl_.pslip;
-  auto saved_floor = floor_;
+  auto saved_walls = wslot_;
   compute_forces(0.0);
   for (std::size_t q = 0; q < pl_.pdat.size(); ++q)
     if (pl_.pact[q]) {
       pl_.pdat[q].xi = saved[q].xi;
       pl_.pslip[q] = saved_slip[q];
     }
-  for (std::size_t k = 0; k < floor_.size(); ++k)
-    if (floor_[k].active) {
-      floor_[k].xi = saved_floor[k].xi;
-      floor_[k].slip = saved_floor[k].slip;
+  for (std::size_t k = 0; k < wslot_.size(); ++k)
+    if (wslot_[k].active) {
+      wslot_[k].xi = saved_walls[k].xi;
+      wslot_[k].slip = saved_walls[k].slip;
     }
 }
 
 void Simulation::reset_slip() {
   std::fill(pl_.pslip.begin(), pl_.pslip.end(), 0.0);
-  for (FloorSlot& f : floor_) f.slip = 0.0;
+  for (WallSlot& f : wslot_) f.slip = 0.0;
 }
 
 void Simulation::check_health(std::int64_t bad) {
@@ -627,7 +665,7 @@ void Simulation::restore_backup(const std::string& why) {
   if (backup_.valid) {
     st_ = backup_.st;
     pl_ = backup_.pl;
-    floor_ = backup_.floor;
+    wslot_ = backup_.wslot;
     force_ = backup_.force;
     torque_ = backup_.torque;
     out_stale_ = false;
@@ -651,7 +689,7 @@ void Simulation::run(std::int64_t nsteps) {
       sync_out();
       backup_.st = st_;
       backup_.pl.copy_from(pl_);
-      backup_.floor = floor_;
+      backup_.wslot = wslot_;
       backup_.force = force_;
       backup_.torque = torque_;
       backup_.valid = true;
@@ -699,13 +737,29 @@ Thermo Simulation::thermo() const {
     t.max_overlap = std::max(t.max_overlap, s.overlap);
     t.elastic += contact_energy(ff_.pair, s.overlap, s.xi);
   });
-  for (std::size_t i = 0; i < st_.size(); ++i)  // in state order: the sum does not depend on the layout
-    for (int cap = 0; cap < 2; ++cap) {
-      const FloorSlot& f = floor_slot(i, cap);
-      if (!f.active) continue;
-      ++t.floor_contacts;
-      t.elastic += contact_energy(ff_.floor, f.overlap, f.xi);
-    }
+  // Walls in state order: the sums do not depend on the layout. Their loads from the forces
+  // re-evaluated at this state with the stored springs (as contacts()).
+  t.walls.resize(walls_.size());
+  const int nsites = floor_sites(st_.shape);
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    Thermo::WallLoad& load = t.walls[w];
+    load.id = walls_[w].id;
+    load.name = walls_[w].name;
+    const Vec3 shift = wall_shift(walls_[w], st_.time), vw = wall_velocity(walls_[w], st_.time);
+    for (std::size_t i = 0; i < st_.size(); ++i)
+      for (int cap = 0; cap < nsites; ++cap) {
+        const WallSlot& f = wall_slot(i, w, cap);
+        if (!f.active) continue;
+        if (walls_[w].id == 0) ++t.floor_contacts;
+        ++load.contacts;
+        t.elastic += contact_energy(walls_[w].law, f.overlap, f.xi);
+        Vec3 xi = f.xi;
+        const WallEval e = eval_wall(walls_[w], shift, vw, st_.shape.radius(), st_.pos[i],
+                                     cap_centre(st_.pos[i], st_.shape.half_length(), cap, st_.axis(i)),
+                                     st_.vel[i], st_.omega(i), xi, 0.0);
+        if (e.touching) load.force -= e.f;
+      }
+  }
   const auto frac = [&](std::int64_t k) {
     return t.contacts > 0 ? static_cast<double>(k) / static_cast<double>(t.contacts) : 0.0;
   };
@@ -749,24 +803,25 @@ ContactList Simulation::contacts() const {
     r.end_j = at_backbone_end(e.sj, h);
     out.push_back(r);
   });
-  if (ff_.floor_enabled) {
-    const int nsites = floor_sites(st_.shape);
+  const int nsites = floor_sites(st_.shape);
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    const Vec3 shift = wall_shift(walls_[w], st_.time), vw = wall_velocity(walls_[w], st_.time);
     for (std::size_t i = 0; i < st_.size(); ++i) {
       const Vec3 u = st_.axis(i);
       for (int c = 0; c < nsites; ++c) {
-        const FloorSlot& fs = floor_slot(i, c);
+        const WallSlot& fs = wall_slot(i, w, c);
         if (!fs.active) continue;
         Vec3 xi = fs.xi;
-        const FloorEval e = eval_floor(ff_.floor, st_.shape.radius(), ff_.floor_z, st_.pos[i],
-                                       cap_centre(st_.pos[i], st_.shape.half_length(), c, u), st_.vel[i],
-                                       st_.omega(i), xi, 0.0);
+        const WallEval e = eval_wall(walls_[w], shift, vw, st_.shape.radius(), st_.pos[i],
+                                     cap_centre(st_.pos[i], st_.shape.half_length(), c, u), st_.vel[i],
+                                     st_.omega(i), xi, 0.0);
         if (!e.touching) continue;
         ContactRecord r;
         r.id_i = st_.id[i];
-        r.id_j = -1;
+        r.id_j = wall_contact_id(walls_[w].id);
         r.cap = c;
         r.point = e.point;
-        r.normal = Vec3{0, 0, 1};
+        r.normal = e.n;
         r.overlap = e.overlap;
         r.s_i = c == 0 ? -st_.shape.half_length() : st_.shape.half_length();
         r.fn = e.cf.fn;
@@ -795,15 +850,17 @@ CheckpointData Simulation::checkpoint() const {
       c.pair_history.push_back({st_.id[pl_.perm[pl_.pij[q].i]], st_.id[pl_.perm[pl_.pij[q].j]],
                                 pl_.pdat[q].xi, pl_.pslip[q], pl_.pact[q]});
   });
-  for (std::size_t i = 0; i < st_.size(); ++i)
-    for (int cap = 0; cap < 2; ++cap) {
-      const FloorSlot& fs = floor_slot(i, cap);
-      if (fs.active)
-        c.floor_history.push_back(
-            {st_.id[i], cap, fs.xi, fs.slip,
-             static_cast<std::uint8_t>(0x80 | (fs.sliding ? 1 : 0) | (fs.spring_cap ? 2 : 0) |
-                                       (fs.opening ? 4 : 0))});
-    }
+  for (std::size_t w = 0; w < walls_.size(); ++w)
+    for (std::size_t i = 0; i < st_.size(); ++i)
+      for (int cap = 0; cap < 2; ++cap) {
+        const WallSlot& fs = wall_slot(i, w, cap);
+        if (fs.active)
+          c.floor_history.push_back(
+              {st_.id[i], cap, fs.xi, fs.slip,
+               static_cast<std::uint8_t>(0x80 | (fs.sliding ? 1 : 0) | (fs.spring_cap ? 2 : 0) |
+                                         (fs.opening ? 4 : 0)),
+               walls_[w].id});
+      }
   return c;
 }
 
@@ -814,7 +871,7 @@ void Simulation::restore(const CheckpointData& c) {
   validate();
   if (c.force.size() != st_.size() || c.torque.size() != st_.size())
     throw InputError("checkpoint forces do not match the number of rods");
-  floor_.assign(2 * st_.size(), FloorSlot{});
+  wslot_.assign(2 * st_.size() * walls_.size(), WallSlot{});
   force_ = c.force;
   torque_ = c.torque;
   pl_.pij.clear();
@@ -836,7 +893,7 @@ void Simulation::restore(const CheckpointData& c) {
   // as below it): outputs redone at this step then equal the ones first written.
   std::vector<std::pair<std::size_t, std::uint8_t>> saved_bits;
   struct FloorBits {
-    std::size_t rod;
+    std::size_t rod, wall;
     int cap;
     std::uint8_t bits;
   };
@@ -856,12 +913,17 @@ void Simulation::restore(const CheckpointData& c) {
   }
   for (const FloorHistory& h : c.floor_history) {
     auto a = index.find(h.id);
-    if (a == index.end() || h.cap < 0 || h.cap > 1) throw InputError("checkpoint floor contact is invalid");
-    FloorSlot& fs = floor_slot(static_cast<std::size_t>(a->second), h.cap);
+    if (a == index.end() || h.cap < 0 || h.cap > 1) throw InputError("checkpoint wall contact is invalid");
+    std::size_t w = 0;
+    while (w < walls_.size() && walls_[w].id != h.wall) ++w;
+    // A wall not in this force field: a checkpoint at a stage boundary holds the contacts of a
+    // wall the next stage removes, which set_force_field would drop as well.
+    if (w == walls_.size()) continue;
+    WallSlot& fs = wall_slot(static_cast<std::size_t>(a->second), w, h.cap);
     fs.xi = h.xi;
     fs.slip = h.slip;
     fs.active = true;
-    if (h.flags & 0x80) saved_floor_bits.push_back({static_cast<std::size_t>(a->second), h.cap, h.flags});
+    if (h.flags & 0x80) saved_floor_bits.push_back({static_cast<std::size_t>(a->second), w, h.cap, h.flags});
   }
   // Refresh overlap/active bookkeeping without touching springs or the saved forces.
   const auto f = force_;
@@ -869,7 +931,7 @@ void Simulation::restore(const CheckpointData& c) {
   recompute_forces();
   for (const auto& [q, bits] : saved_bits) pl_.pact[q] = bits;
   for (const FloorBits& b : saved_floor_bits) {
-    FloorSlot& fs = floor_slot(b.rod, b.cap);
+    WallSlot& fs = wall_slot(b.rod, b.wall, b.cap);
     fs.sliding = b.bits & 1;
     fs.spring_cap = b.bits & 2;
     fs.opening = b.bits & 4;

@@ -15,6 +15,7 @@
 #include "engine/rod_pass.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "physics/contact_law.hpp"
+#include "physics/wall.hpp"
 
 namespace rodpile {
 
@@ -24,12 +25,19 @@ struct ForceField {
   bool floor_enabled = false;  ///< frictional floor at z = floor_z acting on the end caps
   double floor_z = 0.0;        ///< floor height [d]
   ContactParams floor{1.0, 2.0 / 7.0, 2.0, 2.0, 10.0, 0.01, true};  ///< paper: mu_W = 10, c = 2
+  /// Further walls (physics/wall.hpp), each with an id > 0, unique. The floor is the plane wall
+  /// of id 0 at z = floor_z that the engine puts first (Simulation::walls()).
+  std::vector<Wall> walls;
   Vec3 gravity{0, 0, 0};  ///< acceleration [d/tau^2], e.g. (0, 0, -1e-3)
   bool operator==(const ForceField& o) const {
     return pair == o.pair && floor_enabled == o.floor_enabled && floor_z == o.floor_z && floor == o.floor &&
-           gravity.x == o.gravity.x && gravity.y == o.gravity.y && gravity.z == o.gravity.z;
+           walls == o.walls && gravity.x == o.gravity.x && gravity.y == o.gravity.y &&
+           gravity.z == o.gravity.z;
   }
 };
+
+/// The wall list a force field describes: the floor (id 0, when enabled), then ff.walls.
+std::vector<Wall> walls_of(const ForceField& ff);
 
 struct EngineOptions {
   double dt = 0.01;             ///< time step [tau]
@@ -66,6 +74,14 @@ struct Thermo {
   double opening_fraction = 0;     ///< of rod-rod contacts: f_n <= 0
   double max_overlap = 0;          ///< [d]
   double max_speed = 0;            ///< largest |v| [d/tau]
+  /// Per wall (Simulation::walls() order): its contacts and the force the rods exert on it.
+  struct WallLoad {
+    int id = 0;
+    std::string name;
+    std::int64_t contacts = 0;
+    Vec3 force;  ///< minus the sum of the wall's contact forces on the rods [k_n d]
+  };
+  std::vector<WallLoad> walls;
 };
 
 /// FIRE minimiser settings (Bitzek et al., PRL 97, 170201 (2006)); defaults are the paper's values.
@@ -125,6 +141,8 @@ class Simulation {
   void invalidate();
 
   const ForceField& force_field() const { return ff_; }
+  /// The walls in force, floor first (walls_of(force_field())).
+  const std::vector<Wall>& walls() const { return walls_; }
   void set_force_field(const ForceField& ff);
   const EngineOptions& options() const { return opt_; }
   double dt() const { return opt_.dt; }
@@ -174,7 +192,8 @@ class Simulation {
   using PairIdx = pair::PairIdx;
   using PairData = pair::PairData;
   using GatherEntry = pair::GatherEntry;
-  struct FloorSlot {
+  // One cap's contact with one wall (the floor is wall 0 of walls_).
+  struct WallSlot {
     Vec3 xi;
     double overlap = 0;
     double slip = 0;  // accumulated while in contact since the last reset_slip() [d]
@@ -206,13 +225,19 @@ class Simulation {
         if ((pl_.csr[e] & 1) == 0) f(pl_.csr[e] >> 1);
   }
   void restore_backup(const std::string& why);
-  /// Floor slot of end cap `cap` of rod i (state index).
-  const FloorSlot& floor_slot(std::size_t i, int cap) const {
-    return floor_[2 * static_cast<std::size_t>(pl_.rank[i]) + static_cast<std::size_t>(cap)];
+  /// Slot of end cap `cap` of internal rod k against wall w (index into walls_).
+  std::size_t slot_index(std::size_t k, std::size_t w, int cap) const {
+    return (k * walls_.size() + w) * 2 + static_cast<std::size_t>(cap);
   }
-  FloorSlot& floor_slot(std::size_t i, int cap) {
-    return floor_[2 * static_cast<std::size_t>(pl_.rank[i]) + static_cast<std::size_t>(cap)];
+  /// The same for rod i in state order.
+  const WallSlot& wall_slot(std::size_t i, std::size_t w, int cap) const {
+    return wslot_[slot_index(static_cast<std::size_t>(pl_.rank[i]), w, cap)];
   }
+  WallSlot& wall_slot(std::size_t i, std::size_t w, int cap) {
+    return wslot_[slot_index(static_cast<std::size_t>(pl_.rank[i]), w, cap)];
+  }
+  /// walls_ from ff_, the slots carried over to the new list by wall id.
+  void update_walls();
   /// Bring st_, force_ and torque_ (state order) up to date with in_, fk_ and tk_.
   void sync_out() const;
   /// Read st_, force_ and torque_ back into the internal order after a caller changed them.
@@ -239,8 +264,9 @@ class Simulation {
     std::vector<std::int32_t> csr;       //   by the partner's state index (fixed summation order)
     void copy_from(const PairLists& o);  // = o, keeping capacity (see core/reserve.hpp)
   } pl_;
-  std::vector<FloorSlot> floor_;    // 2 per rod (caps at -l/2, +l/2; one used for spheres), internal order:
-                                    // rod k's at 2k, 2k + 1 (rod i's at 2 pl_.rank[i] + cap)
+  std::vector<Wall> walls_;         // walls_of(ff_)
+  std::vector<WallSlot> wslot_;     // 2 per rod and wall (caps at -l/2, +l/2; one used for spheres), internal
+                                    // order, rod-major: slot_index(k, w, cap) (so the gather streams)
   double max_overlap_ = 0;          // largest overlap of the last evaluation [d]
   std::int64_t layout_build_ = -1;  // the list build the pair arrays were laid out for
   // Pair skipping: gap0_[q] is pair q's backbone distance minus d at the last list build, ref_x_ and
@@ -262,7 +288,7 @@ class Simulation {
     std::vector<PairData> pdat;
     std::vector<double> pslip;
     std::vector<std::int32_t> old_rank;
-    std::vector<FloorSlot> floor;
+    std::vector<WallSlot> wslot;
   } lay_;
   mutable std::vector<Vec3> force_, torque_;
   // The dynamic state in the internal order: in_.pos[k] is rod pl_.perm[k]'s centre, fk_[k] its
@@ -280,7 +306,7 @@ class Simulation {
   struct Backup {
     State st;
     PairLists pl;
-    std::vector<FloorSlot> floor;
+    std::vector<WallSlot> wslot;
     std::vector<Vec3> force, torque;
     bool valid = false;
   } backup_;

@@ -218,7 +218,7 @@ std::vector<std::uint8_t> encode_checkpoint(const CheckpointData& d) {
     for (const auto& h : d.floor_history) {
       b.put(static_cast<std::int64_t>(h.id));
       b.put(static_cast<std::int32_t>(h.cap));
-      b.put(static_cast<std::int32_t>(0));
+      b.put(static_cast<std::int32_t>(h.wall));  // reserved (0) in version 1: the floor
       b.put(h.xi);
     }
     add_section(payload, sections, "FHIS", std::move(b));
@@ -372,7 +372,7 @@ CheckpointData decode_checkpoint(const std::vector<std::uint8_t>& bytes, const s
       for (auto& fh : d.floor_history) {
         fh.id = r.get<std::int64_t>();
         fh.cap = r.get<std::int32_t>();
-        (void)r.get<std::int32_t>();
+        fh.wall = r.get<std::int32_t>();
         fh.xi = r.get_vec3();
       }
     } else if (tag == "PSLP" || tag == "FSLP") {

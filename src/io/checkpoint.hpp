@@ -1,7 +1,7 @@
 #pragma once
 // Binary, versioned, checksummed checkpoints holding a complete CheckpointData.
 //
-// Layout (format version 1; all integers and doubles in the writer's native byte order, which the
+// Layout (format version 2; all integers and doubles in the writer's native byte order, which the
 // endianness marker records; doubles are stored as raw IEEE-754 bits, so a round trip is exact):
 //   offset  0  char[12]  magic "RODPILECKPT\0"
 //          12  uint32    format version
@@ -20,6 +20,8 @@
 // then one byte per pair / floor history: the state bits of the last force evaluation, so that
 // outputs redone at the checkpoint's step match; a file without them has them recomputed).
 // Readers skip sections with unknown tags, so later writers can add sections without a version bump.
+// Version 2 (walls, 2026-12-22): FHIS entries hold the wall id in the int32 after the cap, where
+// version 1 wrote 0, so a version-1 file reads as contacts with the floor (wall id 0).
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -28,7 +30,7 @@
 
 namespace rodpile::io {
 
-inline constexpr std::uint32_t kCheckpointVersion = 1;
+inline constexpr std::uint32_t kCheckpointVersion = 2;
 
 /// Serialise to the byte image described above.
 std::vector<std::uint8_t> encode_checkpoint(const CheckpointData& data);

@@ -174,10 +174,10 @@ using rundir::kThermoHeader;
 
 /// A thermo.csv of an older version (fewer columns) rewritten in today's columns, the ones it
 /// lacks as nan, so that a resumed run appends rows under a header that matches them.
-void upgrade_thermo_csv(const std::string& path) {
+void upgrade_thermo_csv(const std::string& path, const std::string& want_header) {
   std::ifstream in(path);
   std::string header;
-  if (!in || !std::getline(in, header) || header + "\n" == kThermoHeader) return;
+  if (!in || !std::getline(in, header) || header + "\n" == want_header) return;
   const auto split = [](const std::string& line) {
     std::vector<std::string> f;
     std::stringstream ss(line);
@@ -185,7 +185,7 @@ void upgrade_thermo_csv(const std::string& path) {
     return f;
   };
   const std::vector<std::string> have = split(header);
-  std::string want_line(kThermoHeader);
+  std::string want_line(want_header);
   want_line.pop_back();
   const std::vector<std::string> want = split(want_line);
   std::vector<int> from;
@@ -193,7 +193,7 @@ void upgrade_thermo_csv(const std::string& path) {
     const auto it = std::find(have.begin(), have.end(), w);
     from.push_back(it == have.end() ? -1 : static_cast<int>(it - have.begin()));
   }
-  std::string out = kThermoHeader;
+  std::string out = want_header;
   for (std::string line; std::getline(in, line);) {
     if (line.empty()) continue;
     const std::vector<std::string> f = split(line);
@@ -216,6 +216,45 @@ ContactParams contact_params(const ContactSection& c) {
 ContactParams floor_params(const FloorSection& c) {
   return ContactParams{c.kn, c.kt,    c.cn,          c.ct,
                        c.mu, c.gamma, c.clip_normal, coulomb_rule_named(c.coulomb_rule)};
+}
+
+/// The engine's wall for [[walls]] table k (id k + 1; the floor is 0). move_t0: the simulation
+/// time its move_stage started (infinite while it has not).
+Wall wall_of(const WallSection& c, std::size_t k, double move_t0) {
+  Wall w;
+  w.id = static_cast<int>(k) + 1;
+  w.name = c.name;
+  w.shape = c.type == "plane" ? WallShape::plane : WallShape::cone;
+  w.origin = Vec3{c.point[0], c.point[1], c.point[2]};
+  w.normal = Vec3{c.normal[0], c.normal[1], c.normal[2]};
+  w.radius = c.radius;
+  w.slope = c.type == "cone" ? c.slope : 0.0;
+  if (c.z_lo) w.z_lo = *c.z_lo;
+  if (c.z_hi) w.z_hi = *c.z_hi;
+  w.law =
+      ContactParams{c.kn, c.kt, c.cn, c.ct, c.mu, c.gamma, c.clip_normal, coulomb_rule_named(c.coulomb_rule)};
+  w.velocity = Vec3{c.velocity[0], c.velocity[1], c.velocity[2]};
+  if (!c.move_stage.empty() && std::isfinite(move_t0)) {
+    w.move_start = move_t0 + c.move_delay;
+    if (c.move_time) w.move_stop = w.move_start + *c.move_time;
+  }
+  return w;
+}
+
+/// thermo.csv's header: rundir::kThermoHeader with the force on each [[walls]] wall (the force
+/// the rods exert on it) before the last column, wall_s.
+std::string thermo_header(const RunConfig& cfg) {
+  std::string h(kThermoHeader);
+  if (cfg.walls.empty()) return h;
+  const std::size_t last = h.rfind(',');
+  std::string cols;
+  for (const WallSection& w : cfg.walls)
+    for (const char* a : {"_fx", "_fy", "_fz"}) {
+      cols += ",wall_";
+      cols += w.name;
+      cols += a;
+    }
+  return h.insert(last, cols);
 }
 
 /// A pause of Job::run inside a stage (its step budget ran out); the state stays in memory.
@@ -357,7 +396,7 @@ class Runner {
     // restore() took the checkpoint's forces, evaluated under the parent's law: with a changed
     // law the first half-kick needs the new one's.
     if (!(parent_cfg.contact == cfg_.contact && parent_cfg.floor == cfg_.floor &&
-          parent_cfg.gravity == cfg_.gravity))
+          parent_cfg.walls == cfg_.walls && parent_cfg.gravity == cfg_.gravity))
       sim_->invalidate();
     if (zero_velocities) {
       State& m = sim_->mutable_state();
@@ -394,7 +433,7 @@ class Runner {
     const bool redo = stage_step_ == 0 || scalars_.count("redo_outputs");
     const double step = static_cast<double>(c.state.step);
     truncate_csv_after(in_dir(opt_.out_dir, rundir::kThermo), step, redo, 2, stage_name());
-    upgrade_thermo_csv(in_dir(opt_.out_dir, rundir::kThermo));
+    upgrade_thermo_csv(in_dir(opt_.out_dir, rundir::kThermo), thermo_header(cfg_));
     truncate_csv_after(in_dir(opt_.out_dir, rundir::kNout), step, redo && stage_step_ > 0);
     sim_ = std::make_shared<Simulation>(c.state, force_field(stage_name()), engine_options());
     sim_->restore(c);
@@ -441,7 +480,7 @@ class Runner {
 
   /// New thermo.csv and log.txt (each written whole, so a failure names the file at once).
   void start_logs() {
-    write_file_atomic(in_dir(opt_.out_dir, rundir::kThermo), std::string_view(kThermoHeader));
+    write_file_atomic(in_dir(opt_.out_dir, rundir::kThermo), thermo_header(cfg_));
     write_file_atomic(in_dir(opt_.out_dir, rundir::kLog),
                       "rodpile " + std::string(kVersion) + " (" + std::string(kGitHash) + ")\n");
   }
@@ -463,6 +502,12 @@ class Runner {
     ff.floor = floor_params(cfg_.floor);
     ff.floor_enabled = cfg_.floor.enabled && scalars_.count("floor_z") > 0;
     ff.floor_z = ff.floor_enabled ? scalars_.at("floor_z") : 0.0;
+    for (std::size_t k = 0; k < cfg_.walls.size(); ++k) {
+      const WallSection& w = cfg_.walls[k];
+      if (std::find(w.stages.begin(), w.stages.end(), stage) == w.stages.end()) continue;
+      const auto t0 = scalars_.find("t0_" + w.move_stage);
+      ff.walls.push_back(wall_of(w, k, t0 == scalars_.end() ? Wall::kUnbounded : t0->second));
+    }
     const auto& d = cfg_.gravity.direction;
     ff.gravity = cfg_.gravity.g * Vec3{d[0], d[1], d[2]};
     return ff;
@@ -485,8 +530,11 @@ class Runner {
     return random_rods(g.rods, g.lx, g.ly, g.lz, shape, cfg_.run.seed);
   }
 
+  /// The engine for an integrating stage, and (at its first step) the stage's start time, which
+  /// walls that move from this stage's start count from (scalar t0_<stage>, kept in checkpoints).
   void ensure_sim(const std::string& stage) {
     if (!sim_) sim_ = std::make_shared<Simulation>(initial_state(), force_field(stage), engine_options());
+    if (stage_step_ == 0) scalars_["t0_" + stage] = sim_->state().time;
   }
 
   /// The stages, with a failed write turned into a stop that names the file: the checkpoint of
@@ -934,12 +982,21 @@ class Runner {
     if (cfg_.output.thermo_interval <= 0) return;
     const Thermo t = sim_->thermo();
     char b[512];
-    std::snprintf(b, sizeof b, "%lld,%.10g,%s,%.10g,%.10g,%.10g,%lld,%lld,%.6g,%.6g,%.6g,%.6g,%.6g,%.3f\n",
+    std::snprintf(b, sizeof b, "%lld,%.10g,%s,%.10g,%.10g,%.10g,%lld,%lld,%.6g,%.6g,%.6g,%.6g,%.6g",
                   static_cast<long long>(t.step), t.time, name.c_str(), t.ke_trans, t.ke_rot, t.elastic,
                   static_cast<long long>(t.contacts), static_cast<long long>(t.floor_contacts),
-                  t.sliding_fraction, t.spring_cap_fraction, t.opening_fraction, t.max_overlap, t.max_speed,
-                  run_wall());
-    append_file(in_dir(opt_.out_dir, rundir::kThermo), b);
+                  t.sliding_fraction, t.spring_cap_fraction, t.opening_fraction, t.max_overlap, t.max_speed);
+    std::string line(b);
+    for (std::size_t k = 0; k < cfg_.walls.size(); ++k) {  // 0 in stages a wall is absent from
+      Vec3 f;
+      for (const Thermo::WallLoad& w : t.walls)
+        if (w.id == static_cast<int>(k) + 1) f = w.force;
+      std::snprintf(b, sizeof b, ",%.10g,%.10g,%.10g", f.x, f.y, f.z);
+      line += b;
+    }
+    std::snprintf(b, sizeof b, ",%.3f\n", run_wall());
+    line += b;
+    append_file(in_dir(opt_.out_dir, rundir::kThermo), line);
   }
 
   /// The stage's end: which criterion stopped it ("rest", "plateau" or "t_max") and its state then.
@@ -1239,7 +1296,7 @@ class SettleStage : public Stage {
     const auto pf = analysis::packing_fraction(st, rn.scalars_["floor_z"]);
     double floor_fz = 0;
     for (const ContactRecord& c : rn.sim_->contacts())
-      if (c.id_j < 0) floor_fz += c.fn.z;
+      if (is_floor_contact(c)) floor_fz += c.fn.z;
     const double weight = static_cast<double>(st.size()) * st.shape.mass * rn.cfg_.gravity.g;
     json j = rn.rest_json(rs);
     j["floor_z"] = rn.scalars_["floor_z"];

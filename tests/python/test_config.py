@@ -63,3 +63,15 @@ def test_strings_and_numpy_values_become_toml():
     d = c.to_dict()
     assert d["system"]["from"] == path and d["collapse"]["until_rest"] is True
     assert d["contact"]["mu"] == 0.25 and d["system"]["rods"] == 300
+
+
+def test_walls_are_a_list_of_dicts():
+    c = rodpile.Config.from_dict({"walls": [{"type": "cylinder", "point": [5, 5, 0], "radius": 4.5},
+                                            {"name": "lid", "normal": [0, 0, -1], "point": [0, 0, 30]}]})
+    w = c.to_dict()["walls"]
+    assert [x["name"] for x in w] == ["wall1", "lid"]
+    assert w[0]["radius"] == 4.5 and w[0]["z_lo"] is None
+    # to_dict round-trips (unset keys are left out), and the errors name walls[k].key
+    assert rodpile.Config.from_dict({"walls": w}) == c
+    with pytest.raises(rodpile.ConfigError, match=r"walls\[1\]\.radius = 0.*must be > 0 for a cylinder"):
+        rodpile.Config.from_dict({"walls": [{"type": "cylinder"}]})

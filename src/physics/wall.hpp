@@ -1,0 +1,132 @@
+#pragma once
+// Walls: rigid surfaces the rods' end caps touch, with their own contact law (physics/
+// contact_law.hpp). Pure geometry and motion; the engine (engine/simulation.cpp) evaluates the
+// caps against every wall, and the config ([floor], [[walls]]) builds them.
+//
+// Why only the caps: for a plane, the inside of a cylinder and the inside of a cone the distance
+// from a backbone point to the surface is a concave function along the backbone (linear for the
+// plane; R(z) - r with r = |(x, y)| convex for the others), so the deepest point of a backbone is
+// always one of its ends, as with the paper's floor. A cap is the sphere of radius d/2 around an
+// end. Walls of finite extent ([z_lo, z_hi] for cylinders and cones) test the same two sites:
+// a cap whose centre lies outside the extent does not touch (no edge contact; see docs/walls.md).
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+
+#include "core/vec3.hpp"
+#include "physics/contact_law.hpp"
+
+namespace rodpile {
+
+/// plane: all points x with (x - origin).normal = 0, rods on the side the normal points to.
+/// cone: the inside of the surface r = R(z) about the vertical axis through origin, with
+///       R(z) = radius + slope (z - origin.z); slope = 0 is a cylinder, slope > 0 a hopper that
+///       widens upwards (slope = tan of the half-opening angle).
+enum class WallShape : std::uint8_t { plane, cone };
+
+struct Wall {
+  static constexpr double kUnbounded = std::numeric_limits<double>::infinity();
+  int id = 0;        ///< stable identity (0: the floor; histories and outputs refer to it)
+  std::string name;  ///< for outputs (thermo.csv columns wall_<name>_f[xyz])
+  WallShape shape = WallShape::plane;
+  Vec3 origin;                ///< plane: a point on it; cone: a point on its axis [d]
+  Vec3 normal{0, 0, 1};       ///< plane: unit normal towards the rods [-]
+  double radius = 0;          ///< cone: radius at z = origin.z [d]
+  double slope = 0;           ///< cone: dR/dz [-]
+  double z_lo = -kUnbounded;  ///< cone: lowest height the wall spans, at rest [d]
+  double z_hi = kUnbounded;   ///< cone: highest height the wall spans, at rest [d]
+  ContactParams law{1.0, 2.0 / 7.0, 2.0, 2.0, 0.1, 0.01, true};
+  Vec3 velocity;                   ///< translation velocity while moving [d/tau]
+  double move_start = kUnbounded;  ///< simulation time the motion starts [tau]
+  double move_stop = kUnbounded;   ///< simulation time it stops [tau] (the wall then stays where it is)
+  bool operator==(const Wall& o) const {
+    return id == o.id && name == o.name && shape == o.shape && same(origin, o.origin) &&
+           same(normal, o.normal) && radius == o.radius && slope == o.slope && z_lo == o.z_lo &&
+           z_hi == o.z_hi && law == o.law && same(velocity, o.velocity) && move_start == o.move_start &&
+           move_stop == o.move_stop;
+  }
+
+ private:
+  static bool same(const Vec3& a, const Vec3& b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
+};
+
+/// How far the wall has moved at time t: velocity (min(t, move_stop) - move_start), 0 before
+/// move_start [d]. Exactly zero for a wall that never moves.
+inline Vec3 wall_shift(const Wall& w, double t) {
+  const double moved = std::min(t, w.move_stop) - w.move_start;
+  return moved > 0.0 ? moved * w.velocity : Vec3{};
+}
+
+/// The wall's velocity at time t [d/tau].
+inline Vec3 wall_velocity(const Wall& w, double t) {
+  return (t >= w.move_start && t < w.move_stop) ? w.velocity : Vec3{};
+}
+
+/// A site (a cap's centre) against a wall: its distance to the surface and the unit normal
+/// from the wall towards the site. touching: the wall spans the site and gap < the cap radius.
+struct WallGap {
+  bool touching = false;
+  double gap = 0;  ///< distance from the site to the surface [d]
+  Vec3 n;          ///< unit normal, from the wall to the site
+};
+
+/// site: the cap's centre; shift: wall_shift at this time; radius: the cap's radius d/2 [d].
+inline WallGap wall_gap(const Wall& w, const Vec3& shift, const Vec3& site, double radius) {
+  WallGap g;
+  if (w.shape == WallShape::plane) {
+    // For the floor (normal (0,0,1), origin (0,0,z_f), no shift) this is site.z - z_f exactly.
+    g.gap = dot(site - (w.origin + shift), w.normal);
+    g.n = w.normal;
+    g.touching = g.gap < radius;
+    return g;
+  }
+  const double z = site.z - shift.z;  // the site's height in the wall's rest frame
+  if (!(z >= w.z_lo && z <= w.z_hi)) return g;
+  const double rx = site.x - (w.origin.x + shift.x), ry = site.y - (w.origin.y + shift.y);
+  const double r = std::sqrt(rx * rx + ry * ry);
+  // The surface line in the (r, z) half-plane, R(z) = radius + slope (z - z0), has the unit normal
+  // (cos a, -sin a) outwards with tan a = slope; the site's distance to it is (R - r) cos a.
+  const double c = 1.0 / std::sqrt(1.0 + w.slope * w.slope), s = w.slope * c;
+  g.gap = (w.radius + w.slope * (z - w.origin.z) - r) * c;
+  if (!(g.gap < radius) || !(r > 0.0)) return g;  // on the axis: no direction (and far from the wall)
+  g.n = Vec3{-c * rx / r, -c * ry / r, s};
+  g.touching = true;
+  return g;
+}
+
+/// The contact of one cap with a wall, eqs. (1)-(3) with the wall's law: overlap, the contact
+/// point (midway in the overlap), and the force and torque on the rod.
+struct WallEval {
+  bool touching = false;
+  double overlap = 0;  ///< [d]
+  Vec3 n;              ///< unit normal from the wall to the rod
+  Vec3 point;          ///< contact point [d]
+  Vec3 f;              ///< force on the rod [k_n d]
+  Vec3 t;              ///< torque on the rod about its centre [k_n d^2]
+  ContactForce cf;
+};
+
+///  com, v, w: the rod's centre [d], velocity [d/tau] and angular velocity [1/tau]
+///  site: the cap's centre; radius: d/2; shift, vwall: wall_shift and wall_velocity now
+///  xi: the contact's tangential spring, advanced by dt (0: evaluate only)
+inline WallEval eval_wall(const Wall& wl, const Vec3& shift, const Vec3& vwall, double radius,
+                          const Vec3& com, const Vec3& site, const Vec3& v, const Vec3& w, Vec3& xi,
+                          double dt) {
+  WallEval e;
+  const WallGap g = wall_gap(wl, shift, site, radius);
+  if (!g.touching) return e;
+  e.touching = true;
+  e.n = g.n;
+  e.overlap = radius - g.gap;
+  // Written so that the floor's point is (site.x, site.y, site.z - radius + overlap/2) bitwise.
+  e.point = (site - radius * g.n) + (0.5 * e.overlap) * g.n;
+  const Vec3 a = e.point - com;
+  const Vec3 vrel = (v + cross(w, a)) - vwall;
+  e.cf = contact_force(wl.law, g.n, e.overlap, vrel, xi, dt);
+  e.f = e.cf.fn + e.cf.ft;
+  e.t = cross(a, e.f) - wl.law.gamma * w;
+  return e;
+}
+
+}  // namespace rodpile
