@@ -456,14 +456,23 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
   // Walls at the time of this evaluation (after the drift: the step's end time).
   const std::size_t nwall = walls_.size();
   const double t_eval = st_.time + (step != nullptr ? step->dt : 0.0);
+  // level: a plane with normal exactly (0, 0, 1), such as the floor, whose gap is site.z - z0
+  // (what wall_gap gives it, bit for bit, at a fraction of the cost).
   struct WallNow {
     Vec3 shift, vel;
+    double z0 = 0;
+    bool level = false;
   };
   WallNow wall_now[8];
   std::vector<WallNow> wall_now_big;
   WallNow* const wnow = nwall <= 8 ? wall_now : (wall_now_big.resize(nwall), wall_now_big.data());
-  for (std::size_t w = 0; w < nwall; ++w)
-    wnow[w] = {wall_shift(walls_[w], t_eval), wall_velocity(walls_[w], t_eval)};
+  for (std::size_t w = 0; w < nwall; ++w) {
+    const Wall& wl = walls_[w];
+    const Vec3 sh = wall_shift(wl, t_eval);
+    wnow[w] = {
+        sh, wall_velocity(wl, t_eval), wl.origin.z + sh.z,
+        wl.shape == WallShape::plane && wl.normal.x == 0.0 && wl.normal.y == 0.0 && wl.normal.z == 1.0};
+  }
   const Wall* const walls = walls_.data();
   WallSlot* const wslot = wslot_.data();
   const int nsites = floor_sites(st_.shape);
@@ -484,8 +493,8 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
   // One parallel region for the pair loop and the per-rod gather. The arrays' addresses are
   // private copies (firstprivate): shared ones live in OpenMP's frame, and the loop's byte stores
   // (pact) may alias any memory, so each would be reloaded after every such store.
-#pragma omp parallel if (n > kParallelMin) \
-    firstprivate(kin, disp, pij, pact, pdat, epos, gout, gap0, perm, pslip)
+#pragma omp parallel if (n > kParallelMin) firstprivate(kin, disp, pij, pact, pdat, epos, gout, gap0, perm, \
+                                                        pslip, walls, wslot, wnow, nwall, radius, nsites)
   {
     const pair::PairArrays arrays{kin, pdat, pact, epos, gout, pslip};
     pair::PairBatch batch;
@@ -561,17 +570,26 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
         f += gout[e].f;
         t += gout[e].t;
       }
+      const RodKin& r = kin[k];
       for (std::size_t w = 0; w < nwall; ++w) {
-        const RodKin& r = kin[k];
+        const WallNow& wn = wnow[w];
         for (int c = 0; c < nsites; ++c) {
           // The centre from the rod record: in_.pos[k]'s value, already at hand.
           WallSlot& fs = wslot[(k * nwall + w) * 2 + static_cast<std::size_t>(c)];
-          const WallEval e = eval_wall(walls[w], wnow[w].shift, wnow[w].vel, radius, r.x,
-                                       cap_centre(r.x, h, c, r.u), r.v, r.w, fs.xi, dt_spring);
-          if (!e.touching) {
-            fs = WallSlot{};
+          const Vec3 site = cap_centre(r.x, h, c, r.u);
+          WallGap g;
+          if (wn.level) {
+            g.gap = site.z - wn.z0;
+            g.touching = g.gap < radius;
+          } else {
+            g = wall_gap(walls[w], wn.shift, site, radius);
+          }
+          if (!g.touching) {
+            if (fs.active) fs = WallSlot{};  // an inactive slot is already the empty one
             continue;
           }
+          if (wn.level) g.n = Vec3{0, 0, 1};
+          const WallEval e = wall_contact(walls[w], g, wn.vel, radius, r.x, site, r.v, r.w, fs.xi, dt_spring);
           fs.active = true;
           fs.sliding = e.cf.sliding;
           fs.spring_cap = e.cf.spring_cap;

@@ -107,15 +107,14 @@ struct WallEval {
   ContactForce cf;
 };
 
+/// The contact of a touching site (g = wall_gap(wl, shift, site, radius) with g.touching):
 ///  com, v, w: the rod's centre [d], velocity [d/tau] and angular velocity [1/tau]
-///  site: the cap's centre; radius: d/2; shift, vwall: wall_shift and wall_velocity now
+///  site: the cap's centre; radius: d/2; vwall: wall_velocity now
 ///  xi: the contact's tangential spring, advanced by dt (0: evaluate only)
-inline WallEval eval_wall(const Wall& wl, const Vec3& shift, const Vec3& vwall, double radius,
-                          const Vec3& com, const Vec3& site, const Vec3& v, const Vec3& w, Vec3& xi,
-                          double dt) {
+inline WallEval wall_contact(const Wall& wl, const WallGap& g, const Vec3& vwall, double radius,
+                             const Vec3& com, const Vec3& site, const Vec3& v, const Vec3& w, Vec3& xi,
+                             double dt) {
   WallEval e;
-  const WallGap g = wall_gap(wl, shift, site, radius);
-  if (!g.touching) return e;
   e.touching = true;
   e.n = g.n;
   e.overlap = radius - g.gap;
@@ -127,6 +126,14 @@ inline WallEval eval_wall(const Wall& wl, const Vec3& shift, const Vec3& vwall, 
   e.f = e.cf.fn + e.cf.ft;
   e.t = cross(a, e.f) - wl.law.gamma * w;
   return e;
+}
+
+/// wall_gap, then wall_contact when the site touches (shift: wall_shift now).
+inline WallEval eval_wall(const Wall& wl, const Vec3& shift, const Vec3& vwall, double radius,
+                          const Vec3& com, const Vec3& site, const Vec3& v, const Vec3& w, Vec3& xi,
+                          double dt) {
+  const WallGap g = wall_gap(wl, shift, site, radius);
+  return g.touching ? wall_contact(wl, g, vwall, radius, com, site, v, w, xi, dt) : WallEval{};
 }
 
 }  // namespace rodpile
