@@ -154,7 +154,7 @@ TEST(Config, OutOfRangeNamesKeyValueLineAndRange) {
   EXPECT_TRUE(has(msg, {"contact.kn = 0 (line 5) out of range: must be > 0"}));
   EXPECT_TRUE(has(msg, {"integration.dt = -1 (line 7) out of range: must be in (0, 10]"}));
   EXPECT_TRUE(has(msg, {"run.stages contains \"setle\" (line 9)",
-                        "prepare, settle, collapse, dynamics, minimize", "did you mean 'settle'?"}));
+                        "prepare, settle, collapse, lift, dynamics, minimize", "did you mean 'settle'?"}));
   EXPECT_TRUE(has(msg, {"run.threads = -2 (line 10) out of range: must be in [0, 4096]"}));
   EXPECT_TRUE(has(
       msg, {"output.progress = \"loud\" (line 12) is not allowed: must be one of: auto, tty, plain, off"}));
@@ -465,6 +465,10 @@ TEST(Config, AllExamplesParse) {
     if (reduced) {
       EXPECT_GE(g.rods, 1000);
       EXPECT_LE(g.rods, 3000);  // reduced and central-result configs run in minutes to an hour
+    } else if (folder == "walls") {
+      // Containers: small piles, minutes on a core (the tube-lift sweep runs ten seeds per height).
+      EXPECT_TRUE(c.tube.diameter > 0.0 || !c.walls.empty());
+      EXPECT_LE(g.rods, 3000);
     } else if (folder == "paper_a1") {
       // The paper's f(mu) columns: cubic (a = 1) with its smallest N = 6144 and L_x > 3 l.
       EXPECT_EQ(g.rods, 6144);
@@ -553,8 +557,9 @@ TEST(Config, WallErrorsNameTheTableKeyValueAndRange) {
   EXPECT_TRUE(has(error_of("[[walls]]\nname = \"a b\"\n"), {"walls[1].name = \"a b\"", "letters, digits"}));
   EXPECT_TRUE(
       has(error_of("[[walls]]\nmu = -1\n"), {"walls[1].mu = -1 (line 2) out of range: must be >= 0"}));
-  EXPECT_TRUE(has(error_of("[[walls]]\nstages = [\"prepare\"]\n"),
-                  {"walls[1].stages contains \"prepare\"", "must be one of: settle, collapse, dynamics"}));
+  EXPECT_TRUE(
+      has(error_of("[[walls]]\nstages = [\"prepare\"]\n"),
+          {"walls[1].stages contains \"prepare\"", "must be one of: settle, collapse, lift, dynamics"}));
   EXPECT_TRUE(
       has(error_of("[[walls]]\nmove_stage = \"dynamics\"\n"),
           {"walls[1].move_stage = \"dynamics\"", "not among run.stages (prepare, settle, collapse)"}));

@@ -137,7 +137,7 @@ TEST(Job, ProgressCallbackSeesTheRunAndCanStopIt) {
 TEST(Job, EveryAllowedStageIsAStageObject) {
   const std::vector<std::string> names = stage_names();
   EXPECT_EQ(names, allowed_stages());
-  EXPECT_EQ(names.size(), 5u);
+  EXPECT_EQ(names.size(), 6u);
 }
 
 namespace {

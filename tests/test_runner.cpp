@@ -13,7 +13,9 @@
 #include "engine/simulation.hpp"
 #include "io/contacts_dump.hpp"
 #include "io/dump.hpp"
+#include "protocol/prepare.hpp"
 #include "protocol/runner.hpp"
+#include "run/run_dir.hpp"
 #include "test_helpers.hpp"
 
 using namespace rodpile;
@@ -330,3 +332,93 @@ TEST(Runner, WholeProtocolIsThreadAndRestartInvariant) { whole_protocol_invarian
 // The same for the lammps Coulomb rule (issue 26, item 5): its springs, flags and slip
 // accumulators are as independent of threads and restarts as the default rule's.
 TEST(Runner, WholeProtocolIsThreadAndRestartInvariantLammpsRule) { whole_protocol_invariant("lammps"); }
+
+namespace {
+/// A tiny tube-lift run: 40 rods of l = 4 poured into a tube of D = 8 at phi0 = 0.1.
+RunConfig tiny_tube() {
+  RunConfig c = tiny();
+  c.run.stages = {"prepare", "settle", "lift"};
+  c.system.rods = 40;
+  c.system.length = 4.0;
+  c.system.phi0 = 0.1;
+  c.system.lx.reset();
+  c.prepare.phi_start.reset();
+  c.prepare.protocol = "pour";
+  c.tube.diameter = 8.0;
+  c.settle.t_max = 1500.0;
+  c.lift.t_max = 1500.0;
+  c.tube.lift_speed = 0.05;
+  return finalize_config(c);
+}
+}  // namespace
+
+// The tube-lift workflow at tiny size: the pour places every rod wholly inside the tube without
+// overlaps; at rest the floor and the tube carry the weight together (1e-3 relative), the whole
+// of it on the floor in a frictionless tube, a share of it on a frictional one; the lift
+// writes lift_nout.csv and the tube's force columns, and a run interrupted while the tube rises
+// resumes bitwise identically.
+TEST(Runner, TubeLiftPoursSettlesLiftsAndResumesBitwise) {
+  for (const double mu : {0.0, 0.5}) {
+    RunConfig c = tiny_tube();
+    c.run.stages = {"prepare", "settle"};
+    c.tube.mu = mu;
+    c.contact.mu = 0.5;
+    RunOptions o;
+    o.out_dir = fresh_dir("tube_settle");
+    const nlohmann::json s = run_job(c, o);
+    const nlohmann::json& st = s["stages"][1];
+    ASSERT_EQ(st["tube_rods"], 40);
+    const State prep = io::read_dump(o.out_dir + "/prepare.dump");
+    for (std::size_t i = 0; i < prep.size(); ++i)
+      for (const double sgn : {-1.0, 1.0}) {
+        const Vec3 e = prep.pos[i] + sgn * prep.shape.half_length() * prep.axis(i);
+        EXPECT_LE(std::hypot(e.x - 8.0, e.y - 8.0) + 0.5, 4.0 + 1e-12) << i;
+      }
+    EXPECT_GE(smallest_gap(prep), 0.0);
+    EXPECT_EQ(st["stop"], "rest");
+    // At rest the floor and the tube carry the weight W together: floor_share = 1 + F_tube,z / W
+    // (F_tube: the rods' force on the tube); a frictionless tube carries none of it.
+    const double floor_share = st["floor_force_over_weight"].get<double>(), W = 40 * 1e-3;
+    std::istringstream th(slurp(o.out_dir + "/thermo.csv"));
+    std::string row, last;
+    while (std::getline(th, row)) last = row;
+    std::vector<std::string> f;
+    std::stringstream ss(last);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    ASSERT_EQ(f.size(), 17u);
+    const double tube_fz = std::stod(f[15]);
+    EXPECT_NEAR(floor_share, 1.0 + tube_fz / W, 1e-3);
+    if (mu == 0.0)
+      EXPECT_NEAR(floor_share, 1.0, 1e-3);
+    else
+      EXPECT_GT(std::fabs(tube_fz), 0.01 * W);
+  }
+  const RunConfig cfg = tiny_tube();
+  RunOptions a;
+  a.out_dir = fresh_dir("tube_lift");
+  const nlohmann::json s = run_job(cfg, a);
+  const nlohmann::json& lift = s["stages"][2];
+  EXPECT_GT(lift["lift_clear_time"].get<double>(), 0.0);
+  EXPECT_GE(lift["f"].get<double>(), 0.0);
+  EXPECT_EQ(lift["collapsed"].get<bool>(), lift["f"].get<double>() > cfg.tube.collapse_f);
+  std::istringstream in(slurp(a.out_dir + "/lift_nout.csv"));
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line + "\n", rundir::kNoutHeader);
+  int rows = 0;
+  while (std::getline(in, line)) ++rows;
+  EXPECT_GT(rows, 20);
+  EXPECT_NE(slurp(a.out_dir + "/thermo.csv").find(",wall_tube_fx,wall_tube_fy,wall_tube_fz,wall_s"),
+            std::string::npos);
+  RunOptions b;
+  b.out_dir = fresh_dir("tube_lift_resumed");
+  // 50 tau into the lift, while the tube rises (it clears the pile after lift_clear_time).
+  ASSERT_GT(lift["lift_clear_time"].get<double>(), 50.0);
+  request_stop_after_steps(s["stages"][1]["steps"].get<long long>() + 5000);
+  EXPECT_THROW(run_job(cfg, b), Interrupted);
+  request_stop_after_steps(-1);
+  resume_job(b.out_dir, b);
+  EXPECT_EQ(slurp(a.out_dir + "/final.dump"), slurp(b.out_dir + "/final.dump"));
+  EXPECT_EQ(thermo_physics(a.out_dir), thermo_physics(b.out_dir));
+  EXPECT_EQ(slurp(a.out_dir + "/lift_nout.csv"), slurp(b.out_dir + "/lift_nout.csv"));
+}

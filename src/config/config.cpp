@@ -140,7 +140,7 @@ Check open(double lo, double hi) { return {lo, hi, true, true, nullptr}; }
 Check gt_le(double lo, double hi) { return {lo, hi, true, false, nullptr}; }
 Check one_of(const std::vector<std::string>& names) { return {-kInf, kInf, false, false, &names}; }
 
-const std::vector<std::string> kStages{"prepare", "settle", "collapse", "dynamics", "minimize"};
+const std::vector<std::string> kStages{"prepare", "settle", "collapse", "lift", "dynamics", "minimize"};
 const std::vector<std::string> kProgress{"auto", "tty", "plain", "off"};
 
 using FieldRef =
@@ -156,9 +156,9 @@ struct Field {
   std::string dotted() const { return section + "." + key; }
 };
 
-const std::vector<std::string> kSections{"run",      "system",      "contact",  "floor",
-                                         "gravity",  "integration", "prepare",  "settle",
-                                         "collapse", "dynamics",    "minimize", "output"};
+const std::vector<std::string> kSections{"run",         "system",   "contact",  "floor",    "gravity",
+                                         "integration", "prepare",  "settle",   "collapse", "tube",
+                                         "lift",        "dynamics", "minimize", "output"};
 
 void add_minimize(std::vector<Field>& f, const std::string& s, MinimizeSection& m) {
   f.push_back({s, "max_overlap", &m.max_overlap, gt(0), "d"});
@@ -173,7 +173,7 @@ void add_minimize(std::vector<Field>& f, const std::string& s, MinimizeSection& 
   f.push_back({s, "f_alpha", &m.f_alpha, gt_le(0, 1), "-"});
 }
 
-const std::vector<std::string> kProtocols{"compress", "inflate"};
+const std::vector<std::string> kProtocols{"compress", "inflate", "pour"};
 const std::vector<std::string> kCoulombRules{"spring", "lammps"};
 
 void add_prepare(std::vector<Field>& f, PrepareSection& p) {
@@ -251,6 +251,22 @@ std::vector<Field> fields(RunConfig& c) {
   add_rest(f, "collapse", c.collapse.rest);
   f.push_back({"collapse", "nout_interval", &c.collapse.nout_interval, ge(0), "tau; 0 = only at the end"});
 
+  f.push_back({"tube", "diameter", &c.tube.diameter, ge(0), "d; 0 = no tube"});
+  f.push_back({"tube", "height", &c.tube.height, ge(0), "d; 0 = the box's height"});
+  f.push_back({"tube", "kn", &c.tube.kn, gt(0), "k_n"});
+  f.push_back({"tube", "kt", &c.tube.kt, ge(0), "k_n"});
+  f.push_back({"tube", "cn", &c.tube.cn, ge(0), "sqrt(m k_n)"});
+  f.push_back({"tube", "ct", &c.tube.ct, ge(0), "sqrt(m k_n)"});
+  f.push_back({"tube", "mu", &c.tube.mu, ge(0), "-"});
+  f.push_back({"tube", "gamma", &c.tube.gamma, ge(0), "k_n d^2 tau"});
+  f.push_back({"tube", "lift_speed", &c.tube.lift_speed, ge(0), "d/tau; 0 = removed at once"});
+  f.push_back({"tube", "collapse_f", &c.tube.collapse_f, open(0, 1), "fraction of rods outside"});
+
+  f.push_back({"lift", "t_max", &c.lift.t_max, gt(0), "tau"});
+  f.push_back({"lift", "until_rest", &c.lift.until_rest, any(), ""});
+  add_rest(f, "lift", c.lift.rest);
+  f.push_back({"lift", "nout_interval", &c.lift.nout_interval, ge(0), "tau; 0 = only at the end"});
+
   f.push_back({"dynamics", "t_max", &c.dynamics.t_max, gt(0), "tau"});
   f.push_back({"dynamics", "until_rest", &c.dynamics.until_rest, any(), ""});
   add_rest(f, "dynamics", c.dynamics.rest);
@@ -271,7 +287,7 @@ std::vector<Field> fields(RunConfig& c) {
 }
 
 const std::vector<std::string> kWallTypes{"plane", "cylinder", "cone"};
-const std::vector<std::string> kWallStages{"settle", "collapse", "dynamics"};
+const std::vector<std::string> kWallStages{"settle", "collapse", "lift", "dynamics"};
 
 /// "walls[k]" (k from 1): the name of the k-th [[walls]] table in messages and Locations.
 std::string wall_label(std::size_t k) { return "walls[" + std::to_string(k + 1) + "]"; }
@@ -672,7 +688,8 @@ std::optional<SystemGeometry> resolve_impl(const RunConfig& c, const Locations& 
     return std::nullopt;
   }
   const double min_lx = 2.0 * (s.length + s.diameter + c.integration.skin);
-  if (g.lx < min_lx) {
+  // (The pour makes its own box around the tube, 2 D wide: this one is not simulated.)
+  if (g.lx < min_lx && c.prepare.protocol != "pour") {
     const std::string where = s.lx ? at(loc, "system.lx") : how + at(loc, "system.length");
     errors.push_back("system.lx = " + num(g.lx) + where +
                      " is too small: rod too long for the periodic box; the minimum image needs lx >= 2 * "
@@ -751,6 +768,26 @@ void check_walls(RunConfig& c, const Locations& loc, std::vector<std::string>& e
   }
 }
 
+/// [tube] and the lift stage: a lift needs a tube, and the tube must fit the box and the rods.
+void check_tube(const RunConfig& c, const Locations& loc, std::vector<std::string>& errors,
+                const std::vector<std::string>& bad) {
+  const double D = c.tube.diameter;
+  if (c.prepare.protocol == "pour" && !(D > 0.0) && !contains(bad, "tube.diameter"))
+    errors.push_back("prepare.protocol = \"pour\"" + at(loc, "prepare.protocol") +
+                     " needs a tube: tube.diameter = " + num(D) + " must be > 0");
+  if (contains(c.run.stages, "lift") && !(D > 0.0) && !contains(bad, "tube.diameter"))
+    errors.push_back("tube.diameter = " + num(D) + at(loc, "tube.diameter") +
+                     " out of range: run.stages has lift, which needs a tube (diameter > 0)");
+  for (const WallSection& w : c.walls)
+    if (D > 0.0 && w.name == "tube")
+      errors.push_back(
+          "walls: a [[walls]] table is named \"tube\", the name of the tube ([tube]); rename it");
+  if (D > 0.0 && !contains(bad, "system.length") && !(D > c.system.length + 2.0 * c.system.diameter))
+    errors.push_back(
+        "tube.diameter = " + num(D) + at(loc, "tube.diameter") + " out of range: must be > length + 2 d = " +
+        num(c.system.length + 2.0 * c.system.diameter) + " (a rod must fit inside, with room to turn)");
+}
+
 /// Cross-key checks and resolution. `bad` lists keys that already failed their own check.
 void finalize_impl(RunConfig& c, const Locations& loc, std::vector<std::string>& errors,
                    const std::vector<std::string>& bad) {
@@ -783,6 +820,7 @@ void finalize_impl(RunConfig& c, const Locations& loc, std::vector<std::string>&
   }
 
   check_walls(c, loc, errors, bad);
+  check_tube(c, loc, errors, bad);
 
   // The lammps rule sets the spring from the damping term divided by k_t.
   for (const auto& [sec, rule, kt] : {std::tuple{"contact", c.contact.coulomb_rule, c.contact.kt},
@@ -808,6 +846,8 @@ void finalize_impl(RunConfig& c, const Locations& loc, std::vector<std::string>&
     std::vector<std::pair<std::string, double>> times{{"settle.t_max", c.settle.t_max},
                                                       {"collapse.t_max", c.collapse.t_max},
                                                       {"dynamics.t_max", c.dynamics.t_max},
+                                                      {"lift.t_max", c.lift.t_max},
+                                                      {"lift.nout_interval", c.lift.nout_interval},
                                                       {"collapse.nout_interval", c.collapse.nout_interval},
                                                       {"output.thermo_interval", c.output.thermo_interval},
                                                       {"output.dump_interval", c.output.dump_interval},
@@ -815,6 +855,7 @@ void finalize_impl(RunConfig& c, const Locations& loc, std::vector<std::string>&
                                                       {"output.slip_window", c.output.slip_window}};
     for (const auto& [sec, r] : {std::pair<const char*, const RestCriteria*>{"settle", &c.settle.rest},
                                  {"collapse", &c.collapse.rest},
+                                 {"lift", &c.lift.rest},
                                  {"dynamics", &c.dynamics.rest}}) {
       const std::string s(sec);
       times.push_back({s + ".rest_window", r->window});
@@ -883,6 +924,10 @@ void finalize_impl(RunConfig& c, const Locations& loc, std::vector<std::string>&
       c.system.rods = g->rods;
       c.system.phi0 = g->phi0;
       c.system.lx = g->lx;
+      if (c.tube.diameter > g->lx && c.prepare.protocol != "pour" && !contains(bad, "tube.diameter"))
+        errors.push_back("tube.diameter = " + num(c.tube.diameter) + at(loc, "tube.diameter") +
+                         " out of range: must be <= system.lx = " + num(g->lx) +
+                         " (the tube is carved out of the prepared box)");
       // The compress protocol's RSA start: the random contact equation at start_contacts, never
       // above phi0 (then the compression has nothing to do and only minimises), nor above
       // kRsaPhiMax (near-spheres: RSA saturates at 0.38).
@@ -890,7 +935,7 @@ void finalize_impl(RunConfig& c, const Locations& loc, std::vector<std::string>&
         const RodShape shape = RodShape::uniform(1.0, c.system.length, 1.0);
         c.prepare.phi_start =
             std::min({g->phi0, random_contact_phi(shape, c.prepare.start_contacts), kRsaPhiMax});
-      } else if (c.prepare.phi_start && !contains(bad, "prepare.phi_start") &&
+      } else if (c.prepare.phi_start && !contains(bad, "prepare.phi_start") && c.prepare.protocol != "pour" &&
                  *c.prepare.phi_start > g->phi0) {
         errors.push_back("prepare.phi_start = " + num(*c.prepare.phi_start) + at(loc, "prepare.phi_start") +
                          " out of range: must be <= system.phi0 = " + num(g->phi0) +
@@ -997,7 +1042,7 @@ std::vector<std::string> config_warnings(const RunConfig& cfg) {
   try {
     const RunConfig c = finalize_config(cfg);
     const SystemGeometry g = resolve_system(c);
-    if (c.system.from.empty() && g.lx < 3.0 * c.system.length)
+    if (c.system.from.empty() && g.lx < 3.0 * c.system.length && !(c.tube.diameter > 0.0))
       w.push_back("system.lx = " + num(g.lx) + " is below 3 * length = " + num(3.0 * c.system.length) +
                   "; the paper uses L_x > 3 l, so expect finite-size effects");
     const auto& st = c.run.stages;

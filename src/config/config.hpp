@@ -111,8 +111,8 @@ struct WallSection {
   double move_delay = 0;                    ///< how long after that start [tau]
   std::optional<double> move_time;          ///< how long it moves [tau]; unset = to the end of the run
   /// The stages it is present in (a wall not listed in a stage is removed for that stage, its
-  /// contacts forgotten); each of settle, collapse, dynamics.
-  std::vector<std::string> stages{"settle", "collapse", "dynamics"};
+  /// contacts forgotten); each of settle, collapse, lift, dynamics.
+  std::vector<std::string> stages{"settle", "collapse", "lift", "dynamics"};
   bool operator==(const WallSection&) const = default;
 };
 
@@ -151,7 +151,9 @@ struct MinimizeSection {
 
 /// [prepare]: the FIRE keys plus the protocol that makes the packing (src/protocol/prepare.hpp).
 struct PrepareSection : MinimizeSection {
-  std::string protocol = "compress";  ///< "compress" (RSA + stepwise compression) or "inflate"
+  /// "compress" (RSA + stepwise compression), "inflate", or "pour" (the tube-lift experiment:
+  /// RSA inside the tube at system.phi0, no compression; needs tube.diameter > 0)
+  std::string protocol = "compress";
   /// compress: RSA start density; unset = random_contact_phi(shape, start_contacts), capped at phi0 [-]
   std::optional<double> phi_start;
   double start_contacts = 3.0;          ///< compress: mean random overlaps per rod that sets phi_start [-]
@@ -196,6 +198,38 @@ struct CollapseSection {
   bool operator==(const CollapseSection&) const = default;
 };
 
+/// [tube]: the tube-lift experiment (docs/walls.md): with diameter > 0 the settle stage carves a
+/// cylinder of that diameter out of the prepared packing (rods not wholly inside are removed),
+/// opens x and y, and settles the rods inside a tube (a vertical cylinder wall on the box's centre
+/// line, from the floor up) with its own law; the lift stage then lifts it (or removes it).
+struct TubeSection {
+  double diameter = 0.0;  ///< D [d]; 0 = no tube
+  /// Height of the carved column above the bottom of the prepared box [d]: rods reaching higher
+  /// are removed too (piles shorter than the periodic box allows); 0 = the box's height.
+  double height = 0.0;
+  double kn = 1.0;           ///< normal stiffness [k_n]
+  double kt = 2.0 / 7.0;     ///< tangential stiffness [k_n]
+  double cn = 2.0;           ///< normal damping [sqrt(m k_n)] (the floor's)
+  double ct = 2.0;           ///< tangential damping [sqrt(m k_n)] (the floor's)
+  double mu = 0.1;           ///< rod-tube friction [-]
+  double gamma = 0.01;       ///< rolling + twisting viscosity [k_n d^2 tau]
+  double lift_speed = 0.01;  ///< the lift stage raises the tube at this speed [d/tau]; 0 = removed at once
+  /// The pile counts as collapsed when more than this fraction of its rods ends with the centre
+  /// outside the tube's radius [-].
+  double collapse_f = 0.05;
+  bool operator==(const TubeSection&) const = default;
+};
+
+/// [lift]: the tube goes (lifted at tube.lift_speed, or removed); records N_out(t) of the rods
+/// whose centre lies outside the tube's radius, into lift_nout.csv.
+struct LiftSection {
+  double t_max = 5000.0;        ///< duration [tau]
+  bool until_rest = true;       ///< stop once at rest (after the tube has cleared the pile)
+  RestCriteria rest;            ///< TOML keys rest_ke, rest_speed, rest_window, check_interval
+  double nout_interval = 10.0;  ///< how often N_out(t) is recorded [tau]; 0 = only at the end
+  bool operator==(const LiftSection&) const = default;
+};
+
 /// [dynamics]: generic plain integration with the boundaries the previous stage left.
 struct DynamicsSection {
   double t_max = 1000.0;    ///< duration [tau]
@@ -232,6 +266,8 @@ struct RunConfig {
   PrepareSection prepare;
   SettleSection settle;
   CollapseSection collapse;
+  TubeSection tube;
+  LiftSection lift;
   DynamicsSection dynamics;
   MinimizeSection minimize;
   OutputSection output;

@@ -106,8 +106,11 @@ double backbone_distance(const Box& box, const Vec3& ci, const Vec3& ui, const V
 
 }  // namespace
 
-State rsa_rods(std::int64_t n, double lx, double ly, double lz, const RodShape& shape, std::uint64_t seed,
-               std::int64_t max_trials_per_rod, std::int64_t* trials) {
+namespace {
+/// rsa_rods with trials drawn uniform in the box and kept only where inside(x, u) holds.
+template <class Inside>
+State rsa_where(std::int64_t n, double lx, double ly, double lz, const RodShape& shape, std::uint64_t seed,
+                std::int64_t max_trials_per_rod, std::int64_t* trials, const char* advice, Inside inside) {
   State st;
   st.shape = shape;
   st.box.lo = {0, 0, 0};
@@ -131,14 +134,14 @@ State rsa_rods(std::int64_t n, double lx, double ly, double lz, const RodShape& 
       if (t >= max_trials_per_rod)
         throw std::runtime_error(
             "random sequential addition: rod " + std::to_string(i) + " of " + std::to_string(n) +
-            " found no free place in " + std::to_string(max_trials_per_rod) +
-            " trials at phi = " + std::to_string(static_cast<double>(i) * shape.volume() / st.box.volume()) +
-            " (lower prepare.phi_start)");
+            " found no free place in " + std::to_string(max_trials_per_rod) + " trials at phi = " +
+            std::to_string(static_cast<double>(i) * shape.volume() / st.box.volume()) + " (" + advice + ")");
       const Vec3 x{lx * uniform(), ly * uniform(), lz * uniform()};
       const double cz = 2.0 * uniform() - 1.0;  // uniform axis on the sphere
       const double ph = 2.0 * kPi * uniform();
       const double sz = std::sqrt(std::max(0.0, 1.0 - cz * cz));
       const Vec3 u{sz * std::cos(ph), sz * std::sin(ph), cz};
+      if (!inside(x, u)) continue;
       const std::int64_t trial_id = total + t;
       const bool hit = grid.any_near(x, u, [&](std::int32_t j) {
         if (stamp[j] == trial_id) return false;
@@ -156,6 +159,28 @@ State rsa_rods(std::int64_t n, double lx, double ly, double lz, const RodShape& 
   }
   if (trials) *trials = total;
   return st;
+}
+}  // namespace
+
+State rsa_rods(std::int64_t n, double lx, double ly, double lz, const RodShape& shape, std::uint64_t seed,
+               std::int64_t max_trials_per_rod, std::int64_t* trials) {
+  return rsa_where(n, lx, ly, lz, shape, seed, max_trials_per_rod, trials, "lower prepare.phi_start",
+                   [](const Vec3&, const Vec3&) { return true; });
+}
+
+State rsa_in_cylinder(std::int64_t n, double radius, double height, const RodShape& shape, std::uint64_t seed,
+                      std::int64_t max_trials_per_rod, std::int64_t* trials) {
+  const double D = 2.0 * radius, h = shape.half_length(), r = shape.radius();
+  const auto inside = [&](const Vec3& x, const Vec3& u) {
+    for (const double s : {-h, h}) {
+      const Vec3 e = x + s * u;
+      if (std::hypot(e.x - D, e.y - D) + r > radius || e.z - r < 0.0 || e.z + r > height) return false;
+    }
+    return true;
+  };
+  // Ten times the trials: most draws in the box fall outside the cylinder (it fills pi/32 of it).
+  return rsa_where(n, 2.0 * D, 2.0 * D, 2.0 * height, shape, seed, 10 * max_trials_per_rod, trials,
+                   "lower system.phi0, the pour's density in the tube", inside);
 }
 
 double smallest_gap(const State& st) {

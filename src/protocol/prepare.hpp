@@ -30,6 +30,14 @@ namespace rodpile {
 State rsa_rods(std::int64_t n, double lx, double ly, double lz, const RodShape& shape, std::uint64_t seed,
                std::int64_t max_trials_per_rod = 1000000, std::int64_t* trials = nullptr);
 
+/// The pour of the tube-lift experiment: random sequential addition of N rods wholly inside a
+/// vertical cylinder of the given radius and height (both caps: r + d/2 <= radius, d/2 <= z <=
+/// height - d/2), isotropic axes, at rest. The box is [0, 2 D]^2 x [0, 2 height] (D = 2 radius,
+/// the cylinder's axis through (D, D)) and still periodic, which is room enough for the minimum
+/// image to be the true separation; the settle stage opens it. Deterministic for a seed.
+State rsa_in_cylinder(std::int64_t n, double radius, double height, const RodShape& shape, std::uint64_t seed,
+                      std::int64_t max_trials_per_rod = 1000000, std::int64_t* trials = nullptr);
+
 /// Smallest backbone distance minus d over all pairs (minimum image), brute force O(N^2) with a
 /// cell grid; negative = the deepest overlap [d]. For tests and the prepare report.
 double smallest_gap(const State& st);

@@ -12,6 +12,8 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <numbers>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 
@@ -241,20 +243,59 @@ Wall wall_of(const WallSection& c, std::size_t k, double move_t0) {
   return w;
 }
 
-/// thermo.csv's header: rundir::kThermoHeader with the force on each [[walls]] wall (the force
+/// The tube's wall id (after those of [[walls]], 1 .. 999).
+constexpr int kTubeWallId = 1000;
+
+/// The walls a config adds to the floor, as (engine id, name): [[walls]], then the tube.
+std::vector<std::pair<int, std::string>> configured_walls(const RunConfig& cfg) {
+  std::vector<std::pair<int, std::string>> out;
+  for (std::size_t k = 0; k < cfg.walls.size(); ++k)
+    out.emplace_back(static_cast<int>(k) + 1, cfg.walls[k].name);
+  if (cfg.tube.diameter > 0.0) out.emplace_back(kTubeWallId, "tube");
+  return out;
+}
+
+/// thermo.csv's header: rundir::kThermoHeader with the force on each configured wall (the force
 /// the rods exert on it) before the last column, wall_s.
 std::string thermo_header(const RunConfig& cfg) {
   std::string h(kThermoHeader);
-  if (cfg.walls.empty()) return h;
+  const auto walls = configured_walls(cfg);
+  if (walls.empty()) return h;
   const std::size_t last = h.rfind(',');
   std::string cols;
-  for (const WallSection& w : cfg.walls)
+  for (const auto& w : walls)
     for (const char* a : {"_fx", "_fy", "_fz"}) {
       cols += ",wall_";
-      cols += w.name;
+      cols += w.second;
       cols += a;
     }
   return h.insert(last, cols);
+}
+
+/// The rods of st whose two cap spheres lie wholly inside the vertical cylinder of radius R about
+/// (cx, cy): r + d/2 <= R at both backbone ends, the deepest points (physics/wall.hpp), and
+/// between z_lo and z_hi: z_lo <= z -+ d/2 <= z_hi at both ends. Ids kept.
+State carve_cylinder(const State& st, double cx, double cy, double R, double z_lo, double z_hi) {
+  State out;
+  out.box = st.box;
+  out.shape = st.shape;
+  const double h = st.shape.half_length(), r = st.shape.radius();
+  for (std::size_t i = 0; i < st.size(); ++i) {
+    const Vec3 u = st.axis(i);
+    bool inside = true;
+    for (const double s : {-h, h}) {
+      const Vec3 e = st.pos[i] + s * u;
+      inside = inside && std::hypot(e.x - cx, e.y - cy) + r <= R && e.z - r >= z_lo && e.z + r <= z_hi;
+    }
+    if (!inside) continue;
+    out.add_rod(st.id[i], st.pos[i], st.quat[i]);
+    out.vel.back() = st.vel[i];
+    out.angmom.back() = st.angmom[i];
+    out.image.back() = st.image[i];
+  }
+  out.step = st.step;
+  out.time = st.time;
+  return out;
 }
 
 /// A pause of Job::run inside a stage (its step budget ran out); the state stays in memory.
@@ -296,6 +337,7 @@ struct StagePlan {
   bool until_rest = false;
   RestCriteria rest;
   std::vector<StageOutput> outputs;
+  double rest_after = 0;  ///< stage time before which rest (or the plateau) does not end the stage [tau]
 };
 
 class Runner {
@@ -306,6 +348,7 @@ class Runner {
   friend class SettleStage;
   friend class CollapseStage;
   friend class DynamicsStage;
+  friend class LiftStage;
 
  public:
   Runner(RunConfig cfg, RunOptions opt)
@@ -508,9 +551,33 @@ class Runner {
       const auto t0 = scalars_.find("t0_" + w.move_stage);
       ff.walls.push_back(wall_of(w, k, t0 == scalars_.end() ? Wall::kUnbounded : t0->second));
     }
+    if (const auto tube = tube_wall(stage)) ff.walls.push_back(*tube);
     const auto& d = cfg_.gravity.direction;
     ff.gravity = cfg_.gravity.g * Vec3{d[0], d[1], d[2]};
     return ff;
+  }
+
+  /// The tube in this stage: in settle from the carve on (its axis and the floor recorded), in
+  /// lift while it rises (from the lift's start for lift_clear tau at tube.lift_speed, then it
+  /// stays above the pile); none with lift_speed = 0 (removed for the lift) or no tube.
+  std::optional<Wall> tube_wall(const std::string& stage) const {
+    const TubeSection& tc = cfg_.tube;
+    if (!(tc.diameter > 0.0) || !scalars_.count("tube_cx") || !scalars_.count("floor_z")) return std::nullopt;
+    if (stage != "settle" && !(stage == "lift" && tc.lift_speed > 0.0)) return std::nullopt;
+    Wall w;
+    w.id = kTubeWallId;
+    w.name = "tube";
+    w.shape = WallShape::cone;
+    w.origin = Vec3{scalars_.at("tube_cx"), scalars_.at("tube_cy"), scalars_.at("floor_z")};
+    w.radius = 0.5 * tc.diameter;
+    w.z_lo = scalars_.at("floor_z");  // the rim stands on the floor
+    w.law = ContactParams{tc.kn, tc.kt, tc.cn, tc.ct, tc.mu, tc.gamma, true, CoulombRule::spring};
+    if (stage == "lift" && scalars_.count("t0_lift") && scalars_.count("lift_clear")) {
+      w.velocity = Vec3{0, 0, tc.lift_speed};
+      w.move_start = scalars_.at("t0_lift");
+      w.move_stop = w.move_start + scalars_.at("lift_clear");
+    }
+    return w;
   }
 
   State initial_state() {
@@ -799,6 +866,7 @@ class Runner {
     };
     const std::int64_t chunk_max = 200;
     const std::int64_t plateau_every = steps_of(rest.plateau_window, "plateau_window");
+    const std::int64_t rest_from = steps_of(plan.rest_after, "rest_after");
     if (stage_step_ == 0) {
       scalars_["rest_since"] = -1;
       // The creep plateau's running block: KE sum, samples, start step, previous block's mean.
@@ -871,6 +939,7 @@ class Runner {
             scalars_["plateau_start"] = static_cast<double>(stage_step_);
           }
         }
+        if (stage_step_ < rest_from) rs.at_rest = rs.plateau = false;  // e.g. the tube still rises
         // The rest state in the checkpoint too, for a run resumed at the stage's last step.
         scalars_["rest_ke"] = rs.ke_per_rod;
         scalars_["rest_vmax"] = rs.max_speed;
@@ -987,10 +1056,10 @@ class Runner {
                   static_cast<long long>(t.contacts), static_cast<long long>(t.floor_contacts),
                   t.sliding_fraction, t.spring_cap_fraction, t.opening_fraction, t.max_overlap, t.max_speed);
     std::string line(b);
-    for (std::size_t k = 0; k < cfg_.walls.size(); ++k) {  // 0 in stages a wall is absent from
+    for (const auto& cw : configured_walls(cfg_)) {  // 0 in stages a wall is absent from
       Vec3 f;
       for (const Thermo::WallLoad& w : t.walls)
-        if (w.id == static_cast<int>(k) + 1) f = w.force;
+        if (w.id == cw.first) f = w.force;
       std::snprintf(b, sizeof b, ",%.10g,%.10g,%.10g", f.x, f.y, f.z);
       line += b;
     }
@@ -1082,6 +1151,8 @@ class FireStage : public Stage {
     MinimizeResult r;
     if (build && pp.protocol == "compress") {
       r = prepare_compress(rn, progress, j);
+    } else if (build && pp.protocol == "pour") {
+      r = prepare_pour(rn, j);
     } else if (build) {
       r = prepare_inflate(rn, progress, j);
     } else {
@@ -1219,6 +1290,32 @@ class FireStage : public Stage {
   }
 
   /// inflate: uniform random placement at phi0, rods grown from grow_start d, then FIRE at d.
+  /// pour: N rods by random sequential addition inside the tube, up to the height where they fill
+  /// it at phi0 (rsa_in_cylinder); nothing to minimise (no overlaps).
+  static MinimizeResult prepare_pour(Runner& rn, json& j) {
+    const RunConfig& c = rn.cfg_;
+    const RodShape shape = RodShape::uniform(c.system.diameter, c.system.length, c.system.mass);
+    const double R = 0.5 * c.tube.diameter, n = static_cast<double>(*c.system.rods);
+    const double height = n * shape.volume() / (*c.system.phi0 * std::numbers::pi * R * R);
+    std::int64_t trials = 0;
+    State st = rsa_in_cylinder(*c.system.rods, R, height, shape, c.run.seed, 1000000, &trials);
+    st.box.periodic = {false, false, false};  // every rod lies inside the tube: nothing to wrap
+    rn.log("pour: " + std::to_string(st.size()) +
+           " rods placed inside the tube (D = " + std::to_string(c.tube.diameter) +
+           ") up to z = " + std::to_string(height) + " at phi0 = " + std::to_string(*c.system.phi0));
+    rn.scalars_["phi0"] = *c.system.phi0;
+    rn.scalars_["tube_cx"] = c.tube.diameter;
+    rn.scalars_["tube_cy"] = c.tube.diameter;
+    rn.sim_ = std::make_shared<Simulation>(std::move(st), rn.force_field("prepare"), rn.engine_options());
+    j["protocol"] = "pour";
+    j["pour_height"] = height;
+    j["rsa_trials_per_rod"] = static_cast<double>(trials) / std::max(1.0, n);
+    MinimizeResult r;
+    r.converged = true;
+    r.stop = MinimizeStop::overlap;
+    return r;
+  }
+
   static MinimizeResult prepare_inflate(Runner& rn,
                                         const std::function<void(const MinimizeResult&)>& progress, json& j) {
     const PrepareSection& m = rn.cfg_.prepare;
@@ -1285,6 +1382,29 @@ class SettleStage : public Stage {
       // Friction, gravity and the floor on, directly below the lowest rod; z open above.
       State& st = rn.sim_->mutable_state();
       st.box.periodic[2] = false;
+      if (rn.cfg_.tube.diameter > 0.0 && rn.scalars_.count("tube_cx")) {
+        // Poured into the tube already: open x and y around it.
+        st.box.periodic[0] = st.box.periodic[1] = false;
+        for (auto& im : st.image) im = {0, 0, 0};
+        rn.scalars_["tube_rods_removed"] = 0;
+      } else if (rn.cfg_.tube.diameter > 0.0) {
+        // The tube: a cylinder carved out of the packing on the box's centre line (rods crossing
+        // its wall or the box's top and bottom go); x and y open.
+        const Vec3 c = 0.5 * (st.box.lo + st.box.hi);
+        const std::size_t before = st.size();
+        const double h = rn.cfg_.tube.height;
+        st = carve_cylinder(st, c.x, c.y, 0.5 * rn.cfg_.tube.diameter, st.box.lo.z,
+                            h > 0.0 ? st.box.lo.z + h : st.box.hi.z);
+        st.box.periodic[0] = st.box.periodic[1] = false;
+        for (auto& im : st.image) im = {0, 0, 0};
+        rn.scalars_["tube_cx"] = c.x;
+        rn.scalars_["tube_cy"] = c.y;
+        rn.scalars_["tube_rods_removed"] = static_cast<double>(before - st.size());
+        rn.log("tube: kept " + std::to_string(st.size()) + " of " + std::to_string(before) +
+               " rods inside the cylinder of diameter " + std::to_string(rn.cfg_.tube.diameter) +
+               (h > 0.0 ? " and height " + std::to_string(h) : std::string()));
+        if (st.size() == 0) throw InputError("tube.diameter: no rod lies wholly inside the tube");
+      }
       rn.sim_->invalidate();
       rn.scalars_["floor_z"] = lowest_surface_z(st);
       if (!rn.scalars_.count("phi0"))
@@ -1307,6 +1427,15 @@ class SettleStage : public Stage {
     j["compaction"] = analysis::compaction(rn.scalars_["phi0"], pf.phi);
     j["compaction_bulk"] = analysis::compaction(rn.scalars_["phi0"], pf.phi_bulk);
     j["floor_force_over_weight"] = weight > 0 ? floor_fz / weight : 0.0;
+    if (rn.cfg_.tube.diameter > 0.0) {
+      // The packing fraction in the tube, N v_p / (pi R^2 h_max) (phi_settled uses the box's area).
+      const double R = 0.5 * rn.cfg_.tube.diameter;
+      j["phi_tube"] = pf.h_max > 0 ? static_cast<double>(st.size()) * st.shape.volume() /
+                                         (std::numbers::pi * R * R * pf.h_max)
+                                   : 0.0;
+      j["tube_rods"] = st.size();
+      j["tube_rods_removed"] = rn.scalars_["tube_rods_removed"];
+    }
     return j;
   }
 };
@@ -1355,6 +1484,75 @@ class CollapseStage : public Stage {
   }
 };
 
+/// lift: the tube rises at tube.lift_speed until its rim clears the pile's top (or is removed at
+/// once); N_out(t), the rods whose centre lies outside the tube's radius, into lift_nout.csv; the
+/// stage ends at rest (only after the rim has cleared the pile) or at t_max.
+class LiftStage : public Stage {
+  /// The highest point of any rod surface [d].
+  static double pile_top(const State& st) {
+    double top = -Wall::kUnbounded;
+    for (std::size_t i = 0; i < st.size(); ++i)
+      top = std::max(top, st.pos[i].z + st.shape.half_length() * std::fabs(st.axis(i).z) + st.shape.radius());
+    return top;
+  }
+
+ public:
+  double t_max(const RunConfig& c) const override { return c.lift.t_max; }
+  json run(Runner& rn) const override {
+    rn.ensure_sim("lift");
+    if (!rn.scalars_.count("tube_cx"))
+      throw InputError("lift: no tube to lift (the settle stage carves it; run.stages needs settle first)");
+    const double R = 0.5 * rn.cfg_.tube.diameter, cx = rn.scalars_["tube_cx"], cy = rn.scalars_["tube_cy"];
+    const double floor_z = rn.scalars_["floor_z"];
+    if (rn.stage_step_ == 0) {
+      // How long the rim takes to clear the pile's top (1 d above the highest cap).
+      const double top = std::max(floor_z, pile_top(rn.sim_->state()));
+      rn.scalars_["lift_top"] = top - floor_z;
+      rn.scalars_["lift_clear"] =
+          rn.cfg_.tube.lift_speed > 0.0 ? (top + 1.0 - floor_z) / rn.cfg_.tube.lift_speed : 0.0;
+      write_file_atomic(in_dir(rn.opt_.out_dir, rundir::kLiftNout), std::string_view(kNoutHeader));
+    }
+    rn.sim_->set_force_field(rn.force_field("lift"));
+    const double t0 = rn.sim_->state().time - rn.stage_step_ * rn.cfg_.integration.dt;
+    const auto outside = [&](const State& st) {
+      std::int64_t n = 0;
+      for (std::size_t i = 0; i < st.size(); ++i)
+        n += std::hypot(st.pos[i].x - cx, st.pos[i].y - cy) > R ? 1 : 0;
+      return n;
+    };
+    auto record = [&]() {
+      const State& st = rn.sim_->state();
+      const std::int64_t n = outside(st);
+      std::ostringstream f;
+      f << st.step << "," << st.time << "," << st.time - t0 << "," << n << ","
+        << static_cast<double>(n) / static_cast<double>(std::max<std::size_t>(1, st.size())) << "\n";
+      append_file(in_dir(rn.opt_.out_dir, rundir::kLiftNout), f.str());
+    };
+    const Runner::RestState rs =
+        rn.advance("lift", {rn.cfg_.lift.t_max,
+                            rn.cfg_.lift.until_rest,
+                            rn.cfg_.lift.rest,
+                            {{"lift.nout_interval", rn.cfg_.lift.nout_interval, false, record}},
+                            rn.scalars_["lift_clear"]});
+    const State& st = rn.sim_->state();
+    std::vector<double> rr;
+    for (std::size_t i = 0; i < st.size(); ++i) rr.push_back(std::hypot(st.pos[i].x - cx, st.pos[i].y - cy));
+    std::sort(rr.begin(), rr.end());
+    const std::int64_t n = outside(st);
+    const double f = static_cast<double>(n) / static_cast<double>(std::max<std::size_t>(1, st.size()));
+    json j = rn.rest_json(rs);
+    j["n_out"] = n;
+    j["f"] = f;
+    j["collapsed"] = f > rn.cfg_.tube.collapse_f;
+    j["pile_height"] = rn.scalars_["lift_top"];  // before the lift [d]
+    j["final_height"] = pile_top(st) - floor_z;  // after it [d]
+    j["lift_clear_time"] = rn.scalars_["lift_clear"];
+    j["r_p99"] = rr.empty() ? 0.0 : rr[static_cast<std::size_t>(0.99 * static_cast<double>(rr.size() - 1))];
+    j["runout"] = j["r_p99"].get<double>() - R;
+    return j;
+  }
+};
+
 /// dynamics: plain time integration under the run's force field.
 class DynamicsStage : public Stage {
  public:
@@ -1375,11 +1573,10 @@ const Stage& stage_named(const std::string& name) {
   static const SettleStage settle;
   static const CollapseStage collapse;
   static const DynamicsStage dynamics;
-  static const std::map<std::string, const Stage*> table{{"prepare", &prepare},
-                                                         {"minimize", &minimize},
-                                                         {"settle", &settle},
-                                                         {"collapse", &collapse},
-                                                         {"dynamics", &dynamics}};
+  static const LiftStage lift;
+  static const std::map<std::string, const Stage*> table{{"prepare", &prepare},   {"minimize", &minimize},
+                                                         {"settle", &settle},     {"collapse", &collapse},
+                                                         {"dynamics", &dynamics}, {"lift", &lift}};
   const auto it = table.find(name);
   if (it == table.end()) throw std::logic_error("no stage named '" + name + "'");
   return *it->second;

@@ -19,6 +19,7 @@ inline constexpr const char* kThermo = "thermo.csv";
 inline constexpr const char* kLog = "log.txt";
 inline constexpr const char* kCheckpoint = "checkpoint.bin";
 inline constexpr const char* kNout = "collapse_nout.csv";
+inline constexpr const char* kLiftNout = "lift_nout.csv";  ///< the lift stage's N_out(t), kNoutHeader
 inline constexpr const char* kFinal = "final.dump";
 inline constexpr const char* kLastGood = "last_good.dump";
 inline constexpr const char* kTraj = "traj";
