@@ -7,9 +7,11 @@
 #include <cmath>
 #include <cstring>
 #include <numbers>
+#include <sstream>
 
 #include "engine/simulation.hpp"
 #include "io/checkpoint.hpp"
+#include "io/vtk.hpp"
 #include "protocol/generate.hpp"
 
 using namespace rodpile;
@@ -385,4 +387,33 @@ TEST(Walls, RemovedWallsForgetTheirContactsAndOldCheckpointsMeanTheFloor) {
   const CheckpointData v1 = io::decode_checkpoint(bytes, "v1");
   ASSERT_FALSE(v1.floor_history.empty());
   for (const FloorHistory& h : v1.floor_history) EXPECT_EQ(h.wall, 0);
+}
+
+// The walls' VTK polygons: a plane's patch lies in the plane, a cylinder's band at its radius
+// around its axis, moved by the wall's shift at that time.
+TEST(WallGeometry, VtkPolygonsLieOnTheWalls) {
+  Box box;
+  box.lo = {0, 0, 0};
+  box.hi = {20, 20, 30};
+  Wall p = plane(1, {0, 0, 2}, {0, 1, 1}, 0.1);
+  Wall t = cone(2, {10, 10, 0}, 6.0, 0.0, 0.1);
+  t.z_lo = 0.0;
+  t.velocity = {0, 0, 0.5};
+  t.move_start = 0.0;
+  const std::string x = io::format_walls_vtp({p, t}, box, 4.0);
+  EXPECT_NE(x.find("NumberOfPoints=\"100\""), std::string::npos);  // 4 + 48 x 2
+  EXPECT_NE(x.find("NumberOfPolys=\"49\""), std::string::npos);
+  // The points, in order: the plane's 4, then the band's (bottom, top) pairs.
+  const std::size_t a = x.find("Name=\"Points\"");
+  std::istringstream in(x.substr(x.find('>', a) + 1));
+  for (int k = 0; k < 100; ++k) {
+    Vec3 q;
+    in >> q.x >> q.y >> q.z;
+    if (k < 4) {
+      EXPECT_NEAR(dot(q - p.origin, p.normal), 0.0, 1e-12) << k;
+    } else {
+      EXPECT_NEAR(std::hypot(q.x - 10.0, q.y - 10.0), 6.0, 1e-12) << k;
+      EXPECT_NEAR(q.z, (k % 2 == 0 ? 0.0 : 30.0) + 2.0, 1e-12) << k;  // shifted by 0.5 x 4
+    }
+  }
 }

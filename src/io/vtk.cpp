@@ -152,6 +152,76 @@ void write_vtp(const std::string& path, const State& s, VtkGeometry geometry) {
   w.close();
 }
 
+std::string format_walls_vtp(const std::vector<Wall>& walls, const Box& box, double t) {
+  constexpr int kSegments = 48;
+  std::vector<Vec3> pts;
+  std::vector<std::vector<std::int64_t>> polys;
+  std::vector<std::int64_t> ids;
+  const Vec3 centre = 0.5 * (box.lo + box.hi);
+  const double half = 0.5 * norm(box.hi - box.lo);
+  for (const Wall& w : walls) {
+    const Vec3 sh = wall_shift(w, t);
+    if (w.shape == WallShape::plane) {
+      const Vec3 o = w.origin + sh, n = w.normal;
+      const Vec3 c = centre - dot(centre - o, n) * n;
+      const Vec3 a = std::fabs(n.x) < 0.9 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
+      const Vec3 e1 = cross(n, a) / norm(cross(n, a)), e2 = cross(n, e1);
+      const std::int64_t b = static_cast<std::int64_t>(pts.size());
+      for (const auto& [s1, s2] : {std::pair{-1.0, -1.0}, {1.0, -1.0}, {1.0, 1.0}, {-1.0, 1.0}})
+        pts.push_back(c + half * (s1 * e1 + s2 * e2));
+      polys.push_back({b, b + 1, b + 2, b + 3});
+      ids.push_back(w.id);
+      continue;
+    }
+    const double z0 = std::isfinite(w.z_lo) ? w.z_lo : box.lo.z;
+    const double z1 = std::isfinite(w.z_hi) ? w.z_hi : std::max(box.hi.z, z0 + 1.0);
+    const std::int64_t b = static_cast<std::int64_t>(pts.size());
+    for (int k = 0; k < kSegments; ++k) {
+      const double ph = 2.0 * 3.14159265358979323846 * k / kSegments;
+      for (const double z : {z0, z1}) {
+        const double R = std::max(0.0, w.radius + w.slope * (z - w.origin.z));
+        pts.push_back(Vec3{w.origin.x + R * std::cos(ph), w.origin.y + R * std::sin(ph), z} + sh);
+      }
+    }
+    for (int k = 0; k < kSegments; ++k) {
+      const std::int64_t p = b + 2 * k, q = b + 2 * ((k + 1) % kSegments);
+      polys.push_back({p, q, q + 1, p + 1});
+      ids.push_back(w.id);
+    }
+  }
+  std::string o;
+  XmlArrays a(o);
+  o += "<?xml version=\"1.0\"?>\n";
+  o += "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n";
+  o += "  <PolyData>\n    <FieldData>\n";
+  o += "      <DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" format=\"ascii\"> ";
+  append_double(o, t);
+  o += " </DataArray>\n    </FieldData>\n    <Piece NumberOfPoints=\"";
+  append_int(o, static_cast<std::int64_t>(pts.size()));
+  o += "\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"";
+  append_int(o, static_cast<std::int64_t>(polys.size()));
+  o += "\">\n      <CellData Scalars=\"wall_id\">\n";
+  a.int64("wall_id", ids.size(), [&](std::size_t i) { return ids[i]; });
+  o += "      </CellData>\n      <Points>\n";
+  a.real("Points", pts.size(), 3, [&](std::size_t i, int c) { return comp(pts[i], c); });
+  o += "      </Points>\n      <Polys>\n";
+  std::vector<std::int64_t> conn, offs;
+  for (const auto& p : polys) {
+    conn.insert(conn.end(), p.begin(), p.end());
+    offs.push_back(static_cast<std::int64_t>(conn.size()));
+  }
+  a.int64("connectivity", conn.size(), [&](std::size_t i) { return conn[i]; });
+  a.int64("offsets", offs.size(), [&](std::size_t i) { return offs[i]; });
+  o += "      </Polys>\n    </Piece>\n  </PolyData>\n</VTKFile>\n";
+  return o;
+}
+
+void write_walls_vtp(const std::string& path, const std::vector<Wall>& walls, const Box& box, double t) {
+  detail::TextWriter w(path, detail::TextWriter::Mode::Truncate);
+  w.write(format_walls_vtp(walls, box, t));
+  w.close();
+}
+
 void write_pvd(const std::string& path, const std::vector<std::pair<double, std::string>>& frames) {
   std::string o;
   o += "<?xml version=\"1.0\"?>\n";

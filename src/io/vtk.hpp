@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "core/state.hpp"
+#include "physics/wall.hpp"
 
 namespace rodpile::io {
 
@@ -22,6 +23,13 @@ enum class VtkGeometry { Centres, Segments };
 
 std::string format_vtp(const State& s, VtkGeometry geometry = VtkGeometry::Centres);
 void write_vtp(const std::string& path, const State& s, VtkGeometry geometry = VtkGeometry::Centres);
+
+/// The walls at time t as polygons, where they are then (wall_shift): a plane as a square patch
+/// centred below the box's centre, its side the box's diagonal; a cylinder or cone as a band of
+/// 48 quads from z_lo to z_hi (the box's heights where unbounded). Cell data: wall_id. For
+/// ParaView next to the frames (traj/walls.<step>.vtp; docs/paraview.md).
+std::string format_walls_vtp(const std::vector<Wall>& walls, const Box& box, double t);
+void write_walls_vtp(const std::string& path, const std::vector<Wall>& walls, const Box& box, double t);
 
 /// ParaView collection file (.pvd) listing (time, file) pairs, file names relative to the .pvd.
 void write_pvd(const std::string& path, const std::vector<std::pair<double, std::string>>& frames);

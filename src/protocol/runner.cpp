@@ -1042,6 +1042,9 @@ class Runner {
       std::string vtp = rundir::frame_file(st.step, false);
       vtp.replace(vtp.size() - 5, 5, ".vtp");
       write_vtp(opt_.out_dir + "/" + vtp, st, VtkGeometry::Centres);
+      if (!sim_->walls().empty())  // traj/walls.<step>.vtp: where the walls are at this frame
+        write_walls_vtp(opt_.out_dir + "/" + vtp.replace(vtp.find("frame."), 6, "walls."), sim_->walls(),
+                        st.box, st.time);
     }
     if (cfg_.output.contacts)
       write_contacts_dump(opt_.out_dir + "/" + rundir::contacts_file(st.step, gz), contact_frame());
