@@ -246,3 +246,25 @@ def test_one_job_runs_at_a_time(tmp_path):
     b.run(steps=10)  # and when a is done, b runs
     a.close()
     b.close()
+
+
+def test_a_tube_lift_run_from_python(tmp_path):
+    # The tube-lift workflow (docs/walls.md) at tiny size: the lift's f(t), the tube's force on
+    # thermo and the wall ids of the contacts.
+    cfg = rodpile.Config.from_dict({
+        "run": {"stages": ["prepare", "settle", "lift"], "threads": 1},
+        "system": {"rods": 30, "length": 4.0, "phi0": 0.1},
+        "prepare": {"protocol": "pour"},
+        "tube": {"diameter": 8.0, "lift_speed": 0.05},
+        "settle": {"t_max": 800.0}, "lift": {"t_max": 600.0},
+        "output": {"progress": "off", "dump_interval": 0.0}})
+    with rodpile.Job(cfg, tmp_path / "tube") as job:
+        job.run(stage="settle")
+        walls = job.contacts().arrays()["wall"]
+        assert (walls == 1000).sum() > 0 and (walls == 0).sum() > 0
+        job.run()
+    run = rodpile.Run(tmp_path / "tube")
+    assert run.status == "done"
+    lift = run.stage("lift")
+    assert len(run.lift_nout) > 10 and run.lift_nout["f"][-1] == pytest.approx(lift["f"])
+    assert "wall_tube_fz" in run.thermo.dtype.names
