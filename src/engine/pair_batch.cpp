@@ -269,7 +269,7 @@ RODPILE_ALWAYS_INLINE void group(PairBatch& b, int k, const PairArrays& a, const
 /// short part, and the baseline build, which has only 16 128-bit registers, stay at four. The
 /// AVX-512 variant is the same code in EVEX encoding (32 vector registers and mask registers:
 /// fewer spills), with spheres at eight lanes too; one 512-bit register per eight lanes ran
-/// slower ("Tried and reverted" in docs/performance.md).
+/// slower ("Tried and reverted" in log/performance-rounds.md).
 template <Level kLevel>
 RODPILE_ALWAYS_INLINE void run_batch(PairBatch& b, const PairArrays& a, const MinImage& mi,
                                      const ContactParams& p, double h, double d, double dt) {
