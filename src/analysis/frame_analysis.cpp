@@ -57,7 +57,9 @@ FrameAnalysis analyze_frame(const State& st, const ContactList& contacts, const 
   put(s, "ke_rot_per_rod", st.size() ? st.kinetic_rotational() / st.size() : 0.0);
 
   // Fig. 4
-  const OutsideCount out = count_outside(st, y_lo, y_hi);
+  const OutsideCount out = std::isnan(prm.tube_r)
+                               ? count_outside(st, y_lo, y_hi)
+                               : count_outside_tube(st, prm.tube_cx, prm.tube_cy, prm.tube_r);
   put(s, "n_out", static_cast<double>(out.n_out));
   put(s, "f_out", out.f);
 

@@ -30,6 +30,10 @@ struct AnalysisParams {
   /// when the engine resizes the box after opening y.
   double y_lo = std::numeric_limits<double>::quiet_NaN();
   double y_hi = std::numeric_limits<double>::quiet_NaN();
+  /// The tube of a tube-lift run (docs/walls.md): when tube_r is set, N_out counts the rods whose
+  /// centre lies farther than tube_r from the axis through (tube_cx, tube_cy) instead of y [d].
+  double tube_r = std::numeric_limits<double>::quiet_NaN();
+  double tube_cx = 0, tube_cy = 0;
   /// Floor height [d]. NaN: estimate_floor_z() of the reference (else of this state).
   double z0 = std::numeric_limits<double>::quiet_NaN();
   double mu = 0;                 ///< inter-particle friction coefficient (for f_t / mu)

@@ -1,5 +1,7 @@
 #include "analysis/outside.hpp"
 
+#include <cmath>
+
 namespace rodpile::analysis {
 
 OutsideCount count_outside(const State& st, double y_lo, double y_hi) {
@@ -13,6 +15,16 @@ OutsideCount count_outside(const State& st, double y_lo, double y_hi) {
     const double y = st.pos[i].y;
     if (y < y_lo || y > y_hi) ++c.n_out;
   }
+  c.f = c.n ? static_cast<double>(c.n_out) / static_cast<double>(c.n) : 0.0;
+  return c;
+}
+
+OutsideCount count_outside_tube(const State& st, double cx, double cy, double R) {
+  OutsideCount c;
+  c.time = st.time;
+  c.n = st.size();
+  for (std::size_t i = 0; i < st.size(); ++i)
+    if (std::hypot(st.pos[i].x - cx, st.pos[i].y - cy) > R) ++c.n_out;
   c.f = c.n ? static_cast<double>(c.n_out) / static_cast<double>(c.n) : 0.0;
   return c;
 }

@@ -19,6 +19,10 @@ struct OutsideCount {
 /// that the collapse starts from (Simulation::open_axis keeps it), so y image counters are ignored.
 OutsideCount count_outside(const State& st, double y_lo, double y_hi);
 
+/// The tube lift's count (docs/walls.md): rods whose centre of mass lies farther than R from the
+/// vertical axis through (cx, cy).
+OutsideCount count_outside_tube(const State& st, double cx, double cy, double R);
+
 /// f(t) for a sequence of frames.
 std::vector<OutsideCount> outside_series(const std::vector<State>& frames, double y_lo, double y_hi);
 

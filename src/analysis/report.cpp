@@ -336,6 +336,12 @@ RunInfo load_run(const fs::path& dir, const Options& o) {
   if (std::isnan(p.z0)) p.z0 = estimate_floor_z(r.settled);
   p.y_lo = r.settled.box.lo.y;
   p.y_hi = r.settled.box.hi.y;
+  if (settle && settle->contains("tube_axis") && (*settle)["tube_axis"].size() == 2) {
+    const json& ax = (*settle)["tube_axis"];  // a tube-lift run: outside the tube's radius, not the box's y
+    p.tube_cx = ax[0].get<double>();
+    p.tube_cy = ax[1].get<double>();
+    p.tube_r = json_number(settle, "tube_radius");
+  }
   p.strain.cutoff = o.strain_cutoff;
   p.label = fs::weakly_canonical(dir).filename().string();
 

@@ -39,7 +39,9 @@ const FrameAnalysis& RunAnalyzer::add_frame(const State& st, const ContactList& 
   rows_.push_back(scalar_row(last_));
   const double ylo = std::isnan(params_.y_lo) ? st.box.lo.y : params_.y_lo;
   const double yhi = std::isnan(params_.y_hi) ? st.box.hi.y : params_.y_hi;
-  fout_.push_back(count_outside(st, ylo, yhi));
+  fout_.push_back(std::isnan(params_.tube_r)
+                      ? count_outside(st, ylo, yhi)
+                      : count_outside_tube(st, params_.tube_cx, params_.tube_cy, params_.tube_r));
   if (name.empty()) return last_;
   write_frame_analysis(dir_ / name, last_);
   return named_[name] = last_;

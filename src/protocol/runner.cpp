@@ -1437,6 +1437,8 @@ class SettleStage : public Stage {
                                          (std::numbers::pi * R * R * pf.h_max)
                                    : 0.0;
       j["tube_rods"] = st.size();
+      j["tube_axis"] = {rn.scalars_["tube_cx"], rn.scalars_["tube_cy"]};
+      j["tube_radius"] = R;
       j["tube_rods_removed"] = rn.scalars_["tube_rods_removed"];
     }
     return j;
