@@ -104,6 +104,22 @@ void scalar_lane(PairBatch& b, int k, const PairArrays& a, const MinImage& mi, c
   b.worst = std::max(b.worst, e.overlap);
 }
 
+/// contact_law's operations on W lanes (physics/contact_law.hpp, ScalarNum for the scalar's).
+template <class F, bool kAvx>
+struct LaneNum {
+  static RODPILE_ALWAYS_INLINE F S(double x) { return splat<F>(x); }
+  static RODPILE_ALWAYS_INLINE F sqrt(F x) { return lanes::sqrt<kAvx>(x); }
+  static RODPILE_ALWAYS_INLINE F fabs(F x) { return simd::fabs(x); }
+  template <class M>
+  static RODPILE_ALWAYS_INLINE F sel(M m, F a, F b) {
+    return select(m, a, b);
+  }
+  template <class M>
+  static RODPILE_ALWAYS_INLINE V3T<F> sel(M m, const V3T<F>& a, const V3T<F>& b) {
+    return select(m, a, b);
+  }
+};
+
 /// Lanes k .. k+W-1 of a group of W = 4 or 8 (those below b.m are stored). Each line is the
 /// scalar line of MinImage, out_of_reach, closest_points, eval_pair, contact_force or
 /// project_history it copies, with its branches turned into selects (both sides computed, the
@@ -159,12 +175,6 @@ RODPILE_ALWAYS_INLINE void group(PairBatch& b, int k, const PairArrays& a, const
   const V aj = point - cj;
   const V aw = ri.w, bw = rj.w;
   const V vrel = (ri.v + cross(aw, ai)) - (rj.v + cross(bw, aj));
-  // contact_force(p, n, overlap, vrel, xi, dt)
-  const F vn = dot(vrel, n);
-  const V vt = vrel - vn * n;
-  F fn_mag = S(p.kn) * overlap - S(p.cn) * vn;
-  if (p.clip_normal) fn_mag = select(fn_mag < zero, zero, fn_mag);
-  const V fn = fn_mag * n;
   V xi;
   {  // the springs: row loads of the pair records, transposed (the fourth column is the overlap)
     f64x4 cols[2][4];
@@ -178,41 +188,12 @@ RODPILE_ALWAYS_INLINE void group(PairBatch& b, int k, const PairArrays& a, const
     else
       xi = cat(V3{cols[0][0], cols[0][1], cols[0][2]}, V3{cols[1][0], cols[1][1], cols[1][2]});
   }
-  {  // project_history(xi, n)
-    const F x2 = norm2(xi);
-    const V pr = xi - dot(xi, n) * n;
-    const F p2 = norm2(pr);
-    const V z{zero, zero, zero};
-    xi = select(x2 == zero, xi, select(p2 <= S(1e-24) * x2, z, lanes::sqrt<kAvx>(x2 / p2) * pr));
-  }
-  xi = xi + S(dt) * vt;
-  const F cap = S(p.mu) * simd::fabs(fn_mag);
-  const F spring2 = S(p.kt * p.kt) * norm2(xi);
-  const M spring_cap = spring2 > cap * cap;
-  V ft;
-  M sliding;
-  F slip;
-  if (p.coulomb == CoulombRule::lammps) {
-    ft = S(-p.kt) * xi - S(p.ct) * vt;
-    const F ft2 = norm2(ft);
-    sliding = ft2 > cap * cap;
-    const F mag = lanes::sqrt<kAvx>(ft2);
-    const F scale = cap / mag;
-    const V damp = S(p.ct / p.kt) * vt;
-    xi = select(sliding, scale * (xi + damp) - damp, xi);
-    ft = select(sliding, scale * ft, ft);
-    slip = select(sliding, (mag - cap) / S(p.kt), zero);
-  } else {
-    const F mag = lanes::sqrt<kAvx>(spring2);
-    xi = select(spring_cap, (cap / mag) * xi, xi);
-    slip = select(spring_cap, (mag - cap) / S(p.kt), zero);
-    ft = S(-p.kt) * xi - S(p.ct) * vt;
-    const F ft2 = norm2(ft);
-    const M slide2 = ft2 > cap * cap;
-    ft = select(slide2, (cap / lanes::sqrt<kAvx>(ft2)) * ft, ft);
-    sliding = spring_cap | slide2;
-  }
-  const M opening = fn_mag <= zero;
+  // eqs. (1)-(2): physics/contact_law.hpp's contact_law, the scalar reference's own code
+  const auto law = contact_law<LaneNum<F, kAvx>>(p, n, overlap, vrel, xi, dt);
+  xi = law.xi;
+  const V fn = law.fn, ft = law.ft;
+  const M sliding = law.sliding, spring_cap = law.spring_cap, opening = law.opening;
+  const F slip = law.slip;
   const V f = fn + ft;
   const V roll = S(-p.gamma) * (aw - bw);
   const V ti = cross(ai, f) + roll;

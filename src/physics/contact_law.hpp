@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <string_view>
 
+#include "core/always_inline.hpp"
 #include "core/vec3.hpp"
 
 namespace rodpile {
@@ -58,6 +59,83 @@ inline Vec3 project_history(const Vec3& xi, const Vec3& n) {
   return p * std::sqrt(x2 / p2);
 }
 
+/// The number type's operations that the law needs, for double (the scalar reference); the
+/// engine's SIMD lanes have their own (engine/pair_batch.cpp, LaneNum). S: a double as the type;
+/// sel(m, a, b): a where m holds, else b.
+struct ScalarNum {
+  static double S(double x) { return x; }
+  static double sqrt(double x) { return std::sqrt(x); }
+  static double fabs(double x) { return std::fabs(x); }
+  static double sel(bool m, double a, double b) { return m ? a : b; }
+  static Vec3 sel(bool m, const Vec3& a, const Vec3& b) { return m ? a : b; }
+};
+
+/// What the law gives for one contact (or one lane of each), on the number type F with its
+/// 3-vector V and mask M (double, Vec3 and bool for ScalarNum).
+template <class F, class V, class M>
+struct LawOut {
+  V fn, ft;      ///< normal and tangential force on i
+  V xi;          ///< the advanced, capped spring
+  F fn_mag;      ///< signed normal force k_n delta - c_n v_n (clipped at 0 with clip_normal)
+  F slip;        ///< the length the cap took off the trial spring [d]
+  M sliding;     ///< the cap was active
+  M spring_cap;  ///< the trial spring alone exceeded the cap
+  M opening;     ///< f_n <= 0
+};
+
+/// Eqs. (1)-(2) written once, for any number type: the scalar reference (contact_force below)
+/// and the engine's lanes (pair_batch.cpp) call this, so every lane is the scalar's bits. The
+/// branches of the scalar law are selects (both sides computed, the chosen one kept); NaN
+/// compares the same way in both. Arguments as contact_force's; xi is the stored spring. Always
+/// inlined: the lanes' variants are compiled per instruction set (target attributes).
+template <class Num, class F, class V>
+RODPILE_ALWAYS_INLINE auto contact_law(const ContactParams& p, const V& n, const F& overlap, const V& vrel,
+                                       V xi, double dt) {
+  using M = decltype(F{} < F{});
+  LawOut<F, V, M> o;
+  const F zero = Num::S(0.0);
+  const F vn = dot(vrel, n);
+  const V vt = vrel - vn * n;
+  F fn_mag = Num::S(p.kn) * overlap - Num::S(p.cn) * vn;
+  if (p.clip_normal) fn_mag = Num::sel(fn_mag < zero, zero, fn_mag);
+  o.fn_mag = fn_mag;
+  o.fn = fn_mag * n;
+  o.opening = fn_mag <= zero;
+  {  // project_history(xi, n)
+    const F x2 = norm2(xi);
+    const V pr = xi - dot(xi, n) * n;
+    const F p2 = norm2(pr);
+    const V z{zero, zero, zero};
+    xi = Num::sel(x2 == zero, xi, Num::sel(p2 <= Num::S(1e-24) * x2, z, Num::sqrt(x2 / p2) * pr));
+  }
+  xi = xi + Num::S(dt) * vt;
+  const F cap = Num::S(p.mu) * Num::fabs(fn_mag);
+  const F spring2 = Num::S(p.kt * p.kt) * norm2(xi);
+  o.spring_cap = spring2 > cap * cap;
+  if (p.coulomb == CoulombRule::lammps) {
+    V ft = Num::S(-p.kt) * xi - Num::S(p.ct) * vt;
+    const F ft2 = norm2(ft);
+    o.sliding = ft2 > cap * cap;
+    const F mag = Num::sqrt(ft2);
+    const F scale = cap / mag;
+    const V damp = Num::S(p.ct / p.kt) * vt;
+    xi = Num::sel(o.sliding, scale * (xi + damp) - damp, xi);
+    o.ft = Num::sel(o.sliding, scale * ft, ft);
+    o.slip = Num::sel(o.sliding, (mag - cap) / Num::S(p.kt), zero);
+  } else {
+    const F mag = Num::sqrt(spring2);
+    xi = Num::sel(o.spring_cap, (cap / mag) * xi, xi);
+    o.slip = Num::sel(o.spring_cap, (mag - cap) / Num::S(p.kt), zero);
+    V ft = Num::S(-p.kt) * xi - Num::S(p.ct) * vt;
+    const F ft2 = norm2(ft);
+    const M slide2 = ft2 > cap * cap;
+    o.ft = Num::sel(slide2, (cap / Num::sqrt(ft2)) * ft, ft);
+    o.sliding = o.spring_cap | slide2;
+  }
+  o.xi = xi;
+  return o;
+}
+
 /// Force on i of one contact, eqs. (1)-(2), and the update of the history spring xi.
 ///  n       unit normal from j to i
 ///  overlap delta = d_ij - r_ij > 0 [d]
@@ -73,43 +151,15 @@ inline Vec3 project_history(const Vec3& xi, const Vec3& n) {
 /// spring rule, (|f_t,trial| - mu |f_n|)/k_t for the lammps rule (|xi_trial - xi| in both).
 inline ContactForce contact_force(const ContactParams& p, const Vec3& n, double overlap, const Vec3& vrel,
                                   Vec3& xi, double dt) {
-  const double vn = dot(vrel, n);
-  const Vec3 vt = vrel - vn * n;
-  double fn_mag = p.kn * overlap - p.cn * vn;
-  if (p.clip_normal && fn_mag < 0.0) fn_mag = 0.0;
+  const auto o = contact_law<ScalarNum>(p, n, overlap, vrel, xi, dt);
+  xi = o.xi;
   ContactForce out;
-  out.fn = fn_mag * n;
-  out.opening = fn_mag <= 0.0;
-  xi = project_history(xi, n) + dt * vt;
-  const double cap = p.mu * std::fabs(fn_mag);
-  const double spring2 = p.kt * p.kt * norm2(xi);
-  out.spring_cap = spring2 > cap * cap;
-  if (p.coulomb == CoulombRule::lammps) {
-    out.ft = -p.kt * xi - p.ct * vt;
-    const double ft2 = norm2(out.ft);
-    if (ft2 > cap * cap) {
-      out.sliding = true;
-      const double mag = std::sqrt(ft2);
-      const double r = cap / mag;
-      const Vec3 damp = (p.ct / p.kt) * vt;
-      xi = r * (xi + damp) - damp;
-      out.ft = r * out.ft;
-      out.slip = (mag - cap) / p.kt;
-    }
-    return out;
-  }
-  if (out.spring_cap) {
-    out.sliding = true;
-    const double mag = std::sqrt(spring2);
-    xi = (cap / mag) * xi;
-    out.slip = (mag - cap) / p.kt;
-  }
-  out.ft = -p.kt * xi - p.ct * vt;
-  const double ft2 = norm2(out.ft);
-  if (ft2 > cap * cap) {
-    out.sliding = true;
-    out.ft = out.ft * (cap / std::sqrt(ft2));
-  }
+  out.fn = o.fn;
+  out.ft = o.ft;
+  out.sliding = o.sliding;
+  out.spring_cap = o.spring_cap;
+  out.opening = o.opening;
+  out.slip = o.slip;
   return out;
 }
 
