@@ -10,19 +10,12 @@
 
 #include "engine/simulation.hpp"
 #include "protocol/generate.hpp"
+#include "test_helpers.hpp"
 
 using namespace rodpile;
+using rodpile::testing::open_box_state;
 
 namespace {
-
-State open_box_state(double length, double lbox = 50.0) {
-  State st;
-  st.shape = RodShape::uniform(1.0, length, 1.0);
-  st.box.lo = {-lbox, -lbox, -lbox};
-  st.box.hi = {lbox, lbox, lbox};
-  st.box.periodic = {false, false, false};
-  return st;
-}
 
 ForceField frictionless_undamped() {
   ForceField ff;

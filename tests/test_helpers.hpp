@@ -8,6 +8,7 @@
 #include <string>
 
 #include "config/config.hpp"
+#include "core/state.hpp"
 #include "test_paths.hpp"
 
 namespace rodpile::testing {
@@ -24,6 +25,17 @@ inline std::string slurp(const std::string& path) {
 inline void spit(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);
   out << text;
+}
+
+/// An empty state for rods of backbone length `length` (d = 1, m = 1) in an open box
+/// [-lbox, lbox]^3 (no periodic axis).
+inline State open_box_state(double length, double lbox = 50.0) {
+  State st;
+  st.shape = RodShape::uniform(1.0, length, 1.0);
+  st.box.lo = {-lbox, -lbox, -lbox};
+  st.box.hi = {lbox, lbox, lbox};
+  st.box.periodic = {false, false, false};
+  return st;
 }
 
 /// TMPDIR/rodpile_test_<name>, removed with its contents (not created).

@@ -144,6 +144,25 @@ TEST(Runner, ResumeUpgradesAnOlderThermoHeader) {
   EXPECT_GT(new_rows, 5);
 }
 
+namespace {
+/// Run cfg straight into `name` and again into `name`_resumed, interrupted after `stop_step` total
+/// steps and resumed: the final state, thermo (but its wall-clock column) and `files` must agree
+/// byte for byte.
+void expect_resume_bitwise(const RunConfig& cfg, const std::string& straight, long long stop_step,
+                           const std::vector<std::string>& files) {
+  RunOptions b;
+  b.out_dir = fresh_dir(fs::path(straight).filename().string() + "_resumed");
+  request_stop_after_steps(stop_step);
+  EXPECT_THROW(run_job(cfg, b), Interrupted);
+  request_stop_after_steps(-1);
+  resume_job(b.out_dir, b);
+  EXPECT_EQ(slurp(straight + "/final.dump"), slurp(b.out_dir + "/final.dump"));
+  EXPECT_EQ(thermo_physics(straight), thermo_physics(b.out_dir));
+  for (const std::string& f : files) EXPECT_EQ(slurp(straight + "/" + f), slurp(b.out_dir + "/" + f)) << f;
+}
+
+}  // namespace
+
 // [[walls]] in a run: a piston (a plane facing down) appears for the dynamics stage 2 d above the
 // settled column's top and moves down at 0.01 d/tau for 250 tau, to 0.5 d below it. Its
 // force is in thermo.csv (0 while absent, upwards once it presses), its contacts in the contact
@@ -195,15 +214,8 @@ TEST(Runner, APistonWallPressesTheSettledColumnAndResumesBitwise) {
   // The settle is the reference run's (the piston is absent there).
   EXPECT_EQ(slurp(a.out_dir + "/settle.dump"), slurp(r.out_dir + "/settle.dump"));
 
-  RunOptions b;
-  b.out_dir = fresh_dir("piston_resumed");
-  request_stop_after_steps(72000);  // inside the dynamics stage, while the piston moves
-  EXPECT_THROW(run_job(cfg, b), Interrupted);
-  request_stop_after_steps(-1);
-  resume_job(b.out_dir, b);
-  EXPECT_EQ(slurp(a.out_dir + "/final.dump"), slurp(b.out_dir + "/final.dump"));
-  EXPECT_EQ(thermo_physics(a.out_dir), thermo_physics(b.out_dir));
-  EXPECT_EQ(slurp(a.out_dir + "/dynamics.contacts.dump"), slurp(b.out_dir + "/dynamics.contacts.dump"));
+  // 72000 steps: inside the dynamics stage, while the piston moves.
+  expect_resume_bitwise(cfg, a.out_dir, 72000, {"dynamics.contacts.dump"});
 }
 
 TEST(Runner, RefusesToOverwriteACheckpointedRun) {
@@ -410,15 +422,7 @@ TEST(Runner, TubeLiftPoursSettlesLiftsAndResumesBitwise) {
   EXPECT_GT(rows, 20);
   EXPECT_NE(slurp(a.out_dir + "/thermo.csv").find(",wall_tube_fx,wall_tube_fy,wall_tube_fz,wall_s"),
             std::string::npos);
-  RunOptions b;
-  b.out_dir = fresh_dir("tube_lift_resumed");
   // 50 tau into the lift, while the tube rises (it clears the pile after lift_clear_time).
   ASSERT_GT(lift["lift_clear_time"].get<double>(), 50.0);
-  request_stop_after_steps(s["stages"][1]["steps"].get<long long>() + 5000);
-  EXPECT_THROW(run_job(cfg, b), Interrupted);
-  request_stop_after_steps(-1);
-  resume_job(b.out_dir, b);
-  EXPECT_EQ(slurp(a.out_dir + "/final.dump"), slurp(b.out_dir + "/final.dump"));
-  EXPECT_EQ(thermo_physics(a.out_dir), thermo_physics(b.out_dir));
-  EXPECT_EQ(slurp(a.out_dir + "/lift_nout.csv"), slurp(b.out_dir + "/lift_nout.csv"));
+  expect_resume_bitwise(cfg, a.out_dir, s["stages"][1]["steps"].get<long long>() + 5000, {"lift_nout.csv"});
 }

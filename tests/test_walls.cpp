@@ -13,6 +13,7 @@
 #include "io/checkpoint.hpp"
 #include "io/vtk.hpp"
 #include "protocol/generate.hpp"
+#include "test_helpers.hpp"
 
 using namespace rodpile;
 
@@ -20,14 +21,8 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-State open_box(double length, double lbox = 1000.0) {
-  State st;
-  st.shape = RodShape::uniform(1.0, length, 1.0);
-  st.box.lo = {-lbox, -lbox, -lbox};
-  st.box.hi = {lbox, lbox, lbox};
-  st.box.periodic = {false, false, false};
-  return st;
-}
+/// An open box of 2000 d: room for the slides and the hopper.
+State open_box(double length, double lbox = 1000.0) { return rodpile::testing::open_box_state(length, lbox); }
 
 Wall plane(int id, Vec3 origin, Vec3 normal, double mu) {
   Wall w;

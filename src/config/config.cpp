@@ -188,6 +188,22 @@ void add_prepare(std::vector<Field>& f, PrepareSection& p) {
   f.push_back({"prepare", "grow_start", &p.grow_start, gt_le(0, 1), "-"});
 }
 
+/// A contact law's keys, in this order (the [contact], [floor], [tube] and [[walls]] tables);
+/// clip_normal and coulomb_rule where the table has them.
+template <class Law>
+void add_law(std::vector<Field>& f, const std::string& s, Law& l) {
+  f.push_back({s, "kn", &l.kn, gt(0), "k_n"});
+  f.push_back({s, "kt", &l.kt, ge(0), "k_n"});
+  f.push_back({s, "cn", &l.cn, ge(0), "sqrt(m k_n)"});
+  f.push_back({s, "ct", &l.ct, ge(0), "sqrt(m k_n)"});
+  f.push_back({s, "mu", &l.mu, ge(0), "-"});
+  f.push_back({s, "gamma", &l.gamma, ge(0), "k_n d^2 tau"});
+  if constexpr (requires { l.clip_normal; }) {
+    f.push_back({s, "clip_normal", &l.clip_normal, any(), "no attractive normal force"});
+    f.push_back({s, "coulomb_rule", &l.coulomb_rule, one_of(kCoulombRules), ""});
+  }
+}
+
 void add_rest(std::vector<Field>& f, const std::string& s, RestCriteria& r) {
   f.push_back({s, "rest_ke", &r.ke, ge(0), "k_n d^2 per rod"});
   f.push_back({s, "rest_speed", &r.speed, ge(0), "d/tau"});
@@ -214,24 +230,10 @@ std::vector<Field> fields(RunConfig& c) {
   f.push_back({"system", "mass", &c.system.mass, closed(1e-100, 1e100), "m"});
   f.push_back({"system", "from", &c.system.from, any(), "state file; \"\" = generate"});
 
-  f.push_back({"contact", "kn", &c.contact.kn, gt(0), "k_n"});
-  f.push_back({"contact", "kt", &c.contact.kt, ge(0), "k_n"});
-  f.push_back({"contact", "cn", &c.contact.cn, ge(0), "sqrt(m k_n)"});
-  f.push_back({"contact", "ct", &c.contact.ct, ge(0), "sqrt(m k_n)"});
-  f.push_back({"contact", "mu", &c.contact.mu, ge(0), "-"});
-  f.push_back({"contact", "gamma", &c.contact.gamma, ge(0), "k_n d^2 tau"});
-  f.push_back({"contact", "clip_normal", &c.contact.clip_normal, any(), "no attractive normal force"});
-  f.push_back({"contact", "coulomb_rule", &c.contact.coulomb_rule, one_of(kCoulombRules), ""});
+  add_law(f, "contact", c.contact);
 
   f.push_back({"floor", "enabled", &c.floor.enabled, any(), ""});
-  f.push_back({"floor", "kn", &c.floor.kn, gt(0), "k_n"});
-  f.push_back({"floor", "kt", &c.floor.kt, ge(0), "k_n"});
-  f.push_back({"floor", "cn", &c.floor.cn, ge(0), "sqrt(m k_n)"});
-  f.push_back({"floor", "ct", &c.floor.ct, ge(0), "sqrt(m k_n)"});
-  f.push_back({"floor", "mu", &c.floor.mu, ge(0), "-"});
-  f.push_back({"floor", "gamma", &c.floor.gamma, ge(0), "k_n d^2 tau"});
-  f.push_back({"floor", "clip_normal", &c.floor.clip_normal, any(), "no attractive normal force"});
-  f.push_back({"floor", "coulomb_rule", &c.floor.coulomb_rule, one_of(kCoulombRules), ""});
+  add_law(f, "floor", c.floor);
 
   f.push_back({"gravity", "g", &c.gravity.g, ge(0), "k_n d / m"});
   f.push_back({"gravity", "direction", &c.gravity.direction, any(), "unit vector"});
@@ -253,12 +255,7 @@ std::vector<Field> fields(RunConfig& c) {
 
   f.push_back({"tube", "diameter", &c.tube.diameter, ge(0), "d; 0 = no tube"});
   f.push_back({"tube", "height", &c.tube.height, ge(0), "d; 0 = the box's height"});
-  f.push_back({"tube", "kn", &c.tube.kn, gt(0), "k_n"});
-  f.push_back({"tube", "kt", &c.tube.kt, ge(0), "k_n"});
-  f.push_back({"tube", "cn", &c.tube.cn, ge(0), "sqrt(m k_n)"});
-  f.push_back({"tube", "ct", &c.tube.ct, ge(0), "sqrt(m k_n)"});
-  f.push_back({"tube", "mu", &c.tube.mu, ge(0), "-"});
-  f.push_back({"tube", "gamma", &c.tube.gamma, ge(0), "k_n d^2 tau"});
+  add_law(f, "tube", c.tube);
   f.push_back({"tube", "lift_speed", &c.tube.lift_speed, ge(0), "d/tau; 0 = removed at once"});
   f.push_back({"tube", "collapse_f", &c.tube.collapse_f, open(0, 1), "fraction of rods outside"});
 
@@ -303,14 +300,7 @@ std::vector<Field> wall_fields(WallSection& w, const std::string& s) {
   f.push_back({s, "slope", &w.slope, any(), "cone: dR/dz"});
   f.push_back({s, "z_lo", &w.z_lo, any(), "d; cylinder, cone; unset = unbounded"});
   f.push_back({s, "z_hi", &w.z_hi, any(), "d; cylinder, cone; unset = unbounded"});
-  f.push_back({s, "kn", &w.kn, gt(0), "k_n"});
-  f.push_back({s, "kt", &w.kt, ge(0), "k_n"});
-  f.push_back({s, "cn", &w.cn, ge(0), "sqrt(m k_n)"});
-  f.push_back({s, "ct", &w.ct, ge(0), "sqrt(m k_n)"});
-  f.push_back({s, "mu", &w.mu, ge(0), "-"});
-  f.push_back({s, "gamma", &w.gamma, ge(0), "k_n d^2 tau"});
-  f.push_back({s, "clip_normal", &w.clip_normal, any(), "no attractive normal force"});
-  f.push_back({s, "coulomb_rule", &w.coulomb_rule, one_of(kCoulombRules), ""});
+  add_law(f, s, w);
   f.push_back({s, "velocity", &w.velocity, any(), "d/tau, while it moves"});
   f.push_back({s, "move_stage", &w.move_stage, any(), "\"\" = never moves"});
   f.push_back({s, "move_delay", &w.move_delay, ge(0), "tau after move_stage starts"});
