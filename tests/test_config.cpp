@@ -541,7 +541,7 @@ TEST(Config, WallErrorsNameTheTableKeyValueAndRange) {
       has(error_of("[[walls]]\ntype = \"cylinder\"\nradus = 3\n"),
           {"unknown key 'radus' in walls[1] ([[walls]] table 1) at line 3", "did you mean 'radius'?"}));
   EXPECT_TRUE(has(error_of("[[walls]]\ntype = \"tube\"\n"),
-                  {"walls[1].type = \"tube\" (line 2)", "must be one of: plane, cylinder, cone"}));
+                  {"walls[1].type = \"tube\" (line 2)", "must be one of: plane, rect, cylinder, cone"}));
   EXPECT_TRUE(has(error_of("[[walls]]\ntype = \"cylinder\"\n"),
                   {"walls[1].radius = 0", "must be > 0 for a cylinder"}));
   EXPECT_TRUE(has(error_of("[[walls]]\ntype = \"cylinder\"\nradius = 2\nslope = 0.1\n"),
@@ -563,8 +563,18 @@ TEST(Config, WallErrorsNameTheTableKeyValueAndRange) {
   EXPECT_TRUE(
       has(error_of("[[walls]]\nmove_stage = \"dynamics\"\n"),
           {"walls[1].move_stage = \"dynamics\"", "not among run.stages (prepare, settle, collapse)"}));
-  EXPECT_TRUE(has(error_of("[[walls]]\nz_lo = 1\n"), {"walls[1].z_lo = 1", "a plane is unbounded"}));
+  EXPECT_TRUE(has(error_of("[[walls]]\nz_lo = 1\n"), {"walls[1].z_lo = 1", "apply to cylinders and cones"}));
   EXPECT_TRUE(has(error_of("[walls]\nmu = 1\n"), {"'walls' at line 1 must be an array of tables"}));
+  EXPECT_TRUE(has(error_of("[[walls]]\ntype = \"rect\"\nsize_u = 2\n"),
+                  {"walls[1].size_v = 0", "must be > 0 for a rect"}));
+  EXPECT_TRUE(has(error_of("[[walls]]\ntype = \"rect\"\nsize_u = 2\nsize_v = 2\nedge = [0, 0, 3]\n"),
+                  {"walls[1].edge = [0, 0, 3] (line 5)", "must not be parallel to normal"}));
+  const RunConfig rc = parse_config_string(
+      "[[walls]]\ntype = \"rect\"\nsize_u = 2\nsize_v = 1\nnormal = [0, 1, 1]\nedge = [1, 1, 0]\n");
+  EXPECT_NEAR(rc.walls[0].edge[0], std::sqrt(2.0 / 3.0), 1e-15);  // (1, 1/2, -1/2) made unit
+  EXPECT_NEAR(rc.walls[0].edge[0] * rc.walls[0].normal[0] + rc.walls[0].edge[1] * rc.walls[0].normal[1] +
+                  rc.walls[0].edge[2] * rc.walls[0].normal[2],
+              0.0, 1e-15);
   EXPECT_TRUE(has(error_of("", {"walls.mu = 1"}), {"must be an array of tables"}));
 }
 

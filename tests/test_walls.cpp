@@ -412,3 +412,60 @@ TEST(WallGeometry, VtkPolygonsLieOnTheWalls) {
     }
   }
 }
+
+// A rectangle (a finite plate, two-sided): over its face the gap is |(x - o).n| with the normal
+// towards the site's side; beyond an edge the distance to that edge, beyond a corner to the corner,
+// with the normal from that point to the site.
+TEST(WallGeometry, RectangleFaceEdgeAndCorner) {
+  Wall w;
+  w.shape = WallShape::rect;
+  w.origin = {1, 2, 3};
+  w.normal = {0, 0, 1};
+  w.edge_u = {1, 0, 0};
+  w.half_u = 2.0;
+  w.half_v = 1.0;
+  const WallGap above = wall_gap(w, Vec3{}, Vec3{2.5, 2.5, 3.3}, 0.5);
+  EXPECT_TRUE(above.touching);
+  EXPECT_NEAR(above.gap, 0.3, 1e-15);
+  EXPECT_EQ(above.n, (Vec3{0, 0, 1}));
+  const WallGap below = wall_gap(w, Vec3{}, Vec3{0.0, 1.5, 2.6}, 0.5);  // from behind: pushed back
+  EXPECT_NEAR(below.gap, 0.4, 1e-15);
+  EXPECT_EQ(below.n, (Vec3{0, 0, -1}));
+  const WallGap edge = wall_gap(w, Vec3{}, Vec3{3.3, 2.0, 3.4}, 0.6);  // beyond the +u edge (x = 3)
+  EXPECT_TRUE(edge.touching);
+  EXPECT_NEAR(edge.gap, 0.5, 1e-15);
+  EXPECT_NEAR(edge.n.x, 0.6, 1e-15);
+  EXPECT_NEAR(edge.n.z, 0.8, 1e-15);
+  const WallGap corner = wall_gap(w, Vec3{}, Vec3{3.0 + 0.2, 3.0 + 0.2, 3.0 + 0.1}, 0.5);  // corner (3, 3, 3)
+  EXPECT_NEAR(corner.gap, 0.3, 1e-15);
+  EXPECT_NEAR(corner.n.y, 2.0 / 3.0, 1e-15);
+  EXPECT_FALSE(wall_gap(w, Vec3{}, Vec3{4.0, 2.0, 3.0}, 0.5).touching);  // off the side, level with it
+}
+
+// A sphere resting on a horizontal plate carries its weight to it (1e-9), and one placed beyond
+// the plate's edge falls past it untouched.
+TEST(Walls, SphereRestsOnAPlateAndFallsPastItsEdge) {
+  const double g = 1e-3;
+  Wall plate;
+  plate.id = 1;
+  plate.name = "plate";
+  plate.shape = WallShape::rect;
+  plate.origin = {0, 0, 0};
+  plate.half_u = plate.half_v = 2.0;
+  plate.law.mu = 0.5;
+  ForceField ff;
+  ff.walls.push_back(plate);
+  ff.gravity = {0, 0, -g};
+  State on = open_box(0.0);
+  on.add_rod(0, {1.0, -1.0, 0.5 - g}, Quat{});
+  Simulation a(on, ff, EngineOptions{});
+  a.run(20000);
+  EXPECT_LT(norm(a.state().vel[0]), 1e-8);
+  EXPECT_NEAR(load_of(a.thermo(), 1).force.z, -g, 1e-9);
+  State off = open_box(0.0);
+  off.add_rod(0, {2.6, 0.0, 0.5}, Quat{});  // its centre 0.6 beyond the edge: no contact
+  Simulation b(off, ff, EngineOptions{});
+  b.run(2000);
+  EXPECT_EQ(load_of(b.thermo(), 1).contacts, 0);
+  EXPECT_NEAR(b.state().vel[0].z, -g * b.state().time, 1e-12);
+}

@@ -283,7 +283,7 @@ std::vector<Field> fields(RunConfig& c) {
   return f;
 }
 
-const std::vector<std::string> kWallTypes{"plane", "cylinder", "cone"};
+const std::vector<std::string> kWallTypes{"plane", "rect", "cylinder", "cone"};
 const std::vector<std::string> kWallStages{"settle", "collapse", "lift", "dynamics"};
 
 /// "walls[k]" (k from 1): the name of the k-th [[walls]] table in messages and Locations.
@@ -296,6 +296,9 @@ std::vector<Field> wall_fields(WallSection& w, const std::string& s) {
   f.push_back({s, "type", &w.type, one_of(kWallTypes), ""});
   f.push_back({s, "point", &w.point, any(), "d"});
   f.push_back({s, "normal", &w.normal, any(), "plane: towards the rods"});
+  f.push_back({s, "edge", &w.edge, any(), "rect: its first side"});
+  f.push_back({s, "size_u", &w.size_u, ge(0), "d; rect: along edge"});
+  f.push_back({s, "size_v", &w.size_v, ge(0), "d; rect: along normal x edge"});
   f.push_back({s, "radius", &w.radius, ge(0), "d; cylinder, cone: at z = point.z"});
   f.push_back({s, "slope", &w.slope, any(), "cone: dR/dz"});
   f.push_back({s, "z_lo", &w.z_lo, any(), "d; cylinder, cone; unset = unbounded"});
@@ -713,7 +716,7 @@ void check_walls(RunConfig& c, const Locations& loc, std::vector<std::string>& e
             "is not allowed: " + wall_label(o) + " has the same name; names must be unique");
     if (w.name == "floor")
       err("name", toml_string(w.name), "is not allowed: the floor is configured in [floor]");
-    if (w.type == "plane") {
+    if (w.type == "plane" || w.type == "rect") {
       auto& n = w.normal;
       const double len = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
       if (!contains(bad, key("normal")) && (len == 0.0 || !std::isfinite(len)))
@@ -721,6 +724,21 @@ void check_walls(RunConfig& c, const Locations& loc, std::vector<std::string>& e
             "out of range: must be a non-zero vector");
       else if (!contains(bad, key("normal")) && std::fabs(len - 1.0) > 1e-12)
         for (double& x : n) x /= len;
+      if (w.type == "rect" && std::isfinite(len) && len > 0.0) {
+        // The first side, made normal to the normal (Gram-Schmidt) and unit.
+        auto& e = w.edge;
+        const double en = e[0] * n[0] + e[1] * n[1] + e[2] * n[2];
+        std::array<double, 3> t{e[0] - en * n[0], e[1] - en * n[1], e[2] - en * n[2]};
+        const double tl = std::sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+        if (!(tl > 1e-9 * std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])))
+          err("edge", "[" + num(e[0]) + ", " + num(e[1]) + ", " + num(e[2]) + "]",
+              "out of range: must not be parallel to normal (it gives the rectangle's first side)");
+        else
+          for (int i = 0; i < 3; ++i) e[i] = t[i] / tl;
+        for (const char* kk : {"size_u", "size_v"})
+          if (!contains(bad, key(kk)) && !((kk[5] == 'u' ? w.size_u : w.size_v) > 0.0))
+            err(kk, num(kk[5] == 'u' ? w.size_u : w.size_v), "out of range: must be > 0 for a rect");
+      }
     } else if (!contains(bad, key("radius")) && !(w.radius > 0.0)) {
       err("radius", num(w.radius), "out of range: must be > 0 for a " + w.type);
     }
@@ -738,9 +756,9 @@ void check_walls(RunConfig& c, const Locations& loc, std::vector<std::string>& e
             "out of range: a cone with slope < 0 needs z_hi <= its apex height point.z - radius / slope = " +
                 num(z0 - w.radius / w.slope));
     }
-    if (w.type == "plane" && (w.z_lo || w.z_hi))
+    if ((w.type == "plane" || w.type == "rect") && (w.z_lo || w.z_hi))
       err(w.z_lo ? "z_lo" : "z_hi", num(w.z_lo ? *w.z_lo : *w.z_hi),
-          "is not allowed: a plane is unbounded (z_lo and z_hi apply to cylinders and cones)");
+          "is not allowed: z_lo and z_hi apply to cylinders and cones (a rect has size_u, size_v)");
     if (w.z_lo && w.z_hi && !(*w.z_lo < *w.z_hi))
       err("z_hi", num(*w.z_hi), "out of range: must be > z_lo = " + num(*w.z_lo));
     if (w.coulomb_rule == "lammps" && !contains(bad, key("kt")) && !(w.kt > 0.0))

@@ -90,13 +90,19 @@ struct FloorSection {
 /// order. Like the floor it acts on the end caps; its law defaults to the floor's damping with the
 /// rods' friction (the paper has no other wall: see docs/config.md).
 struct WallSection {
-  std::string name;            ///< [A-Za-z0-9_-]+, unique; "" = "wall<k>" (k = 1, 2, ... in file order)
-  std::string type = "plane";  ///< "plane", "cylinder" (the inside, vertical axis) or "cone" (a hopper)
-  std::array<double, 3> point{0, 0, 0};   ///< plane: a point on it; cylinder, cone: a point on the axis [d]
-  std::array<double, 3> normal{0, 0, 1};  ///< plane: normal towards the rods (normalised on load) [-]
-  double radius = 0;                      ///< cylinder, cone: radius at z = point.z [d]
-  double slope = 0;                       ///< cone: dR/dz, the tangent of the half-opening angle [-]
-  std::optional<double> z_lo;             ///< cylinder, cone: lowest height spanned at rest [d]; unset = none
+  std::string name;  ///< [A-Za-z0-9_-]+, unique; "" = "wall<k>" (k = 1, 2, ... in file order)
+  /// "plane", "rect" (a finite plate, touched from both sides, edges and corners too), "cylinder"
+  /// (the inside, vertical axis) or "cone" (a hopper)
+  std::string type = "plane";
+  std::array<double, 3> point{0, 0, 0};  ///< plane: a point on it; cylinder, cone: a point on the axis [d]
+  std::array<double, 3> normal{0, 0,
+                               1};      ///< plane: normal towards the rods; rect: its normal (normalised) [-]
+  std::array<double, 3> edge{1, 0, 0};  ///< rect: direction of its first side (made normal to `normal`) [-]
+  double size_u = 0;                    ///< rect: side length along edge [d]
+  double size_v = 0;                    ///< rect: side length along normal x edge [d]
+  double radius = 0;                    ///< cylinder, cone: radius at z = point.z [d]
+  double slope = 0;                     ///< cone: dR/dz, the tangent of the half-opening angle [-]
+  std::optional<double> z_lo;           ///< cylinder, cone: lowest height spanned at rest [d]; unset = none
   std::optional<double> z_hi;           ///< cylinder, cone: highest height spanned at rest [d]; unset = none
   double kn = 1.0;                      ///< normal stiffness [k_n]
   double kt = 2.0 / 7.0;                ///< tangential stiffness [k_n]

@@ -186,8 +186,12 @@ void Simulation::validate() const {
         std::isnan(w.move_stop))
       err << who
           << ": geometry and motion must be finite (z_lo, z_hi, move_start and move_stop may be inf)\n";
-    if (w.shape == WallShape::plane && std::fabs(norm(w.normal) - 1.0) > 1e-12)
+    if (w.shape != WallShape::cone && std::fabs(norm(w.normal) - 1.0) > 1e-12)
       err << who << ": the plane's normal must be a unit vector (|n| = " << norm(w.normal) << ")\n";
+    if (w.shape == WallShape::rect &&
+        (std::fabs(norm(w.edge_u) - 1.0) > 1e-12 || std::fabs(dot(w.edge_u, w.normal)) > 1e-12 ||
+         !(w.half_u > 0.0) || !(w.half_v > 0.0) || !std::isfinite(w.half_u) || !std::isfinite(w.half_v)))
+      err << who << ": a rectangle needs a unit edge_u normal to its normal and finite half sides > 0\n";
     if (w.shape == WallShape::cone && !(w.radius > 0.0)) err << who << ": radius must be > 0\n";
     if (w.shape == WallShape::cone && !(w.z_lo < w.z_hi)) err << who << ": z_lo must be below z_hi\n";
   }

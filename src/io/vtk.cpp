@@ -161,6 +161,15 @@ std::string format_walls_vtp(const std::vector<Wall>& walls, const Box& box, dou
   const double half = 0.5 * norm(box.hi - box.lo);
   for (const Wall& w : walls) {
     const Vec3 sh = wall_shift(w, t);
+    if (w.shape == WallShape::rect) {
+      const Vec3 o = w.origin + sh, ev = cross(w.normal, w.edge_u);
+      const std::int64_t b = static_cast<std::int64_t>(pts.size());
+      for (const auto& [s1, s2] : {std::pair{-1.0, -1.0}, {1.0, -1.0}, {1.0, 1.0}, {-1.0, 1.0}})
+        pts.push_back(o + (s1 * w.half_u) * w.edge_u + (s2 * w.half_v) * ev);
+      polys.push_back({b, b + 1, b + 2, b + 3});
+      ids.push_back(w.id);
+      continue;
+    }
     if (w.shape == WallShape::plane) {
       const Vec3 o = w.origin + sh, n = w.normal;
       const Vec3 c = centre - dot(centre - o, n) * n;

@@ -9,6 +9,7 @@
 // always one of its ends, as with the paper's floor. A cap is the sphere of radius d/2 around an
 // end. Walls of finite extent ([z_lo, z_hi] for cylinders and cones) test the same two sites:
 // a cap whose centre lies outside the extent does not touch (no edge contact; see docs/walls.md).
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -20,31 +21,35 @@
 namespace rodpile {
 
 /// plane: all points x with (x - origin).normal = 0, rods on the side the normal points to.
+/// rect: a finite plate in such a plane, |(x - origin).edge_u| <= half_u and likewise along
+///       edge_v = normal x edge_u, touched from either side, its edges and corners too.
 /// cone: the inside of the surface r = R(z) about the vertical axis through origin, with
 ///       R(z) = radius + slope (z - origin.z); slope = 0 is a cylinder, slope > 0 a hopper that
 ///       widens upwards (slope = tan of the half-opening angle).
-enum class WallShape : std::uint8_t { plane, cone };
+enum class WallShape : std::uint8_t { plane, cone, rect };
 
 struct Wall {
   static constexpr double kUnbounded = std::numeric_limits<double>::infinity();
   int id = 0;        ///< stable identity (0: the floor; histories and outputs refer to it)
   std::string name;  ///< for outputs (thermo.csv columns wall_<name>_f[xyz])
   WallShape shape = WallShape::plane;
-  Vec3 origin;                ///< plane: a point on it; cone: a point on its axis [d]
-  Vec3 normal{0, 0, 1};       ///< plane: unit normal towards the rods [-]
-  double radius = 0;          ///< cone: radius at z = origin.z [d]
-  double slope = 0;           ///< cone: dR/dz [-]
-  double z_lo = -kUnbounded;  ///< cone: lowest height the wall spans, at rest [d]
-  double z_hi = kUnbounded;   ///< cone: highest height the wall spans, at rest [d]
+  Vec3 origin;                    ///< plane: a point on it; cone: a point on its axis [d]
+  Vec3 normal{0, 0, 1};           ///< plane, rect: unit normal (a plane's towards the rods) [-]
+  Vec3 edge_u{1, 0, 0};           ///< rect: unit vector along its first side, normal to `normal` [-]
+  double half_u = 0, half_v = 0;  ///< rect: half its side lengths along edge_u and normal x edge_u [d]
+  double radius = 0;              ///< cone: radius at z = origin.z [d]
+  double slope = 0;               ///< cone: dR/dz [-]
+  double z_lo = -kUnbounded;      ///< cone: lowest height the wall spans, at rest [d]
+  double z_hi = kUnbounded;       ///< cone: highest height the wall spans, at rest [d]
   ContactParams law{1.0, 2.0 / 7.0, 2.0, 2.0, 0.1, 0.01, true};
   Vec3 velocity;                   ///< translation velocity while moving [d/tau]
   double move_start = kUnbounded;  ///< simulation time the motion starts [tau]
   double move_stop = kUnbounded;   ///< simulation time it stops [tau] (the wall then stays where it is)
   bool operator==(const Wall& o) const {
     return id == o.id && name == o.name && shape == o.shape && same(origin, o.origin) &&
-           same(normal, o.normal) && radius == o.radius && slope == o.slope && z_lo == o.z_lo &&
-           z_hi == o.z_hi && law == o.law && same(velocity, o.velocity) && move_start == o.move_start &&
-           move_stop == o.move_stop;
+           same(normal, o.normal) && same(edge_u, o.edge_u) && half_u == o.half_u && half_v == o.half_v &&
+           radius == o.radius && slope == o.slope && z_lo == o.z_lo && z_hi == o.z_hi && law == o.law &&
+           same(velocity, o.velocity) && move_start == o.move_start && move_stop == o.move_stop;
   }
 
  private:
@@ -78,6 +83,26 @@ inline WallGap wall_gap(const Wall& w, const Vec3& shift, const Vec3& site, doub
     // For the floor (normal (0,0,1), origin (0,0,z_f), no shift) this is site.z - z_f exactly.
     g.gap = dot(site - (w.origin + shift), w.normal);
     g.n = w.normal;
+    g.touching = g.gap < radius;
+    return g;
+  }
+  if (w.shape == WallShape::rect) {
+    // The nearest point of the plate: the site's projection clamped to the rectangle. Over the
+    // face the normal is +-normal (the side the site is on); beyond it, from the nearest edge or
+    // corner point to the site.
+    const Vec3 p = site - (w.origin + shift);
+    const Vec3 ev = cross(w.normal, w.edge_u);
+    const double a = dot(p, w.edge_u), b = dot(p, ev), h = dot(p, w.normal);
+    const double ac = std::clamp(a, -w.half_u, w.half_u), bc = std::clamp(b, -w.half_v, w.half_v);
+    if (ac == a && bc == b) {
+      g.gap = std::fabs(h);
+      g.n = h >= 0.0 ? w.normal : -w.normal;
+    } else {
+      const Vec3 r = p - ac * w.edge_u - bc * ev;
+      g.gap = norm(r);
+      if (!(g.gap > 0.0)) return g;
+      g.n = r / g.gap;
+    }
     g.touching = g.gap < radius;
     return g;
   }

@@ -226,7 +226,10 @@ Wall wall_of(const WallSection& c, std::size_t k, double move_t0) {
   Wall w;
   w.id = static_cast<int>(k) + 1;
   w.name = c.name;
-  w.shape = c.type == "plane" ? WallShape::plane : WallShape::cone;
+  w.shape = c.type == "plane" ? WallShape::plane : (c.type == "rect" ? WallShape::rect : WallShape::cone);
+  w.edge_u = Vec3{c.edge[0], c.edge[1], c.edge[2]};
+  w.half_u = 0.5 * c.size_u;
+  w.half_v = 0.5 * c.size_v;
   w.origin = Vec3{c.point[0], c.point[1], c.point[2]};
   w.normal = Vec3{c.normal[0], c.normal[1], c.normal[2]};
   w.radius = c.radius;
