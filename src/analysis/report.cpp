@@ -31,6 +31,7 @@
 #include "analysis/render.hpp"
 #include "analysis/run_analysis.hpp"
 #include "config/config.hpp"
+#include "config/law.hpp"
 #include "engine/simulation.hpp"
 #include "io/atomic_file.hpp"
 #include "io/contacts_dump.hpp"
@@ -139,19 +140,14 @@ fs::path find_scripts_dir() {
 // ---------------------------------------------------------------------------------------------
 // Contacts
 
-ContactParams law(double kn, double kt, double cn, double ct, double mu, double gamma, bool clip,
-                  const std::string& rule) {
-  return ContactParams{kn, kt, cn, ct, mu, gamma, clip, coulomb_rule_named(rule)};
-}
-
 /// Contacts of a state evaluated by the engine from scratch: normal forces exact, tangential
 /// springs zero (a state file holds no contact history).
 ContactList engine_contacts(const State& st, const RunConfig& cfg, double z0) {
   ForceField ff;
   const auto& c = cfg.contact;
   const auto& w = cfg.floor;
-  ff.pair = law(c.kn, c.kt, c.cn, c.ct, c.mu, c.gamma, c.clip_normal, c.coulomb_rule);
-  ff.floor = law(w.kn, w.kt, w.cn, w.ct, w.mu, w.gamma, w.clip_normal, w.coulomb_rule);
+  ff.pair = law_params(c);
+  ff.floor = law_params(w);
   ff.floor_enabled = cfg.floor.enabled && std::isfinite(z0) && !st.box.periodic[2];
   ff.floor_z = ff.floor_enabled ? z0 : 0.0;
   const auto& d = cfg.gravity.direction;

@@ -20,6 +20,7 @@
 #include "analysis/orientation.hpp"
 #include "analysis/outside.hpp"
 #include "analysis/packing.hpp"
+#include "config/law.hpp"
 #include "core/version.hpp"
 #include "engine/simulation.hpp"
 #include "io/atomic_file.hpp"
@@ -211,15 +212,6 @@ void upgrade_thermo_csv(const std::string& path, const std::string& want_header)
   write_file_atomic(path, std::string_view(out));
 }
 
-ContactParams contact_params(const ContactSection& c) {
-  return ContactParams{c.kn, c.kt,    c.cn,          c.ct,
-                       c.mu, c.gamma, c.clip_normal, coulomb_rule_named(c.coulomb_rule)};
-}
-ContactParams floor_params(const FloorSection& c) {
-  return ContactParams{c.kn, c.kt,    c.cn,          c.ct,
-                       c.mu, c.gamma, c.clip_normal, coulomb_rule_named(c.coulomb_rule)};
-}
-
 /// The engine's wall for [[walls]] table k (id k + 1; the floor is 0). move_t0: the simulation
 /// time its move_stage started (infinite while it has not).
 Wall wall_of(const WallSection& c, std::size_t k, double move_t0) {
@@ -236,8 +228,7 @@ Wall wall_of(const WallSection& c, std::size_t k, double move_t0) {
   w.slope = c.type == "cone" ? c.slope : 0.0;
   if (c.z_lo) w.z_lo = *c.z_lo;
   if (c.z_hi) w.z_hi = *c.z_hi;
-  w.law =
-      ContactParams{c.kn, c.kt, c.cn, c.ct, c.mu, c.gamma, c.clip_normal, coulomb_rule_named(c.coulomb_rule)};
+  w.law = law_params(c);
   w.velocity = Vec3{c.velocity[0], c.velocity[1], c.velocity[2]};
   if (!c.move_stage.empty() && std::isfinite(move_t0)) {
     w.move_start = move_t0 + c.move_delay;
@@ -543,9 +534,9 @@ class Runner {
 
   ForceField force_field(const std::string& stage) const {
     ForceField ff;
-    ff.pair = contact_params(cfg_.contact);
+    ff.pair = law_params(cfg_.contact);
     if (stage == "prepare" || stage == "minimize") return ff;
-    ff.floor = floor_params(cfg_.floor);
+    ff.floor = law_params(cfg_.floor);
     ff.floor_enabled = cfg_.floor.enabled && scalars_.count("floor_z") > 0;
     ff.floor_z = ff.floor_enabled ? scalars_.at("floor_z") : 0.0;
     for (std::size_t k = 0; k < cfg_.walls.size(); ++k) {
@@ -574,7 +565,7 @@ class Runner {
     w.origin = Vec3{scalars_.at("tube_cx"), scalars_.at("tube_cy"), scalars_.at("floor_z")};
     w.radius = 0.5 * tc.diameter;
     w.z_lo = scalars_.at("floor_z");  // the rim stands on the floor
-    w.law = ContactParams{tc.kn, tc.kt, tc.cn, tc.ct, tc.mu, tc.gamma, true, CoulombRule::spring};
+    w.law = law_params(tc);
     if (stage == "lift" && scalars_.count("t0_lift") && scalars_.count("lift_clear")) {
       w.velocity = Vec3{0, 0, tc.lift_speed};
       w.move_start = scalars_.at("t0_lift");
