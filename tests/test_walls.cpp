@@ -46,6 +46,7 @@ Wall cone(int id, Vec3 axis_point, double radius, double slope, double mu) {
   return w;
 }
 
+/// The load of wall `id` in t (a reference into t: keep t alive).
 const Thermo::WallLoad& load_of(const Thermo& t, int id) {
   for (const auto& w : t.walls)
     if (w.id == id) return w;
@@ -125,7 +126,8 @@ TEST(Walls, RodSticksOnATiltedPlaneBelowTanThetaEqualsMuAndSlidesAbove) {
     Simulation sim = rod_on_incline(theta, 0.5, g);
     sim.run(30000);
     EXPECT_LT(norm(sim.state().vel[0]), 1e-8);
-    const Thermo::WallLoad& w = load_of(sim.thermo(), 1);
+    const Thermo t = sim.thermo();  // load_of refers into it
+    const Thermo::WallLoad& w = load_of(t, 1);
     EXPECT_EQ(w.contacts, 2);
     EXPECT_NEAR(w.force.x, 0.0, 1e-9);
     EXPECT_NEAR(w.force.z, -g, 1e-9);
@@ -231,7 +233,8 @@ TEST(Walls, MovingWallPushesARodAtItsSpeedAgainstFloorFriction) {
   Simulation sim(st, ff, EngineOptions{});
   sim.run(40000);  // t = 400: the wall reached the rod's end cap at x = 0.5 after t = 60
   EXPECT_NEAR(sim.state().vel[0].x, v, 1e-6 * v);
-  const Thermo::WallLoad& w = load_of(sim.thermo(), 1);
+  const Thermo t = sim.thermo();  // load_of refers into it
+  const Thermo::WallLoad& w = load_of(t, 1);
   EXPECT_EQ(w.contacts, 1);
   EXPECT_NEAR(w.force.x, -mu_f * g, 1e-6 * mu_f * g);
   EXPECT_NEAR(wall_shift(sim.walls()[1], sim.state().time).x, v * (sim.state().time - 10.0), 1e-12);
