@@ -1380,10 +1380,7 @@ class SettleStage : public Stage {
       State& st = rn.sim_->mutable_state();
       st.box.periodic[2] = false;
       if (rn.cfg_.tube.diameter > 0.0 && rn.scalars_.count("tube_cx")) {
-        // Poured into the tube already: open x and y around it.
-        st.box.periodic[0] = st.box.periodic[1] = false;
-        for (auto& im : st.image) im = {0, 0, 0};
-        rn.scalars_["tube_rods_removed"] = 0;
+        rn.scalars_["tube_rods_removed"] = 0;  // poured into the tube already (its box is open)
       } else if (rn.cfg_.tube.diameter > 0.0) {
         // The tube: a cylinder carved out of the packing on the box's centre line (rods crossing
         // its wall or the box's top and bottom go); x and y open.
@@ -1513,18 +1510,11 @@ class LiftStage : public Stage {
     }
     rn.sim_->set_force_field(rn.force_field("lift"));
     const double t0 = rn.sim_->state().time - rn.stage_step_ * rn.cfg_.integration.dt;
-    const auto outside = [&](const State& st) {
-      std::int64_t n = 0;
-      for (std::size_t i = 0; i < st.size(); ++i)
-        n += std::hypot(st.pos[i].x - cx, st.pos[i].y - cy) > R ? 1 : 0;
-      return n;
-    };
     auto record = [&]() {
       const State& st = rn.sim_->state();
-      const std::int64_t n = outside(st);
+      const auto c = analysis::count_outside_tube(st, cx, cy, R);
       std::ostringstream f;
-      f << st.step << "," << st.time << "," << st.time - t0 << "," << n << ","
-        << static_cast<double>(n) / static_cast<double>(std::max<std::size_t>(1, st.size())) << "\n";
+      f << st.step << "," << st.time << "," << st.time - t0 << "," << c.n_out << "," << c.f << "\n";
       append_file(in_dir(rn.opt_.out_dir, rundir::kLiftNout), f.str());
     };
     const Runner::RestState rs =
@@ -1537,12 +1527,11 @@ class LiftStage : public Stage {
     std::vector<double> rr;
     for (std::size_t i = 0; i < st.size(); ++i) rr.push_back(std::hypot(st.pos[i].x - cx, st.pos[i].y - cy));
     std::sort(rr.begin(), rr.end());
-    const std::int64_t n = outside(st);
-    const double f = static_cast<double>(n) / static_cast<double>(std::max<std::size_t>(1, st.size()));
+    const auto out = analysis::count_outside_tube(st, cx, cy, R);
     json j = rn.rest_json(rs);
-    j["n_out"] = n;
-    j["f"] = f;
-    j["collapsed"] = f > rn.cfg_.tube.collapse_f;
+    j["n_out"] = out.n_out;
+    j["f"] = out.f;
+    j["collapsed"] = out.f > rn.cfg_.tube.collapse_f;
     j["pile_height"] = rn.scalars_["lift_top"];  // before the lift [d]
     j["final_height"] = pile_top(st) - floor_z;  // after it [d]
     j["lift_clear_time"] = rn.scalars_["lift_clear"];
