@@ -25,9 +25,7 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
   update_walls();
   const bool saved_check = opt_.check_overlap;
   opt_.check_overlap = false;
-  for (auto& s : pl_.pdat) s.xi = Vec3{};
-  std::fill(pl_.pslip.begin(), pl_.pslip.end(), 0.0);
-  for (auto& f : wslot_) f = WallSlot{};
+  store_.clear_springs();
 
   const std::size_t n = st_.size();
   // Mass-weighted generalised velocities: translation with m, rotation with I_perp (frictionless
@@ -48,9 +46,9 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
     }
     r.max_overlap = 0;
     r.energy = 0;
-    visit_pairs_in_order([&](std::int32_t q) {
-      if (!pl_.pact[q]) return;
-      const double o = pl_.pdat[q].overlap;
+    pl_.visit_in_order([&](std::int32_t q) {
+      if (!store_.pact[q]) return;
+      const double o = store_.pdat[q].overlap;
       r.max_overlap = std::max(r.max_overlap, o);
       r.energy += 0.5 * ff_.pair.kn * o * o;
     });
@@ -114,8 +112,7 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
   if (!r.converged) r.stop = MinimizeStop::steps;
   for (std::size_t i = 0; i < n; ++i) st_.vel[i] = st_.angmom[i] = Vec3{};
   in_stale_ = true;
-  for (auto& s : pl_.pdat) s.xi = Vec3{};
-  std::fill(pl_.pslip.begin(), pl_.pslip.end(), 0.0);  // mu = 0 above: nothing slipped, nothing kept
+  store_.clear_springs();  // mu = 0 above: nothing slipped, nothing kept
   ff_ = saved;
   update_walls();  // the walls come back without histories
   opt_.check_overlap = saved_check;

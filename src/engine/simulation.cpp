@@ -75,6 +75,25 @@ inline Vec3 cap_centre(const Vec3& x, double h, int cap, const Vec3& u) {
 
 }  // namespace
 
+template <class F>
+void Simulation::visit_wall_contacts(F&& f) const {
+  const double h = st_.shape.half_length(), radius = st_.shape.radius();
+  std::size_t at = walls_.size();
+  Vec3 shift, vw;
+  store_.visit_wall_contacts(pl_, [&](std::size_t i, std::size_t w, int cap, const WallSlot& s) {
+    if (w != at) {  // the walls' motion at this state's time, once per wall
+      at = w;
+      shift = wall_shift(walls_[w], st_.time);
+      vw = wall_velocity(walls_[w], st_.time);
+    }
+    Vec3 xi = s.xi;
+    const WallEval e =
+        eval_wall(walls_[w], shift, vw, radius, st_.pos[i], cap_centre(st_.pos[i], h, cap, st_.axis(i)),
+                  st_.vel[i], st_.omega(i), xi, 0.0);
+    f(i, w, cap, s, e);
+  });
+}
+
 double stability_limit_dt(const RodShape& s, const ForceField& ff) {
   const double h = s.half_length(), r = s.radius();
   const double m_tip = 1.0 / (1.0 / s.mass + h * h / s.inertia_perp);
@@ -104,16 +123,11 @@ std::vector<Wall> walls_of(const ForceField& ff) {
 
 void Simulation::update_walls() {
   std::vector<Wall> nw = walls_of(ff_);
-  const std::size_t n = st_.size(), a = walls_.size(), b = nw.size();
-  std::vector<WallSlot> slots(2 * n * b);
-  if (wslot_.size() == 2 * n * a)
-    for (std::size_t w = 0; w < b; ++w)
-      for (std::size_t v = 0; v < a; ++v)
-        if (walls_[v].id == nw[w].id)
-          for (std::size_t k = 0; k < n; ++k)
-            for (int c = 0; c < 2; ++c) slots[(k * b + w) * 2 + c] = wslot_[slot_index(k, v, c)];
+  std::vector<int> old_ids, new_ids;
+  for (const Wall& w : walls_) old_ids.push_back(w.id);
+  for (const Wall& w : nw) new_ids.push_back(w.id);
+  store_.remap_walls(st_.size(), old_ids, new_ids);
   walls_ = std::move(nw);
-  wslot_.swap(slots);
 }
 
 Simulation::Simulation(State state, ForceField ff, EngineOptions opt)
@@ -121,7 +135,7 @@ Simulation::Simulation(State state, ForceField ff, EngineOptions opt)
   validate();
   if (opt_.threads > 0) omp_set_num_threads(opt_.threads);
   walls_ = walls_of(ff_);
-  wslot_.assign(2 * st_.size() * walls_.size(), WallSlot{});
+  store_.reset(st_.size(), walls_.size());
   force_.assign(st_.size(), Vec3{});
   torque_.assign(st_.size(), Vec3{});
   wrap_positions();
@@ -221,8 +235,7 @@ void Simulation::invalidate() {
   in_stale_ = true;
   nbr_.invalidate();
   forces_valid_ = false;
-  if (wslot_.size() != 2 * st_.size() * walls_.size())
-    wslot_.assign(2 * st_.size() * walls_.size(), WallSlot{});
+  if (!store_.fits(st_.size(), walls_.size())) store_.reset_walls(st_.size(), walls_.size());
   force_.resize(st_.size());
   torque_.resize(st_.size());
   wrap_positions();
@@ -250,14 +263,8 @@ void Simulation::sync_in() {
   if (!in_stale_) return;
   const std::size_t n = st_.size();
   if (pl_.perm.size() != n) {  // no layout for this many rods yet: identity until the next relayout
-    pl_.perm.resize(n);
-    pl_.rank.resize(n);
-    for (std::size_t k = 0; k < n; ++k) pl_.perm[k] = pl_.rank[k] = static_cast<std::int32_t>(k);
-    pl_.pij.clear();  // histories of another rod count cannot be carried over
-    pl_.pact.clear();
-    pl_.pdat.clear();
-    pl_.pslip.clear();
-    wslot_.assign(2 * n * walls_.size(), WallSlot{});
+    pl_.identity(n);
+    store_.reset(n, walls_.size());  // histories of another rod count cannot be carried over
     layout_build_ = -1;
   }
   in_.box = st_.box;
@@ -295,31 +302,15 @@ void Simulation::relayout() {
   const auto& pairs = nbr_.pairs();  // state indices, i < j, sorted by (i, j)
   const std::size_t np = pairs.size();
   const std::size_t n = st_.size();
-  // The open contacts of the old list, in pair order by state index, to carry their springs over.
-  struct Open {
-    std::int32_t a, b, q;
-  };
-  std::vector<Open> open;
-  visit_pairs_in_order([&](std::int32_t q) {
-    if (pl_.pact[q]) open.push_back({pl_.perm[pl_.pij[q].i], pl_.perm[pl_.pij[q].j], q});
-  });
+  // The contacts of the old list, by their rods, to carry their histories over.
+  store_.begin_relayout(pl_);
   // New internal order, and the pairs sorted by (smaller, larger) internal index: bucketed by the
   // smaller, each bucket sorted by the larger.
   lay_.old_rank.swap(pl_.rank);
   pl_.perm = nbr_.order();
   pl_.rank.assign(n, 0);
   for (std::size_t k = 0; k < n; ++k) pl_.rank[pl_.perm[k]] = static_cast<std::int32_t>(k);
-  // The wall slots follow their rods into the new order (without an old order they are all empty).
-  const std::size_t nws = 2 * walls_.size();
-  if (lay_.old_rank.size() == n && wslot_.size() == nws * n) {
-    lay_.wslot.resize(nws * n);
-    for (std::size_t k = 0; k < n; ++k) {
-      const std::size_t ko = static_cast<std::size_t>(lay_.old_rank[pl_.perm[k]]);
-      std::copy_n(wslot_.begin() + static_cast<std::ptrdiff_t>(nws * ko), nws,
-                  lay_.wslot.begin() + static_cast<std::ptrdiff_t>(nws * k));
-    }
-    wslot_.swap(lay_.wslot);
-  }
+  store_.follow_rods(lay_.old_rank, pl_.perm);
   // Scratch kept between rebuilds (no page faults on fresh allocations at every rebuild).
   std::vector<std::int32_t>& start = lay_.start;
   std::vector<std::int32_t>& at = lay_.at;  // pair (index into pairs) at each slot position
@@ -342,28 +333,10 @@ void Simulation::relayout() {
   for (std::size_t q = 0; q < np; ++q) slot_of[at[q]] = static_cast<std::int32_t>(q);
 
   std::vector<PairIdx>& pij = lay_.pij;
-  std::vector<std::uint8_t>& pact = lay_.pact;
-  std::vector<PairData>& pdat = lay_.pdat;
-  std::vector<double>& pslip = lay_.pslip;
   resize_with_slack(pij, np);
-  assign_with_slack(pact, np, std::uint8_t{0});
-  assign_with_slack(pdat, np, PairData{});
-  assign_with_slack(pslip, np, 0.0);
   for (std::size_t q = 0; q < np; ++q) pij[q] = {pl_.rank[pairs[at[q]].first], pl_.rank[pairs[at[q]].second]};
-  std::size_t o = 0;
-  for (std::size_t p = 0; p < np; ++p) {
-    const std::int32_t a = pairs[p].first, b = pairs[p].second;
-    while (o < open.size() && (open[o].a < a || (open[o].a == a && open[o].b < b))) ++o;
-    if (o < open.size() && open[o].a == a && open[o].b == b) {
-      pdat[slot_of[p]] = pl_.pdat[open[o].q];
-      pact[slot_of[p]] = pl_.pact[open[o].q];
-      pslip[slot_of[p]] = pl_.pslip[open[o].q];
-    }
-  }
   pl_.pij.swap(pij);
-  pl_.pact.swap(pact);
-  pl_.pdat.swap(pdat);
-  pl_.pslip.swap(pslip);
+  store_.carry_pairs(pairs, slot_of);
   // Reference configuration and gaps for the pair skipping of compute_forces: the list's own
   // build configuration and its distances then (so they agree even if the rods moved since).
   const double d = st_.shape.diameter;
@@ -450,9 +423,9 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
   const ContactParams pp = ff_.pair;
   const std::int64_t ns = static_cast<std::int64_t>(pl_.pij.size());
   const PairIdx* const pij = pl_.pij.data();
-  std::uint8_t* const pact = pl_.pact.data();
-  PairData* const pdat = pl_.pdat.data();
-  double* const pslip = pl_.pslip.data();
+  std::uint8_t* const pact = store_.pact.data();
+  PairData* const pdat = store_.pdat.data();
+  double* const pslip = store_.pslip.data();
   const std::int32_t* const perm = pl_.perm.data();
   const PairIdx* const epos = epos_.data();
   GatherEntry* const gout = gout_.data();
@@ -478,7 +451,7 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
         wl.shape == WallShape::plane && wl.normal.x == 0.0 && wl.normal.y == 0.0 && wl.normal.z == 1.0};
   }
   const Wall* const walls = walls_.data();
-  WallSlot* const wslot = wslot_.data();
+  WallSlot* const wslot = store_.wslot.data();
   const int nsites = floor_sites(st_.shape);
   const double radius = st_.shape.radius();
   const Vec3 weight = st_.shape.mass * ff_.gravity;
@@ -625,26 +598,13 @@ void Simulation::recompute_forces() {
   // Evaluate with copies of the springs so nothing is advanced (the list is rebuilt first, so the
   // copies line up with the pairs evaluated).
   ensure_neighbors();
-  const auto saved = pl_.pdat;
-  const auto saved_slip = pl_.pslip;
-  auto saved_walls = wslot_;
+  ContactStore before;
+  before.copy_from(store_);
   compute_forces(0.0);
-  for (std::size_t q = 0; q < pl_.pdat.size(); ++q)
-    if (pl_.pact[q]) {
-      pl_.pdat[q].xi = saved[q].xi;
-      pl_.pslip[q] = saved_slip[q];
-    }
-  for (std::size_t k = 0; k < wslot_.size(); ++k)
-    if (wslot_[k].active) {
-      wslot_[k].xi = saved_walls[k].xi;
-      wslot_[k].slip = saved_walls[k].slip;
-    }
+  store_.keep_springs(before);
 }
 
-void Simulation::reset_slip() {
-  std::fill(pl_.pslip.begin(), pl_.pslip.end(), 0.0);
-  for (WallSlot& f : wslot_) f.slip = 0.0;
-}
+void Simulation::reset_slip() { store_.reset_slip(); }
 
 void Simulation::check_health(std::int64_t bad) {
   if (bad >= 0) {
@@ -658,28 +618,16 @@ void Simulation::check_health(std::int64_t bad) {
   if (!opt_.check_overlap || !(max_overlap_ > opt_.max_overlap)) return;
   // Name the first pair (in pair order) with the largest overlap.
   std::int32_t wq = -1;
-  visit_pairs_in_order([&](std::int32_t q) {
-    if (wq < 0 && pl_.pact[q] && pl_.pdat[q].overlap == max_overlap_) wq = q;
+  pl_.visit_in_order([&](std::int32_t q) {
+    if (wq < 0 && store_.pact[q] && store_.pdat[q].overlap == max_overlap_) wq = q;
   });
   std::ostringstream m;
   m << "run blew up at step " << st_.step << " (t = " << st_.time << "): overlap " << max_overlap_ << " d";
-  if (wq >= 0)
-    m << " between rods " << st_.id[pl_.perm[pl_.pij[wq].i]] << " and " << st_.id[pl_.perm[pl_.pij[wq].j]];
+  if (wq >= 0) m << " between rods " << st_.id[pl_.state_i(wq)] << " and " << st_.id[pl_.state_j(wq)];
   m << " exceeds the limit " << opt_.max_overlap
     << " d. Advice: reduce integration.dt, lower gravity or velocities, or remove initial overlaps with a"
        " minimize/prepare stage.";
   restore_backup(m.str());
-}
-
-void Simulation::PairLists::copy_from(const PairLists& o) {
-  copy_with_slack(perm, o.perm);
-  copy_with_slack(rank, o.rank);
-  copy_with_slack(pij, o.pij);
-  copy_with_slack(pact, o.pact);
-  copy_with_slack(pdat, o.pdat);
-  copy_with_slack(pslip, o.pslip);
-  copy_with_slack(csr_off, o.csr_off);
-  copy_with_slack(csr, o.csr);
 }
 
 void Simulation::restore_backup(const std::string& why) {
@@ -687,7 +635,7 @@ void Simulation::restore_backup(const std::string& why) {
   if (backup_.valid) {
     st_ = backup_.st;
     pl_ = backup_.pl;
-    wslot_ = backup_.wslot;
+    store_ = backup_.store;
     force_ = backup_.force;
     torque_ = backup_.torque;
     out_stale_ = false;
@@ -711,7 +659,7 @@ void Simulation::run(std::int64_t nsteps) {
       sync_out();
       backup_.st = st_;
       backup_.pl.copy_from(pl_);
-      backup_.wslot = wslot_;
+      backup_.store.copy_from(store_);
       backup_.force = force_;
       backup_.torque = torque_;
       backup_.valid = true;
@@ -749,39 +697,31 @@ Thermo Simulation::thermo() const {
   t.ke_trans = st_.kinetic_translational();
   t.ke_rot = st_.kinetic_rotational();
   std::int64_t sliding = 0, spring_cap = 0, opening = 0;
-  visit_pairs_in_order([&](std::int32_t q) {
-    if (!pl_.pact[q]) return;
-    const PairData& s = pl_.pdat[q];
+  pl_.visit_in_order([&](std::int32_t q) {
+    const std::uint8_t bits = store_.pact[q];
+    if (!bits) return;
+    const PairData& s = store_.pdat[q];
     ++t.contacts;
-    if (pl_.pact[q] & pair::kSliding) ++sliding;
-    if (pl_.pact[q] & pair::kSpringCap) ++spring_cap;
-    if (pl_.pact[q] & pair::kOpening) ++opening;
+    if (bits & pair::kSliding) ++sliding;
+    if (bits & pair::kSpringCap) ++spring_cap;
+    if (bits & pair::kOpening) ++opening;
     t.max_overlap = std::max(t.max_overlap, s.overlap);
     t.elastic += contact_energy(ff_.pair, s.overlap, s.xi);
   });
   // Walls in state order: the sums do not depend on the layout. Their loads from the forces
   // re-evaluated at this state with the stored springs (as contacts()).
   t.walls.resize(walls_.size());
-  const int nsites = floor_sites(st_.shape);
   for (std::size_t w = 0; w < walls_.size(); ++w) {
-    Thermo::WallLoad& load = t.walls[w];
-    load.id = walls_[w].id;
-    load.name = walls_[w].name;
-    const Vec3 shift = wall_shift(walls_[w], st_.time), vw = wall_velocity(walls_[w], st_.time);
-    for (std::size_t i = 0; i < st_.size(); ++i)
-      for (int cap = 0; cap < nsites; ++cap) {
-        const WallSlot& f = wall_slot(i, w, cap);
-        if (!f.active) continue;
-        if (walls_[w].id == 0) ++t.floor_contacts;
-        ++load.contacts;
-        t.elastic += contact_energy(walls_[w].law, f.overlap, f.xi);
-        Vec3 xi = f.xi;
-        const WallEval e = eval_wall(walls_[w], shift, vw, st_.shape.radius(), st_.pos[i],
-                                     cap_centre(st_.pos[i], st_.shape.half_length(), cap, st_.axis(i)),
-                                     st_.vel[i], st_.omega(i), xi, 0.0);
-        if (e.touching) load.force -= e.f;
-      }
+    t.walls[w].id = walls_[w].id;
+    t.walls[w].name = walls_[w].name;
   }
+  visit_wall_contacts([&](std::size_t, std::size_t w, int, const WallSlot& f, const WallEval& e) {
+    Thermo::WallLoad& load = t.walls[w];
+    if (walls_[w].id == 0) ++t.floor_contacts;
+    ++load.contacts;
+    t.elastic += contact_energy(walls_[w].law, f.overlap, f.xi);
+    if (e.touching) load.force -= e.f;
+  });
   const auto frac = [&](std::int64_t k) {
     return t.contacts > 0 ? static_cast<double>(k) / static_cast<double>(t.contacts) : 0.0;
   };
@@ -798,10 +738,11 @@ Thermo Simulation::thermo() const {
 ContactList Simulation::contacts() const {
   sync_out();
   ContactList out;
-  visit_pairs_in_order([&](std::int32_t q) {
-    if (!pl_.pact[q]) return;
-    const PairData& s = pl_.pdat[q];
-    const std::int32_t si = pl_.perm[pl_.pij[q].i], sj = pl_.perm[pl_.pij[q].j];
+  pl_.visit_in_order([&](std::int32_t q) {
+    const std::uint8_t bits = store_.pact[q];
+    if (!bits) return;
+    const PairData& s = store_.pdat[q];
+    const std::int32_t si = pl_.state_i(q), sj = pl_.state_j(q);
     Vec3 xi = s.xi;
     const PairEval e = eval_pair(st_, ff_.pair, si, sj, xi, 0.0);
     if (!e.touching) return;
@@ -816,48 +757,35 @@ ContactList Simulation::contacts() const {
     r.fn = e.cf.fn;
     r.ft = e.cf.ft;
     r.xi = s.xi;
-    r.sliding = (pl_.pact[q] & pair::kSliding) != 0;
-    r.spring_cap = (pl_.pact[q] & pair::kSpringCap) != 0;
-    r.opening = (pl_.pact[q] & pair::kOpening) != 0;
-    r.slip = pl_.pslip[q];
+    r.sliding = (bits & pair::kSliding) != 0;
+    r.spring_cap = (bits & pair::kSpringCap) != 0;
+    r.opening = (bits & pair::kOpening) != 0;
+    r.slip = store_.pslip[q];
     const double h = st_.shape.half_length();
     r.end_i = at_backbone_end(e.si, h);
     r.end_j = at_backbone_end(e.sj, h);
     out.push_back(r);
   });
-  const int nsites = floor_sites(st_.shape);
-  for (std::size_t w = 0; w < walls_.size(); ++w) {
-    const Vec3 shift = wall_shift(walls_[w], st_.time), vw = wall_velocity(walls_[w], st_.time);
-    for (std::size_t i = 0; i < st_.size(); ++i) {
-      const Vec3 u = st_.axis(i);
-      for (int c = 0; c < nsites; ++c) {
-        const WallSlot& fs = wall_slot(i, w, c);
-        if (!fs.active) continue;
-        Vec3 xi = fs.xi;
-        const WallEval e = eval_wall(walls_[w], shift, vw, st_.shape.radius(), st_.pos[i],
-                                     cap_centre(st_.pos[i], st_.shape.half_length(), c, u), st_.vel[i],
-                                     st_.omega(i), xi, 0.0);
-        if (!e.touching) continue;
-        ContactRecord r;
-        r.id_i = st_.id[i];
-        r.id_j = wall_contact_id(walls_[w].id);
-        r.cap = c;
-        r.point = e.point;
-        r.normal = e.n;
-        r.overlap = e.overlap;
-        r.s_i = c == 0 ? -st_.shape.half_length() : st_.shape.half_length();
-        r.fn = e.cf.fn;
-        r.ft = e.cf.ft;
-        r.xi = fs.xi;
-        r.sliding = fs.sliding;
-        r.spring_cap = fs.spring_cap;
-        r.opening = fs.opening;
-        r.slip = fs.slip;
-        r.end_i = true;
-        out.push_back(r);
-      }
-    }
-  }
+  visit_wall_contacts([&](std::size_t i, std::size_t w, int c, const WallSlot& fs, const WallEval& e) {
+    if (!e.touching) return;
+    ContactRecord r;
+    r.id_i = st_.id[i];
+    r.id_j = wall_contact_id(walls_[w].id);
+    r.cap = c;
+    r.point = e.point;
+    r.normal = e.n;
+    r.overlap = e.overlap;
+    r.s_i = c == 0 ? -st_.shape.half_length() : st_.shape.half_length();
+    r.fn = e.cf.fn;
+    r.ft = e.cf.ft;
+    r.xi = fs.xi;
+    r.sliding = fs.sliding;
+    r.spring_cap = fs.spring_cap;
+    r.opening = fs.opening;
+    r.slip = fs.slip;
+    r.end_i = true;
+    out.push_back(r);
+  });
   return out;
 }
 
@@ -867,22 +795,7 @@ CheckpointData Simulation::checkpoint() const {
   c.state = st_;
   c.force = force_;
   c.torque = torque_;
-  visit_pairs_in_order([&](std::int32_t q) {
-    if (pl_.pact[q])
-      c.pair_history.push_back({st_.id[pl_.perm[pl_.pij[q].i]], st_.id[pl_.perm[pl_.pij[q].j]],
-                                pl_.pdat[q].xi, pl_.pslip[q], pl_.pact[q]});
-  });
-  for (std::size_t w = 0; w < walls_.size(); ++w)
-    for (std::size_t i = 0; i < st_.size(); ++i)
-      for (int cap = 0; cap < 2; ++cap) {
-        const WallSlot& fs = wall_slot(i, w, cap);
-        if (fs.active)
-          c.floor_history.push_back(
-              {st_.id[i], cap, fs.xi, fs.slip,
-               static_cast<std::uint8_t>(0x80 | (fs.sliding ? 1 : 0) | (fs.spring_cap ? 2 : 0) |
-                                         (fs.opening ? 4 : 0)),
-               walls_[w].id});
-      }
+  store_.save(pl_, st_.id, walls_, c);
   return c;
 }
 
@@ -893,71 +806,19 @@ void Simulation::restore(const CheckpointData& c) {
   validate();
   if (c.force.size() != st_.size() || c.torque.size() != st_.size())
     throw InputError("checkpoint forces do not match the number of rods");
-  wslot_.assign(2 * st_.size() * walls_.size(), WallSlot{});
+  store_.reset(st_.size(), walls_.size());
   force_ = c.force;
   torque_ = c.torque;
   pl_.pij.clear();
-  pl_.pact.clear();
-  pl_.pdat.clear();
-  pl_.pslip.clear();
   nbr_.invalidate();
   ensure_neighbors();
-  std::unordered_map<std::int64_t, std::int32_t> index;
-  for (std::size_t i = 0; i < st_.size(); ++i) index[st_.id[i]] = static_cast<std::int32_t>(i);
-  std::unordered_map<std::uint64_t, std::size_t> slot_of;
-  auto key = [](std::int64_t a, std::int64_t b) {
-    return (static_cast<std::uint64_t>(a) << 32) ^ static_cast<std::uint64_t>(b);
-  };
-  for (std::size_t q = 0; q < pl_.pij.size(); ++q)
-    slot_of[key(pl_.perm[pl_.pij[q].i], pl_.perm[pl_.pij[q].j])] = q;
-  // The state bits of the checkpointed evaluation (where the file has them) replace those of the
-  // re-evaluation below, which sees the springs after the step (a spring left at the cap reads
-  // as below it): outputs redone at this step then equal the ones first written.
-  std::vector<std::pair<std::size_t, std::uint8_t>> saved_bits;
-  struct FloorBits {
-    std::size_t rod, wall;
-    int cap;
-    std::uint8_t bits;
-  };
-  std::vector<FloorBits> saved_floor_bits;
-  for (const PairHistory& h : c.pair_history) {
-    auto a = index.find(h.id_i), b = index.find(h.id_j);
-    if (a == index.end() || b == index.end())
-      throw InputError("checkpoint contact refers to an unknown rod id");
-    std::int32_t i = a->second, j = b->second;
-    if (i > j) std::swap(i, j);
-    auto it = slot_of.find(key(i, j));
-    if (it == slot_of.end()) throw InputError("checkpoint contact between rods not in contact");
-    pl_.pdat[it->second].xi = h.xi;
-    pl_.pslip[it->second] = h.slip;
-    pl_.pact[it->second] = pair::kInContact;
-    if (h.flags & pair::kInContact) saved_bits.emplace_back(it->second, h.flags);
-  }
-  for (const FloorHistory& h : c.floor_history) {
-    auto a = index.find(h.id);
-    if (a == index.end() || h.cap < 0 || h.cap > 1) throw InputError("checkpoint wall contact is invalid");
-    std::size_t w = 0;
-    while (w < walls_.size() && walls_[w].id != h.wall) ++w;
-    // A wall not in this force field: a checkpoint at a stage boundary holds the contacts of a
-    // wall the next stage removes, which set_force_field would drop as well.
-    if (w == walls_.size()) continue;
-    WallSlot& fs = wall_slot(static_cast<std::size_t>(a->second), w, h.cap);
-    fs.xi = h.xi;
-    fs.slip = h.slip;
-    fs.active = true;
-    if (h.flags & 0x80) saved_floor_bits.push_back({static_cast<std::size_t>(a->second), w, h.cap, h.flags});
-  }
-  // Refresh overlap/active bookkeeping without touching springs or the saved forces.
+  const ContactStore::SavedBits bits = store_.load(c, pl_, st_.id, walls_);
+  // Refresh overlap/active bookkeeping without touching springs or the saved forces, then put
+  // back the checkpointed evaluation's state bits.
   const auto f = force_;
   const auto t = torque_;
   recompute_forces();
-  for (const auto& [q, bits] : saved_bits) pl_.pact[q] = bits;
-  for (const FloorBits& b : saved_floor_bits) {
-    WallSlot& fs = wall_slot(b.rod, b.wall, b.cap);
-    fs.sliding = b.bits & 1;
-    fs.spring_cap = b.bits & 2;
-    fs.opening = b.bits & 4;
-  }
+  store_.apply(bits);
   sync_out();
   force_ = f;
   torque_ = t;

@@ -10,8 +10,11 @@
 
 #include "core/checkpoint_data.hpp"
 #include "core/contact_record.hpp"
+#include "core/errors.hpp"
 #include "core/state.hpp"
+#include "engine/contact_store.hpp"
 #include "engine/pair_batch.hpp"
+#include "engine/pair_layout.hpp"
 #include "engine/rod_pass.hpp"
 #include "neighbor/neighbor_list.hpp"
 #include "physics/contact_law.hpp"
@@ -47,17 +50,6 @@ struct EngineOptions {
   bool check_overlap = true;    ///< stop when an overlap exceeds max_overlap (blow-up guard)
   double max_overlap = 0.5;     ///< [d]
   int backup_interval = 200;    ///< steps between in-memory backups restored on blow-up
-};
-
-/// Raised for input that cannot be simulated; the message names the value and the allowed range.
-struct InputError : std::invalid_argument {
-  using std::invalid_argument::invalid_argument;
-};
-
-/// Raised when a run blows up (NaN or an overlap beyond the limit). The simulation's state is
-/// reset to the last good backup before this is thrown.
-struct BlowUpError : std::runtime_error {
-  using std::runtime_error::runtime_error;
 };
 
 struct Thermo {
@@ -192,16 +184,6 @@ class Simulation {
   using PairIdx = pair::PairIdx;
   using PairData = pair::PairData;
   using GatherEntry = pair::GatherEntry;
-  // One cap's contact with one wall (the floor is wall 0 of walls_).
-  struct WallSlot {
-    Vec3 xi;
-    double overlap = 0;
-    double slip = 0;  // accumulated while in contact since the last reset_slip() [d]
-    bool active = false;
-    bool sliding = false;
-    bool spring_cap = false;
-    bool opening = false;
-  };
 
   void validate() const;
   void ensure_neighbors();
@@ -215,28 +197,13 @@ class Simulation {
   std::int64_t compute_forces(double dt_spring, const Integrate* step = nullptr);
   void wrap_positions();
   void check_health(std::int64_t bad_rod);
-  /// Calls f(q) for every listed pair q in (state index i, state index j) order, the order of the
-  /// rod pairs themselves: sums over pairs then do not depend on the internal order.
-  template <class F>
-  void visit_pairs_in_order(F&& f) const {
-    if (pl_.pij.empty()) return;
-    for (const std::int32_t k : pl_.rank)
-      for (std::int32_t e = pl_.csr_off[k]; e < pl_.csr_off[k + 1]; ++e)
-        if ((pl_.csr[e] & 1) == 0) f(pl_.csr[e] >> 1);
-  }
   void restore_backup(const std::string& why);
-  /// Slot of end cap `cap` of internal rod k against wall w (index into walls_).
-  std::size_t slot_index(std::size_t k, std::size_t w, int cap) const {
-    return (k * walls_.size() + w) * 2 + static_cast<std::size_t>(cap);
-  }
-  /// The same for rod i in state order.
-  const WallSlot& wall_slot(std::size_t i, std::size_t w, int cap) const {
-    return wslot_[slot_index(static_cast<std::size_t>(pl_.rank[i]), w, cap)];
-  }
-  WallSlot& wall_slot(std::size_t i, std::size_t w, int cap) {
-    return wslot_[slot_index(static_cast<std::size_t>(pl_.rank[i]), w, cap)];
-  }
-  /// walls_ from ff_, the slots carried over to the new list by wall id.
+  /// Calls f(i, w, cap, slot, e) for every wall slot in contact (ContactStore::visit_wall_contacts'
+  /// order: sums over them do not depend on the layout), e its contact re-evaluated at the current
+  /// state with the stored spring (not advanced). Used by thermo() and contacts().
+  template <class F>
+  void visit_wall_contacts(F&& f) const;
+  /// walls_ from ff_, the wall histories kept by wall id.
   void update_walls();
   /// Bring st_, force_ and torque_ (state order) up to date with in_, fk_ and tk_.
   void sync_out() const;
@@ -252,21 +219,11 @@ class Simulation {
   NeighborList nbr_;
   // Internal order: rod data of the force loop are held in the neighbour list's Morton order, so a
   // pair's two rods are near each other in memory. Forces, histories and outputs do not depend on
-  // it (summation in pair order). Everything laid out at a list rebuild, kept (and backed up)
-  // together:
-  struct PairLists {
-    std::vector<std::int32_t> perm, rank;  // perm[k]: state index of internal rod k; rank: inverse
-    std::vector<PairIdx> pij;              // listed pairs, sorted by (smaller, larger) internal index
-    std::vector<std::uint8_t> pact;      // pair q's pair::kInContact | pair::kSliding ... bits, 0 while apart
-    std::vector<PairData> pdat;          // spring and overlap of pair q
-    std::vector<double> pslip;           // slip of pair q since it touched or the last reset_slip() [d]
-    std::vector<std::int32_t> csr_off;   // per internal rod: its pairs, 2q + (1 if it is j), ordered
-    std::vector<std::int32_t> csr;       //   by the partner's state index (fixed summation order)
-    void copy_from(const PairLists& o);  // = o, keeping capacity (see core/reserve.hpp)
-  } pl_;
+  // it (summation in pair order). The layout and the histories laid out with it are made at a
+  // list rebuild, kept (and backed up) together.
+  PairLayout pl_;
+  ContactStore store_;              // the contact histories (pairs of pl_, and every cap against walls_)
   std::vector<Wall> walls_;         // walls_of(ff_)
-  std::vector<WallSlot> wslot_;     // 2 per rod and wall (caps at -l/2, +l/2; one used for spheres), internal
-                                    // order, rod-major: slot_index(k, w, cap) (so the gather streams)
   double max_overlap_ = 0;          // largest overlap of the last evaluation [d]
   std::int64_t layout_build_ = -1;  // the list build the pair arrays were laid out for
   // Pair skipping: gap0_[q] is pair q's backbone distance minus d at the last list build, ref_x_ and
@@ -284,11 +241,7 @@ class Simulation {
   struct LayoutScratch {  // relayout's work arrays, kept so rebuilds do not reallocate
     std::vector<std::int32_t> start, at, slot_of, fill;
     std::vector<PairIdx> pij;
-    std::vector<std::uint8_t> pact;
-    std::vector<PairData> pdat;
-    std::vector<double> pslip;
     std::vector<std::int32_t> old_rank;
-    std::vector<WallSlot> wslot;
   } lay_;
   mutable std::vector<Vec3> force_, torque_;
   // The dynamic state in the internal order: in_.pos[k] is rod pl_.perm[k]'s centre, fk_[k] its
@@ -305,8 +258,8 @@ class Simulation {
 
   struct Backup {
     State st;
-    PairLists pl;
-    std::vector<WallSlot> wslot;
+    PairLayout pl;
+    ContactStore store;
     std::vector<Vec3> force, torque;
     bool valid = false;
   } backup_;
