@@ -43,7 +43,7 @@ PairLayout layout(const std::vector<std::int32_t>& perm, const StatePairs& pairs
 /// A store laid out for L with nw walls, nothing in contact.
 ContactStore empty_store(const PairLayout& L, std::size_t nw) {
   ContactStore s;
-  s.reset(L.rods(), nw);
+  s.reset(L.rods(), ContactStore::Sites(nw, 2));
   s.pact.assign(L.pairs(), 0);
   s.pdat.assign(L.pairs(), pair::PairData{});
   s.pslip.assign(L.pairs(), 0.0);
@@ -119,7 +119,7 @@ TEST(ContactStore, HistoriesNotLaidOutForTheOldListAreNotCarried) {
   // After reset (a new rod count) the pairs have no histories: a relayout starts apart.
   const PairLayout old = layout({0, 1, 2}, {{0, 1}}, {0});
   ContactStore s;
-  s.reset(3, 0);
+  s.reset(3, {});
   s.begin_relayout(old);
   s.follow_rods(old.rank, {2, 1, 0});
   s.carry_pairs({{0, 1}, {1, 2}}, {0, 1});
@@ -127,22 +127,28 @@ TEST(ContactStore, HistoriesNotLaidOutForTheOldListAreNotCarried) {
 }
 
 TEST(ContactStore, WallChangesKeepEachSlotWithItsWallId) {
-  // Walls (0, 5) -> (7, 5, 0): wall 5 and the floor keep their slots at their new indices, wall 7
-  // starts empty; then (5) alone drops the floor's.
+  // Walls (0, 5) -> (7, 5, 0), wall 5 a plate (six sites: two caps, four edges) and 7 too: wall 5
+  // and the floor keep their slots at their new indices, wall 7 starts empty; then (5) alone
+  // drops the floor's.
   ContactStore s;
-  s.reset(2, 2);
+  s.reset(2, {2, 6});
+  EXPECT_EQ(s.stride(), 8u);
   s.wslot[s.wall_index(0, 0, 0)] = {Vec3{1, 0, 0}, 0.1, 0, true};
   s.wslot[s.wall_index(1, 1, 1)] = {Vec3{0, 2, 0}, 0.2, 0.7, true};
-  s.remap_walls(2, {0, 5}, {7, 5, 0});
+  s.wslot[s.wall_index(1, 1, 4)] = {Vec3{0, 0, 4}, 0.3, 0.9, true};  // the plate's edge 2
+  s.remap_walls(2, {0, 5}, {7, 5, 0}, {6, 6, 2});
   ASSERT_EQ(s.walls(), 3u);
-  EXPECT_TRUE(s.fits(2, 3));
+  EXPECT_TRUE(s.fits(2, {6, 6, 2}));
+  EXPECT_FALSE(s.fits(2, {2, 6, 2}));
   EXPECT_EQ(s.wslot[s.wall_index(0, 2, 0)].xi.x, 1.0);
   EXPECT_EQ(s.wslot[s.wall_index(1, 1, 1)].slip, 0.7);
+  EXPECT_EQ(s.wslot[s.wall_index(1, 1, 4)].xi.z, 4.0);
   for (std::size_t k = 0; k < 2; ++k)
-    for (int c = 0; c < 2; ++c) EXPECT_FALSE(s.wslot[s.wall_index(k, 0, c)].active);
-  s.remap_walls(2, {7, 5, 0}, {5});
-  EXPECT_EQ(s.wslot.size(), 4u);
+    for (int c = 0; c < 6; ++c) EXPECT_FALSE(s.wslot[s.wall_index(k, 0, c)].active);
+  s.remap_walls(2, {7, 5, 0}, {5}, {6});
+  EXPECT_EQ(s.wslot.size(), 12u);
   EXPECT_EQ(s.wslot[s.wall_index(1, 0, 1)].xi.y, 2.0);
+  EXPECT_EQ(s.wslot[s.wall_index(1, 0, 4)].slip, 0.9);
   EXPECT_FALSE(s.wslot[s.wall_index(0, 0, 0)].active);
 }
 
@@ -206,7 +212,7 @@ TEST(ContactStore, CheckpointErrorsNameWhatIsWrong) {
   unlisted.pair_history.push_back({1, 3, Vec3{}, 0, 0});  // rods 1 and 3 are not a listed pair
   EXPECT_THROW(s.load(unlisted, L, ids, {}), InputError);
   CheckpointData bad_cap;
-  bad_cap.floor_history.push_back({2, 2, Vec3{}, 0, 0, 0});
+  bad_cap.floor_history.push_back({2, 2, Vec3{}, 0, 0, 0});  // a plane has sites 0 and 1 only
   EXPECT_THROW(s.load(bad_cap, L, ids, {wall_with_id(0)}), InputError);
 }
 

@@ -314,7 +314,7 @@ TEST(StateFileStrict, ContactDumpCountsAreCheckedAgainstTheRows) {
   const std::string more = read("c_more", frame("1", "1 2 -1\n3 4 -1\n"));
   EXPECT_NE(more.find("has more rows"), std::string::npos) << more;
   const std::string cap = read("c_cap", frame("1", "1 -1 7\n"));
-  EXPECT_NE(cap.find("expected -1, 0 or 1"), std::string::npos) << cap;
+  EXPECT_NE(cap.find("expected -1 to 5, found 7"), std::string::npos) << cap;
   EXPECT_EQ(read("c_ok", frame("2", "1 2 -1\n3 -1 1\n")), "");
 }
 

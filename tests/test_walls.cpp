@@ -472,3 +472,118 @@ TEST(Walls, SphereRestsOnAPlateAndFallsPastItsEdge) {
   EXPECT_EQ(load_of(b.thermo(), 1).contacts, 0);
   EXPECT_NEAR(b.state().vel[0].z, -g * b.state().time, 1e-12);
 }
+
+// ----- a plate's edges against the backbone (rect_edge_site) ----------------------------------
+
+namespace {
+
+Wall plate_wall(double half_u, double half_v, double mu) {
+  Wall p;
+  p.id = 1;
+  p.name = "plate";
+  p.shape = WallShape::rect;
+  p.half_u = half_u;
+  p.half_v = half_v;
+  p.law.mu = mu;
+  return p;
+}
+
+/// A rod lying along x (R(q) e_z = e_x).
+Quat along_x() { return quat_from_rotation_vector(Vec3{0, kPi / 2, 0}); }
+
+}  // namespace
+
+// A rod of l = 10 across a 4 x 4 plate, both caps beyond it, rests on the two edges it crosses:
+// the edge sites hold the weight (1e-9, at rest), each its share by the lever rule, at the
+// backbone's points over the edges; a checkpoint carries their springs bitwise.
+TEST(Walls, RodAcrossASmallPlateRestsOnItsEdges) {
+  const double g = 1e-3;
+  ForceField ff;
+  ff.walls.push_back(plate_wall(2.0, 2.0, 0.5));
+  ff.gravity = {0, 0, -g};
+  State st = open_box(10.0);
+  st.add_rod(0, {0.3, 0.1, 0.5 - 2 * g}, along_x());
+  Simulation a(st, ff, EngineOptions{});
+  a.run(20000);
+  EXPECT_LT(norm(a.state().vel[0]), 1e-8);
+  EXPECT_NEAR(load_of(a.thermo(), 1).force.z, -g, 1e-9);
+  const ContactList c = a.contacts();
+  ASSERT_EQ(c.size(), 2u);
+  for (const ContactRecord& r : c) {
+    EXPECT_FALSE(r.end_i);
+    EXPECT_TRUE(r.cap == 3 || r.cap == 5) << r.cap;  // the edges at u = +a (site 2 + 1) and u = -a (2 + 3)
+    EXPECT_NEAR(std::fabs(r.point.x), 2.0, 1e-6);
+    EXPECT_NEAR(r.s_i, r.point.x - a.state().pos[0].x, 1e-4);  // (the rod tilts by its unequal overlaps)
+    // The lever rule about the other edge: the edge at x = +-2 carries g (2 +- x_c) / 4.
+    const double xc = a.state().pos[0].x, side = r.point.x > 0 ? 1.0 : -1.0;
+    EXPECT_NEAR(r.fn.z, g * (2.0 + side * xc) / 4.0, 1e-9);
+  }
+  EXPECT_NEAR(a.state().pos[0].x, 0.3, 1e-3);
+  // Continue bitwise across a checkpoint.
+  const CheckpointData ck = io::decode_checkpoint(io::encode_checkpoint(a.checkpoint()), "mem");
+  int edge_histories = 0;
+  for (const FloorHistory& h : ck.floor_history) edge_histories += h.cap >= kCapSites ? 1 : 0;
+  EXPECT_EQ(edge_histories, 2);
+  Simulation b(st, ff, EngineOptions{});
+  b.restore(ck);
+  a.run(500);
+  b.run(500);
+  EXPECT_EQ(a.state().pos[0], b.state().pos[0]);
+  EXPECT_EQ(a.state().angmom[0], b.state().angmom[0]);
+}
+
+// A rod with one cap on a plate and its middle over the plate's edge: with its centre 1 d inside
+// the edge it rests on the cap and the edge, which share the weight by the lever rule (cap at
+// x = 4 and edge at x = 10, centre at 9: 1/6 and 5/6); with its centre 1 d beyond the edge it tips
+// over the edge and falls off.
+TEST(Walls, RodOverAPlatesEdgeRestsOrTipsByWhereItsCentreIs) {
+  const double g = 1e-3;
+  ForceField ff;
+  ff.walls.push_back(plate_wall(10.0, 2.0, 0.5));
+  ff.gravity = {0, 0, -g};
+  State in = open_box(10.0);
+  in.add_rod(0, {9.0, 0.0, 0.5 - 2 * g}, along_x());
+  Simulation a(in, ff, EngineOptions{});
+  a.run(30000);
+  EXPECT_LT(norm(a.state().vel[0]), 1e-8);
+  const ContactList c = a.contacts();
+  ASSERT_EQ(c.size(), 2u);
+  double f_cap = 0, f_edge = 0;
+  for (const ContactRecord& r : c) (r.end_i ? f_cap : f_edge) += r.fn.z;
+  EXPECT_NEAR(f_cap, g / 6.0, 1e-8);
+  EXPECT_NEAR(f_edge, 5.0 * g / 6.0, 1e-8);
+  State out = open_box(10.0);
+  out.add_rod(0, {11.0, 0.0, 0.5 - 2 * g}, along_x());
+  Simulation b(out, ff, EngineOptions{});
+  b.run(60000);
+  EXPECT_LT(b.state().pos[0].z, -2.0);  // off the plate: below it
+  EXPECT_EQ(load_of(b.thermo(), 1).contacts, 0);
+}
+
+// A level rod passing outside a plate's corner touches the corner alone, once: the corner
+// belongs to the edge that starts there (sites 2-5 for the corners (-a,-b), (a,-b), (a,b),
+// (-a,b)), at the gap sqrt(2 c^2 + z^2) from the corner and with the normal from it.
+TEST(WallGeometry, ACornerIsTouchedOnceByTheEdgeThatStartsThere) {
+  ForceField ff;
+  ff.walls.push_back(plate_wall(2.0, 1.5, 0.5));
+  const double c = 0.3 / std::sqrt(2.0), z = 0.3, gap = std::sqrt(2 * c * c + z * z);
+  const double sx[4] = {-1, 1, 1, -1}, sy[4] = {-1, -1, 1, 1};
+  for (int k = 0; k < 4; ++k) {
+    State st = open_box(8.0);
+    // The backbone across the corner's outside quadrant, normal to the diagonal through it.
+    const Vec3 corner{2.0 * sx[k], 1.5 * sy[k], 0.0};
+    const Vec3 centre = corner + Vec3{c * sx[k], c * sy[k], z};
+    const Vec3 axis = Vec3{sx[k], -sy[k], 0} / std::sqrt(2.0);
+    st.add_rod(0, centre, quat_from_rotation_vector(cross(Vec3{0, 0, 1}, axis) * (kPi / 2)));
+    ASSERT_NEAR(dot(st.axis(0), axis), 1.0, 1e-12);
+    Simulation s(st, ff, EngineOptions{});
+    const ContactList cs = s.contacts();
+    ASSERT_EQ(cs.size(), 1u) << "corner " << k;
+    EXPECT_EQ(cs[0].cap, kCapSites + k);
+    EXPECT_FALSE(cs[0].end_i);
+    EXPECT_NEAR(cs[0].s_i, 0.0, 1e-12);
+    EXPECT_NEAR(cs[0].overlap, 0.5 - gap, 1e-12);
+    const Vec3 n = (centre - corner) / gap;
+    EXPECT_NEAR(norm(cs[0].normal - n), 0.0, 1e-12);
+  }
+}

@@ -8,11 +8,11 @@
 namespace rodpile {
 
 struct ContactRecord {
-  std::int64_t id_i = 0;    ///< stable id of rod i
-  std::int64_t id_j = -1;   ///< stable id of rod j; < 0 for a wall: -1 - wall id (-1: the floor)
-  int cap = -1;             ///< wall contacts: which end cap of rod i (0: s=-l/2, 1: s=+l/2)
-  Vec3 point;               ///< contact point (midway in the overlap), wrapped coordinates [d]
-  Vec3 normal;              ///< unit normal from j (or the wall) to i (floor: +z)
+  std::int64_t id_i = 0;   ///< stable id of rod i
+  std::int64_t id_j = -1;  ///< stable id of rod j; < 0 for a wall: -1 - wall id (-1: the floor)
+  int cap = -1;  ///< wall contacts: the site of rod i (0: the cap at s=-l/2, 1: at +l/2, 2-5: a plate's edge)
+  Vec3 point;    ///< contact point (midway in the overlap), wrapped coordinates [d]
+  Vec3 normal;   ///< unit normal from j (or the wall) to i (floor: +z)
   double overlap = 0;       ///< delta = d - r > 0 [d]
   double s_i = 0, s_j = 0;  ///< arclength of the closest backbone points from the rod centres [d]
   Vec3 fn;                  ///< normal force on i [k_n d]

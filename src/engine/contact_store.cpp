@@ -1,6 +1,7 @@
 #include "engine/contact_store.hpp"
 
 #include <algorithm>
+#include <string>
 #include <unordered_map>
 
 #include "core/errors.hpp"
@@ -8,14 +9,26 @@
 
 namespace rodpile {
 
-void ContactStore::reset(std::size_t n, std::size_t nw) {
-  clear_pairs();
-  reset_walls(n, nw);
+void ContactStore::lay_out(const Sites& sites) {
+  off_.assign(sites.size() + 1, 0);
+  for (std::size_t w = 0; w < sites.size(); ++w) off_[w + 1] = off_[w] + static_cast<std::size_t>(sites[w]);
 }
 
-void ContactStore::reset_walls(std::size_t n, std::size_t nw) {
-  nwall_ = nw;
-  wslot.assign(2 * n * nw, WallSlot{});
+bool ContactStore::fits(std::size_t n, const Sites& s) const {
+  if (s.size() != walls() || wslot.size() != n * stride()) return false;
+  for (std::size_t w = 0; w < s.size(); ++w)
+    if (sites(w) != s[w]) return false;
+  return true;
+}
+
+void ContactStore::reset(std::size_t n, const Sites& sites) {
+  clear_pairs();
+  reset_walls(n, sites);
+}
+
+void ContactStore::reset_walls(std::size_t n, const Sites& sites) {
+  lay_out(sites);
+  wslot.assign(n * stride(), WallSlot{});
 }
 
 void ContactStore::clear_pairs() {
@@ -34,7 +47,7 @@ void ContactStore::begin_relayout(const PairLayout& old) {
 
 void ContactStore::follow_rods(const std::vector<std::int32_t>& old_rank,
                                const std::vector<std::int32_t>& perm) {
-  const std::size_t n = perm.size(), nws = 2 * nwall_;
+  const std::size_t n = perm.size(), nws = stride();
   if (old_rank.size() != n || wslot.size() != nws * n) {
     wslot.assign(nws * n, WallSlot{});
     return;
@@ -73,17 +86,19 @@ void ContactStore::carry_pairs(const std::vector<std::pair<std::int32_t, std::in
 }
 
 void ContactStore::remap_walls(std::size_t n, const std::vector<int>& old_ids,
-                               const std::vector<int>& new_ids) {
-  const std::size_t a = old_ids.size(), b = new_ids.size();
-  std::vector<WallSlot> slots(2 * n * b);
-  if (fits(n, a))
-    for (std::size_t w = 0; w < b; ++w)
-      for (std::size_t v = 0; v < a; ++v)
+                               const std::vector<int>& new_ids, const Sites& new_sites) {
+  ContactStore to;
+  to.lay_out(new_sites);
+  to.wslot.assign(n * to.stride(), WallSlot{});
+  if (old_ids.size() == walls() && wslot.size() == n * stride())
+    for (std::size_t w = 0; w < new_ids.size(); ++w)
+      for (std::size_t v = 0; v < old_ids.size(); ++v)
         if (old_ids[v] == new_ids[w])
           for (std::size_t k = 0; k < n; ++k)
-            for (int c = 0; c < 2; ++c) slots[(k * b + w) * 2 + c] = wslot[wall_index(k, v, c)];
-  nwall_ = b;
-  wslot.swap(slots);
+            for (int c = 0; c < std::min(sites(v), to.sites(w)); ++c)
+              to.wslot[to.wall_index(k, w, c)] = wslot[wall_index(k, v, c)];
+  off_.swap(to.off_);
+  wslot.swap(to.wslot);
 }
 
 void ContactStore::reset_slip() {
@@ -111,7 +126,7 @@ void ContactStore::keep_springs(const ContactStore& before) {
 }
 
 void ContactStore::copy_from(const ContactStore& o) {
-  nwall_ = o.nwall_;
+  copy_with_slack(off_, o.off_);
   copy_with_slack(pact, o.pact);
   copy_with_slack(pdat, o.pdat);
   copy_with_slack(pslip, o.pslip);
@@ -158,10 +173,13 @@ ContactStore::SavedBits ContactStore::load(const CheckpointData& c, const PairLa
   }
   for (const FloorHistory& h : c.floor_history) {
     auto a = index.find(h.id);
-    if (a == index.end() || h.cap < 0 || h.cap > 1) throw InputError("checkpoint wall contact is invalid");
+    if (a == index.end() || h.cap < 0) throw InputError("checkpoint wall contact is invalid");
     std::size_t w = 0;
     while (w < walls.size() && walls[w].id != h.wall) ++w;
     if (w == walls.size()) continue;  // a wall not in force (see above)
+    if (h.cap >= sites(w))
+      throw InputError("checkpoint wall contact at site " + std::to_string(h.cap) + " of wall " +
+                       std::to_string(h.wall) + ", which has " + std::to_string(sites(w)));
     const std::size_t s = wall_index(static_cast<std::size_t>(L.rank[a->second]), w, h.cap);
     wslot[s].xi = h.xi;
     wslot[s].slip = h.slip;

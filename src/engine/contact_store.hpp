@@ -20,7 +20,8 @@
 
 namespace rodpile {
 
-/// One end cap's contact with one wall.
+/// One contact site of a rod against one wall (physics/wall.hpp, wall_site: an end cap, or the
+/// backbone at a plate's edge).
 struct WallSlot {
   Vec3 xi;              ///< tangential spring [d]
   double overlap = 0;   ///< [d]
@@ -39,24 +40,32 @@ class ContactStore {
   std::vector<std::uint8_t> pact;
   std::vector<pair::PairData> pdat;
   std::vector<double> pslip;
-  // 2 slots per rod and wall (caps at -l/2, +l/2; one used for spheres), internal order,
-  // rod-major (wall_index), so that the gather streams through them.
+  // One slot per rod, wall and site (wall_sites: the two caps at -l/2, +l/2, one used for
+  // spheres; a plate's four edges), internal order, rod-major (wall_index), so that the gather
+  // streams through them.
   std::vector<WallSlot> wslot;
 
-  std::size_t walls() const { return nwall_; }
-  std::size_t wall_index(std::size_t k, std::size_t w, int cap) const {
-    return (k * nwall_ + w) * 2 + static_cast<std::size_t>(cap);
+  /// The wall slots' layout: sites[w] slots for wall w (wall_sites of each wall in force).
+  using Sites = std::vector<int>;
+  std::size_t walls() const { return off_.empty() ? 0 : off_.size() - 1; }
+  int sites(std::size_t w) const { return static_cast<int>(off_[w + 1] - off_[w]); }
+  /// Slots per rod (all walls).
+  std::size_t stride() const { return off_.empty() ? 0 : off_.back(); }
+  /// The first slot of wall w within a rod's.
+  std::size_t offset(std::size_t w) const { return off_[w]; }
+  std::size_t wall_index(std::size_t k, std::size_t w, int site) const {
+    return k * stride() + off_[w] + static_cast<std::size_t>(site);
   }
-  /// Whether the wall slots are laid out for n rods and nw walls.
-  bool fits(std::size_t n, std::size_t nw) const { return nwall_ == nw && wslot.size() == 2 * n * nw; }
+  /// Whether the wall slots are laid out for n rods and these sites.
+  bool fits(std::size_t n, const Sites& sites) const;
 
-  /// Nothing in contact: no pair histories (the next relayout sizes them), n rods x nw walls of
-  /// empty slots.
-  void reset(std::size_t n, std::size_t nw);
+  /// Nothing in contact: no pair histories (the next relayout sizes them), empty wall slots for
+  /// n rods and these sites.
+  void reset(std::size_t n, const Sites& sites);
   /// No pair histories (the next relayout sizes them); the wall slots stay.
   void clear_pairs();
-  /// n rods x nw walls of empty wall slots; the pair histories stay.
-  void reset_walls(std::size_t n, std::size_t nw);
+  /// Empty wall slots for n rods and these sites; the pair histories stay.
+  void reset_walls(std::size_t n, const Sites& sites);
 
   /// The three parts of carrying the histories over to a new layout (Simulation::relayout):
   /// 1. before the layout changes, remember the pairs in contact by their rods' state indices
@@ -71,9 +80,11 @@ class ContactStore {
   void carry_pairs(const std::vector<std::pair<std::int32_t, std::int32_t>>& pairs,
                    const std::vector<std::int32_t>& slot_of);
 
-  /// The walls changed from old_ids to new_ids (wall order): a slot stays with its wall id, the
-  /// slots of new walls are empty, those of removed walls are dropped. n: the rods.
-  void remap_walls(std::size_t n, const std::vector<int>& old_ids, const std::vector<int>& new_ids);
+  /// The walls changed from old_ids to new_ids (wall order), with new_sites: a slot stays with
+  /// its wall id and site, the slots of new walls are empty, those of removed walls are dropped.
+  /// n: the rods.
+  void remap_walls(std::size_t n, const std::vector<int>& old_ids, const std::vector<int>& new_ids,
+                   const Sites& new_sites);
 
   /// Start a new slip window: every contact's accumulated slip is set to 0.
   void reset_slip();
@@ -85,21 +96,21 @@ class ContactStore {
   /// = o, keeping capacity (the blow-up guard's backup, every backup_interval steps).
   void copy_from(const ContactStore& o);
 
-  /// Calls f(i, w, cap, slot) for every wall slot in contact, by wall, then rod in state order,
-  /// then cap: sums over them do not depend on the internal order.
+  /// Calls f(i, w, site, slot) for every wall slot in contact, by wall, then rod in state order,
+  /// then site: sums over them do not depend on the internal order.
   template <class F>
   void visit_wall_contacts(const PairLayout& L, F&& f) const {
     const std::size_t n = L.rods();
-    for (std::size_t w = 0; w < nwall_; ++w)
+    for (std::size_t w = 0; w < walls(); ++w)
       for (std::size_t i = 0; i < n; ++i)
-        for (int cap = 0; cap < 2; ++cap) {
-          const WallSlot& s = wslot[wall_index(static_cast<std::size_t>(L.rank[i]), w, cap)];
-          if (s.active) f(i, w, cap, s);
+        for (int c = 0; c < sites(w); ++c) {
+          const WallSlot& s = wslot[wall_index(static_cast<std::size_t>(L.rank[i]), w, c)];
+          if (s.active) f(i, w, c, s);
         }
   }
 
   /// The histories in contact, keyed by rod id (ids: by state index) and wall id, into
-  /// c.pair_history (in the pairs' state order) and c.floor_history (by wall, rod, cap).
+  /// c.pair_history (in the pairs' state order) and c.floor_history (by wall, rod, site).
   void save(const PairLayout& L, const std::vector<std::int64_t>& ids, const std::vector<Wall>& walls,
             CheckpointData& c) const;
 
@@ -113,13 +124,14 @@ class ContactStore {
   /// Read c's histories into this store, freshly reset and laid out (L) for c's state. Contacts
   /// with a wall not in `walls` are dropped (a checkpoint at a stage boundary holds those of a
   /// wall the next stage removes). Throws InputError for an unknown rod id, a pair that is not
-  /// in the list, or an invalid cap.
+  /// in the list, or a site the wall does not have.
   SavedBits load(const CheckpointData& c, const PairLayout& L, const std::vector<std::int64_t>& ids,
                  const std::vector<Wall>& walls);
   void apply(const SavedBits& b);
 
  private:
-  std::size_t nwall_ = 0;
+  std::vector<std::size_t> off_;  // wall w's slots are off_[w] .. off_[w + 1] - 1 of each rod's
+  void lay_out(const Sites& sites);
   struct Open {  // a pair in contact before a relayout: its rods' state indices and slot
     std::int32_t a, b, q;
   };

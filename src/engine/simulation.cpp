@@ -68,6 +68,12 @@ inline void copy_dynamics(State& to, std::size_t a, const State& from, std::size
 }
 
 inline int floor_sites(const RodShape& s) { return s.length > 0.0 ? 2 : 1; }
+/// The wall slots' layout for these walls (a slot per rod and site).
+ContactStore::Sites wall_sites_of(const std::vector<Wall>& walls) {
+  ContactStore::Sites out;
+  for (const Wall& w : walls) out.push_back(wall_sites(w));
+  return out;
+}
 /// Centre of end cap `cap` (0: at -h, 1: at +h) of a rod with centre x and axis u [d].
 inline Vec3 cap_centre(const Vec3& x, double h, int cap, const Vec3& u) {
   return x + (cap == 0 ? -h : h) * u;
@@ -80,17 +86,25 @@ void Simulation::visit_wall_contacts(F&& f) const {
   const double h = st_.shape.half_length(), radius = st_.shape.radius();
   std::size_t at = walls_.size();
   Vec3 shift, vw;
-  store_.visit_wall_contacts(pl_, [&](std::size_t i, std::size_t w, int cap, const WallSlot& s) {
+  store_.visit_wall_contacts(pl_, [&](std::size_t i, std::size_t w, int c, const WallSlot& s) {
     if (w != at) {  // the walls' motion at this state's time, once per wall
       at = w;
       shift = wall_shift(walls_[w], st_.time);
       vw = wall_velocity(walls_[w], st_.time);
     }
     Vec3 xi = s.xi;
+    if (c >= kCapSites) {  // a plate's edge: its site moves along the backbone
+      const WallSite es = wall_site(walls_[w], shift, st_.pos[i], st_.axis(i), h, radius, c);
+      const WallEval e = es.g.touching ? wall_contact(walls_[w], es.g, vw, radius, st_.pos[i], es.site,
+                                                      st_.vel[i], st_.omega(i), xi, 0.0)
+                                       : WallEval{};
+      f(i, w, c, s, e, es.s);
+      return;
+    }
     const WallEval e =
-        eval_wall(walls_[w], shift, vw, radius, st_.pos[i], cap_centre(st_.pos[i], h, cap, st_.axis(i)),
+        eval_wall(walls_[w], shift, vw, radius, st_.pos[i], cap_centre(st_.pos[i], h, c, st_.axis(i)),
                   st_.vel[i], st_.omega(i), xi, 0.0);
-    f(i, w, cap, s, e);
+    f(i, w, c, s, e, c == 0 ? -h : h);
   });
 }
 
@@ -126,7 +140,7 @@ void Simulation::update_walls() {
   std::vector<int> old_ids, new_ids;
   for (const Wall& w : walls_) old_ids.push_back(w.id);
   for (const Wall& w : nw) new_ids.push_back(w.id);
-  store_.remap_walls(st_.size(), old_ids, new_ids);
+  store_.remap_walls(st_.size(), old_ids, new_ids, wall_sites_of(nw));
   walls_ = std::move(nw);
 }
 
@@ -135,7 +149,7 @@ Simulation::Simulation(State state, ForceField ff, EngineOptions opt)
   validate();
   if (opt_.threads > 0) omp_set_num_threads(opt_.threads);
   walls_ = walls_of(ff_);
-  store_.reset(st_.size(), walls_.size());
+  store_.reset(st_.size(), wall_sites_of(walls_));
   force_.assign(st_.size(), Vec3{});
   torque_.assign(st_.size(), Vec3{});
   wrap_positions();
@@ -235,7 +249,7 @@ void Simulation::invalidate() {
   in_stale_ = true;
   nbr_.invalidate();
   forces_valid_ = false;
-  if (!store_.fits(st_.size(), walls_.size())) store_.reset_walls(st_.size(), walls_.size());
+  if (!store_.fits(st_.size(), wall_sites_of(walls_))) store_.reset_walls(st_.size(), wall_sites_of(walls_));
   force_.resize(st_.size());
   torque_.resize(st_.size());
   wrap_positions();
@@ -264,7 +278,7 @@ void Simulation::sync_in() {
   const std::size_t n = st_.size();
   if (pl_.perm.size() != n) {  // no layout for this many rods yet: identity until the next relayout
     pl_.identity(n);
-    store_.reset(n, walls_.size());  // histories of another rod count cannot be carried over
+    store_.reset(n, wall_sites_of(walls_));  // histories of another rod count cannot be carried over
     layout_build_ = -1;
   }
   in_.box = st_.box;
@@ -435,10 +449,15 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
   const double t_eval = st_.time + (step != nullptr ? step->dt : 0.0);
   // level: a plane with normal exactly (0, 0, 1), such as the floor, whose gap is site.z - z0
   // (what wall_gap gives it, bit for bit, at a fraction of the cost).
+  // edges: a plate, whose edges the backbones' middles can touch too (within reach of its centre).
   struct WallNow {
     Vec3 shift, vel;
     double z0 = 0;
     bool level = false;
+    bool edges = false;
+    std::size_t off = 0;  // the wall's first slot in a rod's
+    Vec3 centre;
+    double reach2 = 0;  // a rod centre further than sqrt(reach2) from the plate's centre touches no edge
   };
   WallNow wall_now[8];
   std::vector<WallNow> wall_now_big;
@@ -446,10 +465,18 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
   for (std::size_t w = 0; w < nwall; ++w) {
     const Wall& wl = walls_[w];
     const Vec3 sh = wall_shift(wl, t_eval);
-    wnow[w] = {
-        sh, wall_velocity(wl, t_eval), wl.origin.z + sh.z,
-        wl.shape == WallShape::plane && wl.normal.x == 0.0 && wl.normal.y == 0.0 && wl.normal.z == 1.0};
+    WallNow& wn = wnow[w];
+    wn.shift = sh;
+    wn.vel = wall_velocity(wl, t_eval);
+    wn.z0 = wl.origin.z + sh.z;
+    wn.level = wl.shape == WallShape::plane && wl.normal.x == 0.0 && wl.normal.y == 0.0 && wl.normal.z == 1.0;
+    wn.edges = wl.shape == WallShape::rect && st_.shape.half_length() > 0.0;
+    wn.off = store_.offset(w);
+    wn.centre = wl.origin + sh;
+    const double reach = st_.shape.half_length() + st_.shape.radius() + std::hypot(wl.half_u, wl.half_v);
+    wn.reach2 = 1.0000001 * reach * reach;  // (a margin far above the rounding of the test)
   }
+  const std::size_t wstride = store_.stride();
   const Wall* const walls = walls_.data();
   WallSlot* const wslot = store_.wslot.data();
   const int nsites = floor_sites(st_.shape);
@@ -550,9 +577,10 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
       const RodKin& r = kin[k];
       for (std::size_t w = 0; w < nwall; ++w) {
         const WallNow& wn = wnow[w];
+        WallSlot* const ws = wslot + k * wstride + wn.off;
         for (int c = 0; c < nsites; ++c) {
           // The centre from the rod record: in_.pos[k]'s value, already at hand.
-          WallSlot& fs = wslot[(k * nwall + w) * 2 + static_cast<std::size_t>(c)];
+          WallSlot& fs = ws[c];
           const Vec3 site = cap_centre(r.x, h, c, r.u);
           WallGap g;
           if (wn.level) {
@@ -567,6 +595,27 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
           }
           if (wn.level) g.n = Vec3{0, 0, 1};
           const WallEval e = wall_contact(walls[w], g, wn.vel, radius, r.x, site, r.v, r.w, fs.xi, dt_spring);
+          fs.active = true;
+          fs.sliding = e.cf.sliding;
+          fs.spring_cap = e.cf.spring_cap;
+          fs.opening = e.cf.opening;
+          fs.overlap = e.overlap;
+          if (e.cf.slip > 0.0) fs.slip += e.cf.slip;
+          f += e.f;
+          t += e.t;
+        }
+        if (!wn.edges) continue;
+        // A plate's edges against the backbone between its ends (physics/wall.hpp, rect_edge_site).
+        const bool near = norm2(r.x - wn.centre) <= wn.reach2;
+        for (int c = 0; c < kRectEdgeSites; ++c) {
+          WallSlot& fs = ws[kCapSites + c];
+          const WallSite es = near ? rect_edge_site(walls[w], wn.shift, r.x, r.u, h, radius, c) : WallSite{};
+          if (!es.g.touching) {
+            if (fs.active) fs = WallSlot{};
+            continue;
+          }
+          const WallEval e =
+              wall_contact(walls[w], es.g, wn.vel, radius, r.x, es.site, r.v, r.w, fs.xi, dt_spring);
           fs.active = true;
           fs.sliding = e.cf.sliding;
           fs.spring_cap = e.cf.spring_cap;
@@ -715,7 +764,7 @@ Thermo Simulation::thermo() const {
     t.walls[w].id = walls_[w].id;
     t.walls[w].name = walls_[w].name;
   }
-  visit_wall_contacts([&](std::size_t, std::size_t w, int, const WallSlot& f, const WallEval& e) {
+  visit_wall_contacts([&](std::size_t, std::size_t w, int, const WallSlot& f, const WallEval& e, double) {
     Thermo::WallLoad& load = t.walls[w];
     if (walls_[w].id == 0) ++t.floor_contacts;
     ++load.contacts;
@@ -766,26 +815,27 @@ ContactList Simulation::contacts() const {
     r.end_j = at_backbone_end(e.sj, h);
     out.push_back(r);
   });
-  visit_wall_contacts([&](std::size_t i, std::size_t w, int c, const WallSlot& fs, const WallEval& e) {
-    if (!e.touching) return;
-    ContactRecord r;
-    r.id_i = st_.id[i];
-    r.id_j = wall_contact_id(walls_[w].id);
-    r.cap = c;
-    r.point = e.point;
-    r.normal = e.n;
-    r.overlap = e.overlap;
-    r.s_i = c == 0 ? -st_.shape.half_length() : st_.shape.half_length();
-    r.fn = e.cf.fn;
-    r.ft = e.cf.ft;
-    r.xi = fs.xi;
-    r.sliding = fs.sliding;
-    r.spring_cap = fs.spring_cap;
-    r.opening = fs.opening;
-    r.slip = fs.slip;
-    r.end_i = true;
-    out.push_back(r);
-  });
+  visit_wall_contacts(
+      [&](std::size_t i, std::size_t w, int c, const WallSlot& fs, const WallEval& e, double s) {
+        if (!e.touching) return;
+        ContactRecord r;
+        r.id_i = st_.id[i];
+        r.id_j = wall_contact_id(walls_[w].id);
+        r.cap = c;
+        r.point = e.point;
+        r.normal = e.n;
+        r.overlap = e.overlap;
+        r.s_i = s;
+        r.fn = e.cf.fn;
+        r.ft = e.cf.ft;
+        r.xi = fs.xi;
+        r.sliding = fs.sliding;
+        r.spring_cap = fs.spring_cap;
+        r.opening = fs.opening;
+        r.slip = fs.slip;
+        r.end_i = c < kCapSites;  // a cap; a plate's edge touches the backbone between its ends
+        out.push_back(r);
+      });
   return out;
 }
 
@@ -806,7 +856,7 @@ void Simulation::restore(const CheckpointData& c) {
   validate();
   if (c.force.size() != st_.size() || c.torque.size() != st_.size())
     throw InputError("checkpoint forces do not match the number of rods");
-  store_.reset(st_.size(), walls_.size());
+  store_.reset(st_.size(), wall_sites_of(walls_));
   force_ = c.force;
   torque_ = c.torque;
   pl_.pij.clear();

@@ -27,7 +27,7 @@ struct ForceField {
   ContactParams pair;          ///< rod-rod law
   bool floor_enabled = false;  ///< frictional floor at z = floor_z acting on the end caps
   double floor_z = 0.0;        ///< floor height [d]
-  ContactParams floor{1.0, 2.0 / 7.0, 2.0, 2.0, 10.0, 0.01, true};  ///< paper: mu_W = 10, c = 2
+  ContactParams floor{.cn = 2.0, .ct = 2.0, .mu = 10.0};  ///< paper: mu_W = 10, c = 2
   /// Further walls (physics/wall.hpp), each with an id > 0, unique. The floor is the plane wall
   /// of id 0 at z = floor_z that the engine puts first (Simulation::walls()).
   std::vector<Wall> walls;
@@ -198,9 +198,10 @@ class Simulation {
   void wrap_positions();
   void check_health(std::int64_t bad_rod);
   void restore_backup(const std::string& why);
-  /// Calls f(i, w, cap, slot, e) for every wall slot in contact (ContactStore::visit_wall_contacts'
-  /// order: sums over them do not depend on the layout), e its contact re-evaluated at the current
-  /// state with the stored spring (not advanced). Used by thermo() and contacts().
+  /// Calls f(i, w, site, slot, e, s) for every wall slot in contact (ContactStore::
+  /// visit_wall_contacts' order: sums over them do not depend on the layout), e its contact
+  /// re-evaluated at the current state with the stored spring (not advanced), s where on the
+  /// backbone it sits [d]. Used by thermo() and contacts().
   template <class F>
   void visit_wall_contacts(F&& f) const;
   /// walls_ from ff_, the wall histories kept by wall id.

@@ -176,7 +176,8 @@ struct ContactDumpReader::Impl {
       c.id_j = integer(cj);
       if (ccap >= 0) {
         const std::int64_t cap = integer(ccap);
-        if (cap < -1 || cap > 1) in.fail("column 'cap': expected -1, 0 or 1, found " + std::to_string(cap));
+        if (cap < -1 || cap > 5)  // 0, 1: the end caps; 2-5: a plate's edges (physics/wall.hpp, wall_sites)
+          in.fail("column 'cap': expected -1 to 5, found " + std::to_string(cap));
         c.cap = static_cast<int>(cap);
       }
       vec(cpt, c.point);

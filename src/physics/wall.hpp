@@ -8,7 +8,10 @@
 // plane; R(z) - r with r = |(x, y)| convex for the others), so the deepest point of a backbone is
 // always one of its ends, as with the paper's floor. A cap is the sphere of radius d/2 around an
 // end. Walls of finite extent ([z_lo, z_hi] for cylinders and cones) test the same two sites:
-// a cap whose centre lies outside the extent does not touch (no edge contact; see docs/walls.md).
+// a cap whose centre lies outside the extent does not touch (no rim contact; see docs/walls.md).
+// A plate (rect) is not such a surface: a backbone can pass over its edge with both ends beyond
+// it, so a plate tests four more sites, the backbone's closest point to each of its edges
+// (rect_edge_site).
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -16,6 +19,7 @@
 #include <string>
 
 #include "core/vec3.hpp"
+#include "geometry/segment_distance.hpp"
 #include "physics/contact_law.hpp"
 
 namespace rodpile {
@@ -41,10 +45,10 @@ struct Wall {
   double slope = 0;               ///< cone: dR/dz [-]
   double z_lo = -kUnbounded;      ///< cone: lowest height the wall spans, at rest [d]
   double z_hi = kUnbounded;       ///< cone: highest height the wall spans, at rest [d]
-  ContactParams law{1.0, 2.0 / 7.0, 2.0, 2.0, 0.1, 0.01, true};
-  Vec3 velocity;                   ///< translation velocity while moving [d/tau]
-  double move_start = kUnbounded;  ///< simulation time the motion starts [tau]
-  double move_stop = kUnbounded;   ///< simulation time it stops [tau] (the wall then stays where it is)
+  ContactParams law{.cn = 2.0, .ct = 2.0};  ///< the floor's damping (c = 2), rod-rod mu and gamma
+  Vec3 velocity;                            ///< translation velocity while moving [d/tau]
+  double move_start = kUnbounded;           ///< simulation time the motion starts [tau]
+  double move_stop = kUnbounded;  ///< simulation time it stops [tau] (the wall then stays where it is)
   bool operator==(const Wall& o) const {
     return id == o.id && name == o.name && shape == o.shape && same(origin, o.origin) &&
            same(normal, o.normal) && same(edge_u, o.edge_u) && half_u == o.half_u && half_v == o.half_v &&
@@ -118,6 +122,78 @@ inline WallGap wall_gap(const Wall& w, const Vec3& shift, const Vec3& site, doub
   g.n = Vec3{-c * rx / r, -c * ry / r, s};
   g.touching = true;
   return g;
+}
+
+/// Contact sites of a rod against a wall, each with its own history slot: 0 and 1 the end caps
+/// (at s = -l/2, +l/2; spheres use 0), and for a plate 2 + e the backbone against edge e.
+inline constexpr int kCapSites = 2, kRectEdgeSites = 4;
+inline int wall_sites(const Wall& w) {
+  return w.shape == WallShape::rect ? kCapSites + kRectEdgeSites : kCapSites;
+}
+
+/// A backbone point against a wall: where on the backbone (s from the centre [d]), the point
+/// itself (the centre of the sphere of radius d/2 that touches) and its gap.
+struct WallSite {
+  WallGap g;
+  Vec3 site;
+  double s = 0;
+};
+
+/// The backbone (centre x, unit axis u, half-length h > 0) against edge e (0-3) of plate w:
+/// the closest points of the backbone and the edge (geometry/closest_points). It touches only
+/// where the backbone's point lies strictly between its ends (at an end the cap is the site) and
+/// is the backbone's nearest point of the plate's rim there: strictly inside edge e, or at the
+/// corner where e starts when the edge before it ends there too (each corner belongs to one
+/// edge: the edges run round the plate, e = 0: +e_u at v = -b, 1: +e_v at u = +a, 2: -e_u at
+/// v = +b, 3: -e_v at u = -a). A backbone that crosses the plate's face is not seen (as a cap
+/// cannot pass through a plate, a rod that reaches it does so at a cap or an edge first).
+inline WallSite rect_edge_site(const Wall& w, const Vec3& shift, const Vec3& x, const Vec3& u, double h,
+                               double radius, int e) {
+  const Vec3 o = w.origin + shift, ev = cross(w.normal, w.edge_u);
+  const auto edge = [&](int k, Vec3& c, Vec3& dir, double& half) {
+    const int m = k & 3;
+    dir = m == 0 ? w.edge_u : m == 1 ? ev : m == 2 ? -w.edge_u : -ev;
+    half = (m & 1) ? w.half_v : w.half_u;
+    const Vec3 out = m == 0 ? -ev : m == 1 ? w.edge_u : m == 2 ? ev : -w.edge_u;  // outward, in the plane
+    c = o + ((m & 1) ? w.half_u : w.half_v) * out;
+  };
+  WallSite r;
+  Vec3 c, dir;
+  double half = 0;
+  edge(e, c, dir, half);
+  const SegmentClosest q = closest_points(x, u, h, c, dir, half);
+  if (!(q.s1 > -h && q.s1 < h) || !(q.dist2 < radius * radius)) return r;
+  if (!(q.s2 < half)) return r;  // the corner where e ends belongs to the next edge
+  if (!(q.s2 > -half)) {
+    // The corner where e starts: only if the previous edge's closest point is that corner too.
+    Vec3 cp, dp;
+    double hp = 0;
+    edge(e + 3, cp, dp, hp);
+    if (closest_points(x, u, h, cp, dp, hp).s2 < hp) return r;
+  }
+  const double gap = std::sqrt(q.dist2);
+  if (!(gap > 0.0)) return r;
+  r.s = q.s1;
+  r.site = x + q.s1 * u;
+  r.g.gap = gap;
+  r.g.n = q.r / gap;
+  r.g.touching = true;
+  return r;
+}
+
+/// Site `site` (0 .. wall_sites(w) - 1) of a rod against wall w: a cap (x +- h u) or a plate's
+/// edge. radius: d/2 [d].
+inline WallSite wall_site(const Wall& w, const Vec3& shift, const Vec3& x, const Vec3& u, double h,
+                          double radius, int site) {
+  if (site >= kCapSites) {
+    if (!(h > 0.0)) return WallSite{};
+    return rect_edge_site(w, shift, x, u, h, radius, site - kCapSites);
+  }
+  WallSite r;
+  r.s = site == 0 ? -h : h;
+  r.site = x + r.s * u;
+  r.g = wall_gap(w, shift, r.site, radius);
+  return r;
 }
 
 /// The contact of one cap with a wall, eqs. (1)-(3) with the wall's law: overlap, the contact
