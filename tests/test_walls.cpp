@@ -587,3 +587,74 @@ TEST(WallGeometry, ACornerIsTouchedOnceByTheEdgeThatStartsThere) {
     EXPECT_NEAR(norm(cs[0].normal - n), 0.0, 1e-12);
   }
 }
+
+// ----- the rims of cylinders and cones of finite extent (cone_rim_site) ------------------------
+
+namespace {
+
+/// A vertical cylinder of radius r about the z axis, spanning [z_lo, z_hi] at rest.
+Wall tube_wall(double r, double z_lo, double z_hi, double mu) {
+  Wall w = cone(2, Vec3{0, 0, 0}, r, 0.0, mu);
+  w.z_lo = z_lo;
+  w.z_hi = z_hi;
+  return w;
+}
+
+}  // namespace
+
+// A level rod passing radially under a tube's lower rim (R = 5 at z = 10), 0.3 below it, its caps
+// inside the tube's radius and outside it, both below the extent: one contact, at the backbone's
+// point under the rim (rho = R, s = R - x_c), gap 0.3, normal straight down; one whose upper cap
+// is 0.3 below the rim touches it at that end; one 0.6 below touches nothing.
+TEST(WallGeometry, RimsTouchABackboneBetweenItsEndsOrACapBeyondTheExtent) {
+  ForceField ff;
+  ff.walls.push_back(tube_wall(5.0, 10.0, 30.0, 0.5));
+  State across = open_box(6.0);
+  across.add_rod(0, {4.0, 0.0, 9.7}, along_x());
+  const ContactList c = Simulation(across, ff, EngineOptions{}).contacts();
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0].cap, kCapSites + 1);  // the lower rim, past the point nearest the axis (s_v = -2)
+  EXPECT_FALSE(c[0].end_i);
+  EXPECT_NEAR(c[0].s_i, 1.0, 1e-8);
+  EXPECT_NEAR(c[0].overlap, 0.5 - 0.3, 1e-12);
+  EXPECT_NEAR(c[0].normal.z, -1.0, 1e-12);
+  State below = open_box(4.0);
+  below.add_rod(0, {5.0, 0.0, 10.0 - 0.3 - 2.0}, Quat{});  // vertical, upper cap at rho = R
+  const ContactList e = Simulation(below, ff, EngineOptions{}).contacts();
+  ASSERT_EQ(e.size(), 1u);
+  EXPECT_TRUE(e[0].end_i);
+  EXPECT_NEAR(e[0].s_i, 2.0, 1e-12);
+  EXPECT_NEAR(e[0].overlap, 0.2, 1e-12);
+  State far = open_box(6.0);
+  far.add_rod(0, {4.0, 0.0, 9.4}, along_x());
+  EXPECT_TRUE(Simulation(far, ff, EngineOptions{}).contacts().empty());
+  // Within the extent the surface is the caps' site, not the rim: a vertical rod 0.3 inside the
+  // wall with its lower cap 0.2 above the rim touches the wall at its two caps only.
+  State above = open_box(4.0);
+  above.add_rod(0, {4.7, 0.0, 10.2 + 2.0}, Quat{});
+  const ContactList a = Simulation(above, ff, EngineOptions{}).contacts();
+  ASSERT_EQ(a.size(), 2u);
+  EXPECT_EQ(a[0].cap + a[1].cap, 1);
+}
+
+// A rod of l = 10 lying across the mouth of a tube (R = 3, top rim at z = 10) through its axis
+// rests on the rim at its two crossings, each carrying half the weight (1e-9 at rest).
+TEST(Walls, RodAcrossATubesMouthRestsOnTheRim) {
+  const double g = 1e-3;
+  ForceField ff;
+  ff.walls.push_back(tube_wall(3.0, 0.0, 10.0, 0.5));
+  ff.gravity = {0, 0, -g};
+  State st = open_box(10.0);
+  st.add_rod(0, {0.0, 0.0, 10.0 + 0.5 - 2 * g}, along_x());
+  Simulation s(st, ff, EngineOptions{});
+  s.run(20000);
+  EXPECT_LT(norm(s.state().vel[0]), 1e-8);
+  EXPECT_NEAR(load_of(s.thermo(), 2).force.z, -g, 1e-9);
+  const ContactList c = s.contacts();
+  ASSERT_EQ(c.size(), 2u);
+  for (const ContactRecord& r : c) {
+    EXPECT_TRUE(r.cap == kCapSites + 2 || r.cap == kCapSites + 3);  // the rim at z_hi, either side
+    EXPECT_NEAR(std::fabs(r.s_i), 3.0, 1e-4);
+    EXPECT_NEAR(r.fn.z, 0.5 * g, 1e-9);
+  }
+}

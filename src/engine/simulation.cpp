@@ -93,7 +93,7 @@ void Simulation::visit_wall_contacts(F&& f) const {
       vw = wall_velocity(walls_[w], st_.time);
     }
     Vec3 xi = s.xi;
-    if (c >= kCapSites) {  // a plate's edge: its site moves along the backbone
+    if (c >= kCapSites) {  // a plate's edge or a cone's rim: its site moves along the backbone
       const WallSite es = wall_site(walls_[w], shift, st_.pos[i], st_.axis(i), h, radius, c);
       const WallEval e = es.g.touching ? wall_contact(walls_[w], es.g, vw, radius, st_.pos[i], es.site,
                                                       st_.vel[i], st_.omega(i), xi, 0.0)
@@ -449,12 +449,12 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
   const double t_eval = st_.time + (step != nullptr ? step->dt : 0.0);
   // level: a plane with normal exactly (0, 0, 1), such as the floor, whose gap is site.z - z0
   // (what wall_gap gives it, bit for bit, at a fraction of the cost).
-  // edges: a plate, whose edges the backbones' middles can touch too (within reach of its centre).
+  // extra: the sites beyond the caps (a plate's edges, within reach of its centre; a cone's rims).
   struct WallNow {
     Vec3 shift, vel;
     double z0 = 0;
     bool level = false;
-    bool edges = false;
+    int extra = 0;
     std::size_t off = 0;  // the wall's first slot in a rod's
     Vec3 centre;
     double reach2 = 0;  // a rod centre further than sqrt(reach2) from the plate's centre touches no edge
@@ -470,11 +470,15 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
     wn.vel = wall_velocity(wl, t_eval);
     wn.z0 = wl.origin.z + sh.z;
     wn.level = wl.shape == WallShape::plane && wl.normal.x == 0.0 && wl.normal.y == 0.0 && wl.normal.z == 1.0;
-    wn.edges = wl.shape == WallShape::rect && st_.shape.half_length() > 0.0;
+    wn.extra = wl.shape != WallShape::rect     ? wall_sites(wl) - kCapSites
+               : st_.shape.half_length() > 0.0 ? kRectEdgeSites
+                                               : 0;
     wn.off = store_.offset(w);
     wn.centre = wl.origin + sh;
     const double reach = st_.shape.half_length() + st_.shape.radius() + std::hypot(wl.half_u, wl.half_v);
-    wn.reach2 = 1.0000001 * reach * reach;  // (a margin far above the rounding of the test)
+    // (a margin far above the rounding of the test; the rims have no such bound)
+    wn.reach2 =
+        wl.shape == WallShape::rect ? 1.0000001 * reach * reach : std::numeric_limits<double>::infinity();
   }
   const std::size_t wstride = store_.stride();
   const Wall* const walls = walls_.data();
@@ -604,12 +608,12 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
           f += e.f;
           t += e.t;
         }
-        if (!wn.edges) continue;
-        // A plate's edges against the backbone between its ends (physics/wall.hpp, rect_edge_site).
+        if (wn.extra == 0) continue;
+        // A plate's edges or a cone's rims against the backbone (physics/wall.hpp, wall_site).
         const bool near = norm2(r.x - wn.centre) <= wn.reach2;
-        for (int c = 0; c < kRectEdgeSites; ++c) {
-          WallSlot& fs = ws[kCapSites + c];
-          const WallSite es = near ? rect_edge_site(walls[w], wn.shift, r.x, r.u, h, radius, c) : WallSite{};
+        for (int c = kCapSites; c < kCapSites + wn.extra; ++c) {
+          WallSlot& fs = ws[c];
+          const WallSite es = near ? wall_site(walls[w], wn.shift, r.x, r.u, h, radius, c) : WallSite{};
           if (!es.g.touching) {
             if (fs.active) fs = WallSlot{};
             continue;
@@ -833,7 +837,8 @@ ContactList Simulation::contacts() const {
         r.spring_cap = fs.spring_cap;
         r.opening = fs.opening;
         r.slip = fs.slip;
-        r.end_i = c < kCapSites;  // a cap; a plate's edge touches the backbone between its ends
+        // A cap; a plate's edge touches the backbone between its ends, a rim there or at an end.
+        r.end_i = c < kCapSites || at_backbone_end(s, st_.shape.half_length());
         out.push_back(r);
       });
   return out;

@@ -8,10 +8,11 @@
 // plane; R(z) - r with r = |(x, y)| convex for the others), so the deepest point of a backbone is
 // always one of its ends, as with the paper's floor. A cap is the sphere of radius d/2 around an
 // end. Walls of finite extent ([z_lo, z_hi] for cylinders and cones) test the same two sites:
-// a cap whose centre lies outside the extent does not touch (no rim contact; see docs/walls.md).
+// a cap whose centre lies outside the extent does not touch the surface (but may touch a rim).
 // A plate (rect) is not such a surface: a backbone can pass over its edge with both ends beyond
 // it, so a plate tests four more sites, the backbone's closest point to each of its edges
-// (rect_edge_site).
+// (rect_edge_site). Likewise a cylinder or cone of finite extent has rims, circles a backbone can
+// lean on or pass under: two more sites, the backbone's nearest point to each rim (cone_rim_site).
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -125,10 +126,17 @@ inline WallGap wall_gap(const Wall& w, const Vec3& shift, const Vec3& site, doub
 }
 
 /// Contact sites of a rod against a wall, each with its own history slot: 0 and 1 the end caps
-/// (at s = -l/2, +l/2; spheres use 0), and for a plate 2 + e the backbone against edge e.
-inline constexpr int kCapSites = 2, kRectEdgeSites = 4;
+/// (at s = -l/2, +l/2; spheres use 0), for a plate 2 + e the backbone against edge e, for a
+/// cylinder or cone of finite extent 2 + 2 k + j the rim at z_lo (k = 0) or z_hi (k = 1), against
+/// the part of the backbone before (j = 0) or after (j = 1) its point nearest the axis.
+inline constexpr int kCapSites = 2, kRectEdgeSites = 4, kRimSites = 4;
+inline bool has_rims(const Wall& w) {
+  return w.shape == WallShape::cone && (std::isfinite(w.z_lo) || std::isfinite(w.z_hi));
+}
 inline int wall_sites(const Wall& w) {
-  return w.shape == WallShape::rect ? kCapSites + kRectEdgeSites : kCapSites;
+  return w.shape == WallShape::rect ? kCapSites + kRectEdgeSites
+         : has_rims(w)              ? kCapSites + kRimSites
+                                    : kCapSites;
 }
 
 /// A backbone point against a wall: where on the backbone (s from the centre [d]), the point
@@ -181,11 +189,125 @@ inline WallSite rect_edge_site(const Wall& w, const Vec3& shift, const Vec3& x, 
   return r;
 }
 
-/// Site `site` (0 .. wall_sites(w) - 1) of a rod against wall w: a cap (x +- h u) or a plate's
-/// edge. radius: d/2 [d].
+/// Rim site `site` (0-3: the rim at z_lo for 0 and 1, at z_hi for 2 and 3) of a cylinder or cone
+/// w, the circle of radius R(z) about its axis at that height, against the backbone (centre x,
+/// unit axis u, half-length h >= 0). A straight backbone can cross a circle's disc twice (a rod
+/// across a tube's mouth rests on the rim at two points), so each rim has two sites: the part of
+/// the backbone before its point s_v nearest the axis (even sites) and the part from it on (odd),
+/// on each of which rho(s) is monotonic. Each site is that part's nearest point to the circle,
+/// where closer than radius and not a cap's site already: strictly between the ends, or an end
+/// whose cap centre lies beyond the extent (a cap within it touches the surface, which is nearer).
+/// The part before s_v counts only where it is nearer than s_v itself (which belongs to the part
+/// after: a rod touching the circle once, at s_v, touches it once). The distance
+/// (rho(s) - R)^2 + (z(s) - z_rim)^2 has no closed-form minimum (a quartic), so it is sampled at 16
+/// points over the part within radius of the rim's plane and refined by golden section around the
+/// best: a deterministic function of its inputs, like every law here, to about 1e-9 of that
+/// stretch in s.
+inline WallSite cone_rim_site(const Wall& w, const Vec3& shift, const Vec3& x, const Vec3& u, double h,
+                              double radius, int site) {
+  WallSite r;
+  const int rim = site >> 1, part = site & 1;
+  const double zr = rim == 0 ? w.z_lo : w.z_hi;  // at rest
+  if (!std::isfinite(zr)) return r;
+  const double z0 = zr + shift.z, big_r = w.radius + w.slope * (zr - w.origin.z);
+  const double px = x.x - (w.origin.x + shift.x), py = x.y - (w.origin.y + shift.y), pz = x.z - z0;
+  // The stretch of the backbone within radius of the rim's plane.
+  double sa = -h, sb = h;
+  if (u.z != 0.0) {
+    const double s1 = (-radius - pz) / u.z, s2 = (radius - pz) / u.z;
+    sa = std::max(sa, std::min(s1, s2));
+    sb = std::min(sb, std::max(s1, s2));
+  } else if (!(std::fabs(pz) < radius)) {
+    return r;
+  }
+  if (!(sa <= sb)) return r;
+  // rho(s) = |(px, py) + s (ux, uy)| is convex, smallest at the vertex s_v: this site's part.
+  const auto rho = [&](double s) { return std::hypot(px + s * u.x, py + s * u.y); };
+  const auto f = [&](double s) {
+    const double dr = rho(s) - big_r, dz = pz + s * u.z;
+    return dr * dr + dz * dz;
+  };
+  const double uu = u.x * u.x + u.y * u.y;
+  const double s_v = uu > 0.0 ? std::clamp(-(px * u.x + py * u.y) / uu, -h, h) : -h;
+  if (part == 0) {
+    if (!(s_v > sa)) return r;  // nothing of the backbone before s_v near the plane
+    sb = std::min(sb, s_v);
+  } else {
+    sa = std::max(sa, s_v);
+    if (!(sa <= sb)) return r;
+  }
+  // On the part rho is monotonic: further than radius from the circle at both ends (on the same
+  // side of it), no contact.
+  const double ra = rho(sa), rb = rho(sb);
+  if (std::max(ra, rb) < big_r - radius || std::min(ra, rb) > big_r + radius) return r;
+  constexpr int kSamples = 16;
+  const auto at = [&](int k) {
+    return k <= 0 ? sa : k >= kSamples - 1 ? sb : sa + (sb - sa) * k / (kSamples - 1);
+  };
+  double best_s = sa, best_f = f(sa);
+  int best_k = 0;
+  for (int k = 1; k < kSamples; ++k) {
+    const double v = f(at(k));
+    if (v < best_f) {
+      best_f = v;
+      best_s = at(k);
+      best_k = k;
+    }
+  }
+  if (sb > sa) {
+    constexpr double kGolden = 0.6180339887498949;  // (sqrt 5 - 1) / 2
+    double lo = at(best_k - 1), hi = at(best_k + 1);
+    double m1 = hi - kGolden * (hi - lo), m2 = lo + kGolden * (hi - lo);
+    double f1 = f(m1), f2 = f(m2);
+    for (int it = 0; it < 44; ++it) {
+      if (f1 <= f2) {
+        hi = m2;
+        m2 = m1;
+        f2 = f1;
+        m1 = hi - kGolden * (hi - lo);
+        f1 = f(m1);
+      } else {
+        lo = m1;
+        m1 = m2;
+        f1 = f2;
+        m2 = lo + kGolden * (hi - lo);
+        f2 = f(m2);
+      }
+    }
+    const double sm = 0.5 * (lo + hi), fm = f(sm);
+    if (fm < best_f) {
+      best_f = fm;
+      best_s = sm;
+    }
+  }
+  if (!(best_f < radius * radius)) return r;
+  if (part == 0 && !(best_f < f(s_v))) return r;  // s_v and what is no nearer belong to part 1
+  if (!(best_s > -h && best_s < h)) {
+    // An end: the rim's only if its cap lies beyond the extent (else the surface is its site).
+    const double zc = x.z + best_s * u.z - shift.z;
+    if (zc >= w.z_lo && zc <= w.z_hi) return r;
+  }
+  const double qx = px + best_s * u.x, qy = py + best_s * u.y, q = std::hypot(qx, qy);
+  if (!(q > 0.0)) return r;  // on the axis: no nearest point of the rim
+  const Vec3 p = x + best_s * u;
+  const Vec3 on_rim{w.origin.x + shift.x + big_r * qx / q, w.origin.y + shift.y + big_r * qy / q, z0};
+  const Vec3 dv = p - on_rim;
+  const double gap = norm(dv);
+  if (!(gap > 0.0 && gap < radius)) return r;
+  r.s = best_s;
+  r.site = p;
+  r.g.gap = gap;
+  r.g.n = dv / gap;
+  r.g.touching = true;
+  return r;
+}
+
+/// Site `site` (0 .. wall_sites(w) - 1) of a rod against wall w: a cap (x +- h u), a plate's
+/// edge or a cone's rim. radius: d/2 [d].
 inline WallSite wall_site(const Wall& w, const Vec3& shift, const Vec3& x, const Vec3& u, double h,
                           double radius, int site) {
   if (site >= kCapSites) {
+    if (w.shape == WallShape::cone) return cone_rim_site(w, shift, x, u, h, radius, site - kCapSites);
     if (!(h > 0.0)) return WallSite{};
     return rect_edge_site(w, shift, x, u, h, radius, site - kCapSites);
   }
