@@ -13,7 +13,10 @@ only the small results are committed, under results/calibration/<variant>/<point
                                               --grid then the three seeds of each variant at
                                               l = 40, mu = 0.1 and 0.04 (GRID); with --all
                                               every point the table still lacks (ALL)
-  scripts/calibration.py harvest              copy finished points into results/calibration/
+  scripts/calibration.py harvest              copy finished points into results/calibration/ (a
+                                              point that blew up too: failure.txt, not run again)
+  scripts/calibration.py backfill [VARIANT...] overlaps.json (largest overlap per stage) for points
+                                              harvested before it, from their run directories
   scripts/calibration.py table                results/calibration/table.md from results/ alone
 
 A number counts as changed against the baseline only beyond twice its combined standard error,
@@ -169,12 +172,21 @@ def cmd_harvest(names):
                 continue
             with open(sj) as fh:
                 s = json.load(fh)
-            if s.get("status") != "done":
+            failure = blow_up(d) if s.get("status") == "failed" else None
+            if s.get("status") != "done" and failure is None:
                 continue
             dest = os.path.join(RESULTS, v, os.path.basename(d))
             if os.path.exists(os.path.join(dest, "summary.json")):
                 continue
             os.makedirs(dest, exist_ok=True)
+            write_overlaps(d, dest)
+            if failure is not None:  # a point that blew up is a result too (and is not run again)
+                with open(os.path.join(dest, "failure.txt"), "w") as fh:
+                    fh.write(failure + "\n")
+                for f in ("config.toml", "summary.json"):
+                    shutil.copy2(os.path.join(d, f), os.path.join(dest, f))
+                print(f"harvested {v}/{os.path.basename(d)} (blew up)", flush=True)
+                continue
             with open(os.path.join(d, "config.toml")) as fh:
                 scale = time_scale(fh.read())
             got = slip_at(d, T_SLIP * scale)
@@ -187,6 +199,41 @@ def cmd_harvest(names):
                 if os.path.exists(os.path.join(d, f)):
                     shutil.copy2(os.path.join(d, f), os.path.join(dest, f))
             print(f"harvested {v}/{os.path.basename(d)}", flush=True)
+
+
+def blow_up(run_dir):
+    """The blow-up message of a run that stopped on one (log.txt's last such error), else None."""
+    try:
+        with open(os.path.join(run_dir, "log.txt")) as fh:
+            errs = [l.strip() for l in fh if l.startswith("error: run blew up")]
+    except OSError:
+        return None
+    return errs[-1] if errs else None
+
+
+def write_overlaps(run_dir, dest):
+    """overlaps.json: the largest overlap (thermo.csv's max_overlap) in each stage of the run [d]."""
+    path = os.path.join(run_dir, "thermo.csv")
+    if not os.path.exists(path):
+        return
+    out = {}
+    with open(path) as fh:
+        for r in csv.DictReader(fh):
+            try:
+                out[r["stage"]] = max(out.get(r["stage"], 0.0), float(r["max_overlap"]))
+            except (KeyError, ValueError):
+                continue
+    with open(os.path.join(dest, "overlaps.json"), "w") as fh:
+        json.dump(out, fh, indent=2)
+
+
+def cmd_backfill(args):
+    """overlaps.json for results harvested before it existed, from run directories still here."""
+    for v in args or VARIANTS:
+        for dest in sorted(glob.glob(os.path.join(RESULTS, v, "*"))):
+            run_dir = os.path.join(sweep_out(v), "runs", os.path.basename(dest))
+            if os.path.isdir(dest) and not os.path.exists(os.path.join(dest, "overlaps.json")):
+                write_overlaps(run_dir, dest)
 
 
 def mean_se(xs):
@@ -220,6 +267,18 @@ def load_points():
         l, mu = cfg["system"]["length"], cfg["contact"]["mu"]
         scale = math.sqrt(1e-3 / cfg["gravity"]["g"])
         st = stages(s)
+        ov = {}
+        if os.path.exists(os.path.join(d, "overlaps.json")):
+            with open(os.path.join(d, "overlaps.json")) as fh:
+                ov = json.load(fh)
+        if os.path.exists(os.path.join(d, "failure.txt")):
+            with open(os.path.join(d, "failure.txt")) as fh:
+                why = fh.read().strip()
+            pts.setdefault((v, l, mu), []).append(dict(
+                variant=v, l=l, mu=mu, seed=cfg["run"]["seed"], git=s.get("git"), failed=why,
+                settle_overlap=ov.get("settle"), **{k: None for k in (
+                    "compaction", "settle_stop", "settle_time", "f1000", "f_end", "runout", "slipping", "at_cap")}))
+            continue
         rows = []
         with open(os.path.join(d, "collapse_nout.csv")) as fh:
             rows = [(float(r["stage_time"]), float(r["f"])) for r in csv.DictReader(fh)]
@@ -232,7 +291,8 @@ def load_points():
                  settle_time=st.get("settle", {}).get("end_time"), f1000=f_at(rows, 1000 * scale),
                  f_end=rows[-1][1] if rows else None, runout=st.get("collapse", {}).get("runout"),
                  slipping=slip.get("slipping_fraction") if slip else None,
-                 at_cap=slip.get("sliding_fraction") if slip else None)
+                 at_cap=slip.get("sliding_fraction") if slip else None, failed=None,
+                 settle_overlap=ov.get("settle"))
         pts.setdefault((v, l, mu), []).append(p)
     return pts
 
@@ -254,7 +314,9 @@ def cmd_table():
                   ("f(end), l = 20, mu = 0.4", 20, 0.4, "f_end"),
                   ("slipping fraction at t = 1000, l = 40, mu = 0.1", 40, 0.1, "slipping"),
                   ("at-cap fraction at t = 1000, l = 40, mu = 0.1", 40, 0.1, "at_cap"),
-                  ("run-out [d], l = 40, mu = 0.1", 40, 0.1, "runout")]
+                  ("run-out [d], l = 40, mu = 0.1", 40, 0.1, "runout"),
+                  ("largest overlap in the settle [d], l = 40, every mu", 40, None, "settle_overlap"),
+                  ("largest overlap in the settle [d], l = 20, every mu", 20, None, "settle_overlap")]
     variants = [v for v in VARIANTS if any(k[0] == v for k in pts)]
     lines = ["# Calibration of the unstated parameters (issue 26, item 3)", "",
              "Generated by `scripts/calibration.py table` from results/calibration/ alone. Each cell: mean ± "
@@ -272,6 +334,10 @@ def cmd_table():
             if v == "baseline":
                 base = ms
             cell = fmt(ms)
+            blew = sum(1 for (vv, ll, mm), ps in pts.items() for p in ps
+                       if vv == v and ll == l and (mu is None or abs(mm - mu) < 1e-9) and p["failed"])
+            if blew and key != "settle_overlap":
+                cell += f", {blew} blew up"
             if v != "baseline" and ms and base and not math.isnan(ms[1]) and not math.isnan(base[1]):
                 if abs(ms[0] - base[0]) > 2 * math.sqrt(ms[1] ** 2 + base[1] ** 2):
                     cell = f"**{cell}**"
@@ -280,7 +346,7 @@ def cmd_table():
     lines += ["", "mu_c(40) brackets (mean f(end) over the seeds against f = 0.3):", ""]
     for v in variants:
         fs = sorted((mm, mean_se([p["f_end"] for p in ps])[0]) for (vv, ll, mm), ps in pts.items()
-                    if vv == v and ll == 40)
+                    if vv == v and ll == 40 and mean_se([p["f_end"] for p in ps]))
         lo = [m for m, f in fs if f >= 0.3]
         hi = [m for m, f in fs if f < 0.3]
         br = f"({max(lo):g}, {min(hi):g}]" if lo and hi else "not bracketed yet"
@@ -288,6 +354,10 @@ def cmd_table():
     lines += ["", "Points (variant, l, mu, seed, git, settle stop and end time):", ""]
     for k in sorted(pts):
         for p in sorted(pts[k], key=lambda p: p["seed"]):
+            if p["failed"]:
+                lines.append(f"- {p['variant']} l = {p['l']:g} mu = {p['mu']:g} seed {p['seed']}: git {p['git']}, "
+                             f"BLEW UP: {p['failed'].removeprefix('error: ')}")
+                continue
             lines.append(f"- {p['variant']} l = {p['l']:g} mu = {p['mu']:g} seed {p['seed']}: git {p['git']}, "
                          f"settle {p['settle_stop']} at t = {p['settle_time']:.0f}, f(end) = {p['f_end']:.4f}")
     os.makedirs(RESULTS, exist_ok=True)
@@ -297,10 +367,10 @@ def cmd_table():
 
 
 def main():
-    if len(sys.argv) < 2 or sys.argv[1] not in ("run", "screen", "harvest", "table"):
+    if len(sys.argv) < 2 or sys.argv[1] not in ("run", "screen", "harvest", "backfill", "table"):
         print(__doc__)
         return 2
-    {"run": cmd_run, "screen": cmd_screen, "harvest": cmd_harvest,
+    {"run": cmd_run, "screen": cmd_screen, "harvest": cmd_harvest, "backfill": cmd_backfill,
      "table": lambda a: cmd_table()}[sys.argv[1]](sys.argv[2:])
     return 0
 
