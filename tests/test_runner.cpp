@@ -10,6 +10,7 @@
 
 #include "analysis/outside.hpp"
 #include "config/config.hpp"
+#include "core/version.hpp"
 #include "engine/simulation.hpp"
 #include "io/contacts_dump.hpp"
 #include "io/dump.hpp"
@@ -110,6 +111,32 @@ TEST(Runner, BranchFromACheckpoint) {
 
 // A run directory of an older version, whose thermo.csv has fewer columns, resumes under today's
 // header: the old rows get nan in the columns they lack, the new rows fill them.
+// summary.json's "engines" lists every build that ran part of a run: a fresh run has its own, a
+// resume under the same build adds nothing, one under another build (here a summary edited to
+// name engine 0123abc, without the key, as summaries before it were) appends its hash; "git"
+// keeps the first.
+TEST(Runner, SummaryRecordsEveryEngineThatRanPartOfTheRun) {
+  const RunConfig cfg = tiny();
+  RunOptions a;
+  a.out_dir = fresh_dir("engines");
+  request_stop_after_steps(2000);
+  EXPECT_THROW(run_job(cfg, a), Interrupted);
+  const auto summary = [&] { return nlohmann::json::parse(slurp(a.out_dir + "/summary.json")); };
+  EXPECT_EQ(summary()["engines"], nlohmann::json::array({kGitHash}));
+  request_stop_after_steps(4000);
+  EXPECT_THROW(resume_job(a.out_dir, a), Interrupted);
+  EXPECT_EQ(summary()["engines"], nlohmann::json::array({kGitHash}));
+  nlohmann::json s = summary();
+  s["git"] = "0123abc";
+  s.erase("engines");
+  std::ofstream(a.out_dir + "/summary.json") << s.dump(2);
+  request_stop_after_steps(-1);
+  resume_job(a.out_dir, a);
+  EXPECT_EQ(summary()["status"], "done");
+  EXPECT_EQ(summary()["git"], "0123abc");
+  EXPECT_EQ(summary()["engines"], nlohmann::json::array({"0123abc", kGitHash}));
+}
+
 TEST(Runner, ResumeUpgradesAnOlderThermoHeader) {
   const RunConfig cfg = tiny();
   RunOptions a;

@@ -350,6 +350,17 @@ class Runner {
     progress_.set_dt(cfg_.integration.dt);
   }
 
+  /// summary.json's "engines": the git hash of every engine that ran part of this run, in order,
+  /// each once in a row (a resume under another build appends its own; "git" stays the first).
+  /// Summaries from before the key start from their "git".
+  void record_engine() {
+    json engines = summary_.contains("engines") && summary_["engines"].is_array()
+                       ? summary_["engines"]
+                       : json::array({summary_.value("git", std::string(kGitHash))});
+    if (engines.empty() || engines.back() != kGitHash) engines.push_back(kGitHash);
+    summary_["engines"] = engines;
+  }
+
   /// A new run's directory: locked, its config, summary and logs written.
   void setup_fresh() {
     take_fresh_directory();
@@ -358,6 +369,7 @@ class Runner {
     summary_ = json::object();
     summary_["version"] = kVersion;
     summary_["git"] = kGitHash;
+    summary_["engines"] = json::array({kGitHash});
     summary_["config"] = to_json(cfg_);
     summary_["stages"] = json::array();
     start_logs();
@@ -412,6 +424,7 @@ class Runner {
     summary_ = json::object();
     summary_["version"] = kVersion;
     summary_["git"] = kGitHash;
+    summary_["engines"] = json::array({kGitHash});
     summary_["config"] = to_json(cfg_);
     summary_["stages"] = parent.is_array() ? parent : json::array();
     info["time"] = c.state.time;
@@ -462,6 +475,7 @@ class Runner {
       summary_.erase("error");
       summary_.erase("error_kind");
     }
+    record_engine();
     remove_leftover_tmps(opt_.out_dir);
     log("resuming at stage " + std::to_string(stage_index_) + " step " + std::to_string(stage_step_) +
         " (t = " + std::to_string(c.state.time) + ")");
