@@ -658,3 +658,28 @@ TEST(Walls, RodAcrossATubesMouthRestsOnTheRim) {
     EXPECT_NEAR(r.fn.z, 0.5 * g, 1e-9);
   }
 }
+
+// A cylinder is a thin wall, touched from outside too: a sphere outside a tube of R = 5, pulled
+// towards its axis by a sideways gravity, rests against the outer surface, the wall carrying its
+// weight (1e-9) at rho = R + d/2 - g/k_n; a rod lying outside, its caps 0.3 from the surface,
+// is pushed outwards (before, a cap outside was thrown in with an overlap of 0.8 d).
+TEST(Walls, ACylinderIsTouchedFromOutsideAsAThinWall) {
+  const double g = 1e-3;
+  ForceField ff;
+  ff.walls.push_back(cone(2, Vec3{0, 0, 0}, 5.0, 0.0, 0.5));
+  ff.gravity = {-g, 0, 0};
+  State st = open_box(0.0);
+  st.add_rod(0, {5.0 + 0.5 - g, 0.0, 3.0}, Quat{});
+  Simulation s(st, ff, EngineOptions{});
+  s.run(20000);
+  EXPECT_LT(norm(s.state().vel[0]), 1e-8);
+  EXPECT_NEAR(load_of(s.thermo(), 2).force.x, -g, 1e-9);
+  EXPECT_NEAR(s.state().pos[0].x, 5.5 - g, 1e-6);
+  const WallGap out = wall_gap(ff.walls[0], Vec3{}, Vec3{5.3, 0.0, 1.0}, 0.5);
+  ASSERT_TRUE(out.touching);
+  EXPECT_NEAR(out.gap, 0.3, 1e-15);
+  EXPECT_EQ(out.n.x, 1.0);
+  const WallGap in = wall_gap(ff.walls[0], Vec3{}, Vec3{4.7, 0.0, 1.0}, 0.5);
+  EXPECT_NEAR(in.gap, 0.3, 1e-15);
+  EXPECT_EQ(in.n.x, -1.0);
+}

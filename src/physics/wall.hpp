@@ -28,7 +28,8 @@ namespace rodpile {
 /// plane: all points x with (x - origin).normal = 0, rods on the side the normal points to.
 /// rect: a finite plate in such a plane, |(x - origin).edge_u| <= half_u and likewise along
 ///       edge_v = normal x edge_u, touched from either side, its edges and corners too.
-/// cone: the inside of the surface r = R(z) about the vertical axis through origin, with
+/// cone: the surface r = R(z) about the vertical axis through origin (a thin wall, touched from
+///       inside and outside), with
 ///       R(z) = radius + slope (z - origin.z); slope = 0 is a cylinder, slope > 0 a hopper that
 ///       widens upwards (slope = tan of the half-opening angle).
 enum class WallShape : std::uint8_t { plane, cone, rect };
@@ -118,9 +119,13 @@ inline WallGap wall_gap(const Wall& w, const Vec3& shift, const Vec3& site, doub
   // The surface line in the (r, z) half-plane, R(z) = radius + slope (z - z0), has the unit normal
   // (cos a, -sin a) outwards with tan a = slope; the site's distance to it is (R - r) cos a.
   const double c = 1.0 / std::sqrt(1.0 + w.slope * w.slope), s = w.slope * c;
-  g.gap = (w.radius + w.slope * (z - w.origin.z) - r) * c;
+  // A thin wall, touched from either side: a site outside (R < r) is pushed outwards (before,
+  // only the inside existed, and a cap outside within the extent was thrown in with an overlap
+  // above d/2).
+  const double signed_gap = (w.radius + w.slope * (z - w.origin.z) - r) * c;
+  g.gap = std::fabs(signed_gap);
   if (!(g.gap < radius) || !(r > 0.0)) return g;  // on the axis: no direction (and far from the wall)
-  g.n = Vec3{-c * rx / r, -c * ry / r, s};
+  g.n = signed_gap >= 0.0 ? Vec3{-c * rx / r, -c * ry / r, s} : Vec3{c * rx / r, c * ry / r, -s};
   g.touching = true;
   return g;
 }
