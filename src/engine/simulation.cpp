@@ -68,6 +68,15 @@ inline void copy_dynamics(State& to, std::size_t a, const State& from, std::size
 }
 
 inline int floor_sites(const RodShape& s) { return s.length > 0.0 ? 2 : 1; }
+/// A touching site's evaluation into its slot (the spring e advanced is fs.xi already).
+inline void record_wall_contact(WallSlot& fs, const WallEval& e) {
+  fs.active = true;
+  fs.sliding = e.cf.sliding;
+  fs.spring_cap = e.cf.spring_cap;
+  fs.opening = e.cf.opening;
+  fs.overlap = e.overlap;
+  if (e.cf.slip > 0.0) fs.slip += e.cf.slip;
+}
 /// The wall slots' layout for these walls (a slot per rod and site).
 ContactStore::Sites wall_sites_of(const std::vector<Wall>& walls) {
   ContactStore::Sites out;
@@ -599,12 +608,7 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
           }
           if (wn.level) g.n = Vec3{0, 0, 1};
           const WallEval e = wall_contact(walls[w], g, wn.vel, radius, r.x, site, r.v, r.w, fs.xi, dt_spring);
-          fs.active = true;
-          fs.sliding = e.cf.sliding;
-          fs.spring_cap = e.cf.spring_cap;
-          fs.opening = e.cf.opening;
-          fs.overlap = e.overlap;
-          if (e.cf.slip > 0.0) fs.slip += e.cf.slip;
+          record_wall_contact(fs, e);
           f += e.f;
           t += e.t;
         }
@@ -620,12 +624,7 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
           }
           const WallEval e =
               wall_contact(walls[w], es.g, wn.vel, radius, r.x, es.site, r.v, r.w, fs.xi, dt_spring);
-          fs.active = true;
-          fs.sliding = e.cf.sliding;
-          fs.spring_cap = e.cf.spring_cap;
-          fs.opening = e.cf.opening;
-          fs.overlap = e.overlap;
-          if (e.cf.slip > 0.0) fs.slip += e.cf.slip;
+          record_wall_contact(fs, e);
           f += e.f;
           t += e.t;
         }
