@@ -213,7 +213,10 @@ TEST(ContactStore, CheckpointErrorsNameWhatIsWrong) {
   EXPECT_THROW(s.load(unlisted, L, ids, {}), InputError);
   CheckpointData bad_cap;
   bad_cap.floor_history.push_back({2, 2, Vec3{}, 0, 0, 0});  // a plane has sites 0 and 1 only
-  EXPECT_THROW(s.load(bad_cap, L, ids, {wall_with_id(0)}), InputError);
+  ContactStore t = empty_store(L, 1);
+  EXPECT_THROW(t.load(bad_cap, L, ids, {wall_with_id(0)}), InputError);
+  // A store laid out for other walls is a caller's mistake, not a bad file.
+  EXPECT_THROW(s.load(bad_cap, L, ids, {wall_with_id(0)}), std::logic_error);
 }
 
 TEST(ContactStore, KeepSpringsUndoesAnEvaluationAndCopiesAreIndependent) {

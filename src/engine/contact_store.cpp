@@ -1,6 +1,7 @@
 #include "engine/contact_store.hpp"
 
 #include <algorithm>
+#include <stdexcept>
 #include <string>
 #include <unordered_map>
 
@@ -149,6 +150,8 @@ void ContactStore::save(const PairLayout& L, const std::vector<std::int64_t>& id
 ContactStore::SavedBits ContactStore::load(const CheckpointData& c, const PairLayout& L,
                                            const std::vector<std::int64_t>& ids,
                                            const std::vector<Wall>& walls) {
+  if (walls.size() != this->walls() || pact.size() != L.pairs())
+    throw std::logic_error("ContactStore::load: the store is not laid out for these walls and pairs");
   std::unordered_map<std::int64_t, std::int32_t> index;
   for (std::size_t i = 0; i < ids.size(); ++i) index[ids[i]] = static_cast<std::int32_t>(i);
   const auto key = [](std::int64_t a, std::int64_t b) {
