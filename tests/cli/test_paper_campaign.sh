@@ -24,18 +24,21 @@ cat >"$tmp/points.json" <<JSON
 JSON
 camp=("$py" "$src/scripts/paper_campaign.py")
 opts=(--points "$tmp/points.json" --runs "$tmp/runs" --results "$tmp/results")
-"${camp[@]}" plan "${opts[@]}" | grep -q "^tiny .* pending" || fail "plan does not show the point pending"
+# (plan's output goes to a file first: grep -q on a pipe would close it early, and under pipefail
+# the script's broken pipe would fail the line.)
+plan() { "${camp[@]}" plan "${opts[@]}" >"$tmp/plan.out" && grep -q "^tiny .* $1" "$tmp/plan.out"; }
+plan pending || fail "plan does not show the point pending"
 # Stopped mid-way (when thermo.csv has 12 rows: t = 22 of 300), as the deadline stops a point.
 "${camp[@]}" run "${opts[@]}" --stop-at-rows 12 >"$tmp/run1.out" 2>&1
 grep -q "tiny: stopped (exit 130)" "$tmp/run1.out" || fail "the point was not stopped: $(cat "$tmp/run1.out")"
-"${camp[@]}" plan "${opts[@]}" | grep -q "^tiny .* local" || fail "plan does not show the run directory"
+plan local || fail "plan does not show the run directory"
 "${camp[@]}" park "${opts[@]}" >/dev/null
 [ -s "$tmp/results/tiny/resume/checkpoint.bin.gz" ] || fail "park wrote no compressed checkpoint"
 [ -s "$tmp/results/tiny/resume/settle.dump.gz" ] || [ -s "$tmp/results/tiny/resume/prepare.dump.gz" ] ||
   fail "park carried no stage dump"
 # Another machine: only results/ exists.
 rm -rf "$tmp/runs"
-"${camp[@]}" plan "${opts[@]}" | grep -q "^tiny .* parked" || fail "plan does not show the point parked"
+plan parked || fail "plan does not show the point parked"
 "${camp[@]}" run "${opts[@]}" >"$tmp/run2.out" 2>&1
 grep -q "tiny: resume" "$tmp/run2.out" || fail "the parked point was not resumed: $(cat "$tmp/run2.out")"
 grep -q "tiny: done, harvested" "$tmp/run2.out" || fail "the point was not harvested: $(cat "$tmp/run2.out")"
