@@ -45,6 +45,9 @@ import subprocess
 import sys
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from paper_numbers import PAPER_TABLE1  # noqa: E402
+
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RODPILE = os.environ.get("RODPILE", os.path.join(REPO, "build", "rodpile"))
 GZIP_ABOVE = 512 * 1024  # result files larger than this are committed gzipped [bytes]
@@ -359,6 +362,17 @@ def cmd_report(points, a):
             result = "; ".join(parts)
         lines.append(f"| {p['id']} | {st} | {used:.2f} | {', '.join(eng)}{flag} | {result} |")
     lines += ["", f"CPU-hours spent on committed points: {done_h:.1f}; estimated left: {left_h:.1f}.", ""]
+    # Table 1 beside the paper's: the settled packing fraction and the compaction of each point.
+    lines += ["## Table 1 (a = 3, N = 18432, mu = 0.1)", "",
+              "| l | phi0 | phi_f (paper) | phi_f (ours) | compaction (paper) | compaction (ours) |",
+              "|---|---|---|---|---|---|"]
+    for l, phi0, phi_f, comp in PAPER_TABLE1:
+        s = read_json(os.path.join(a.results, f"table1_l{l}_phi{phi0:.2f}", "summary.json"))
+        st = stages_of(s).get("settle", {}) if s and s.get("status") == "done" else {}
+        ours_phi = f"{st['phi_settled']:.4f}" if "phi_settled" in st else "–"
+        ours_c = f"{st['compaction']:.3f}" if "compaction" in st else "–"
+        lines.append(f"| {l} | {phi0:.2f} | {phi_f:.3f} | {ours_phi} | {comp:.3f} | {ours_c} |")
+    lines.append("")
     os.makedirs(a.results, exist_ok=True)
     with open(os.path.join(a.results, "report.md"), "w") as fh:
         fh.write("\n".join(lines))

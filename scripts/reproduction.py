@@ -45,17 +45,9 @@ from run_layer import stages  # noqa: E402  (summary.json by the code base's one
 # The paper's numbers: C. Heussinger, "Collapse of columns of granular rods" (arXiv:2301.05596;
 # shared/seed/collapse-of-columns-of-granular-rods.tex). Section names are those of the paper.
 
-# Table 1 ("Gravity-settled state within container"): l, phi0, phi_f, compaction; mu = 0.1, a = 3.
-PAPER_TABLE1 = [
-    (10, 0.42, 0.439, 0.045),
-    (10, 0.41, 0.431, 0.051),
-    (20, 0.24, 0.263, 0.096),
-    (20, 0.23, 0.256, 0.11),
-    (20, 0.22, 0.250, 0.14),
-    (40, 0.10, 0.126, 0.26),
-    (40, 0.09, 0.118, 0.31),
-    (40, 0.08, 0.112, 0.40),
-]
+# Table 1 ("Gravity-settled state within container"): l, phi0, phi_f, compaction; mu = 0.1, a = 3
+# (scripts/paper_numbers.py, shared with scripts/paper_campaign.py).
+from paper_numbers import PAPER_TABLE1  # noqa: E402
 # "Particle-surface interactions": mu_W = 10, c_t = c_n = 2 at the floor; k_n = 1, k_t = 2 k_n / 7 and
 # gamma = 0.01 for rods and floor alike.
 PAPER_KT = 2.0 / 7.0
