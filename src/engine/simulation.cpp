@@ -467,6 +467,8 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
     std::size_t off = 0;  // the wall's first slot in a rod's
     Vec3 centre;
     double reach2 = 0;  // a rod centre further than sqrt(reach2) from the plate's centre touches no edge
+    bool rims = false;
+    double rim_z[2] = {0, 0};  // the rims' heights now (infinite for an unbounded side)
   };
   WallNow wall_now[8];
   std::vector<WallNow> wall_now_big;
@@ -488,6 +490,9 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
     // (a margin far above the rounding of the test; the rims have no such bound)
     wn.reach2 =
         wl.shape == WallShape::rect ? 1.0000001 * reach * reach : std::numeric_limits<double>::infinity();
+    wn.rims = has_rims(wl);
+    wn.rim_z[0] = wl.z_lo + sh.z;
+    wn.rim_z[1] = wl.z_hi + sh.z;
   }
   const std::size_t wstride = store_.stride();
   const Wall* const walls = walls_.data();
@@ -615,9 +620,14 @@ std::int64_t Simulation::compute_forces(double dt_spring, const Integrate* step)
         if (wn.extra == 0) continue;
         // A plate's edges or a cone's rims against the backbone (physics/wall.hpp, wall_site).
         const bool near = norm2(r.x - wn.centre) <= wn.reach2;
+        // A rim only within the rod's vertical reach (|z - z_rim| < h |u_z| + d/2, with a margin
+        // far above the rounding of cone_rim_site's own test): most rods skip both its sites here.
+        const double reach_z = h * std::fabs(r.u.z) + radius + 1e-6;
         for (int c = kCapSites; c < kCapSites + wn.extra; ++c) {
           WallSlot& fs = ws[c];
-          const WallSite es = near ? wall_site(walls[w], wn.shift, r.x, r.u, h, radius, c) : WallSite{};
+          const bool try_site =
+              near && (!wn.rims || std::fabs(r.x.z - wn.rim_z[(c - kCapSites) >> 1]) < reach_z);
+          const WallSite es = try_site ? wall_site(walls[w], wn.shift, r.x, r.u, h, radius, c) : WallSite{};
           if (!es.g.touching) {
             if (fs.active) fs = WallSlot{};
             continue;
