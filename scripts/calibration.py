@@ -78,16 +78,17 @@ GRID = [(v, f"l40_mu{mu}_phi0.1_", seed) for v in ["mass", "c2", "g", "c0.1"] fo
         for seed in (1, 2, 3)]
 
 # Then (with --all) everything the table still lacks, in the order that fills its empty cells first:
-# the g seeds already begun, the baseline at l = 20, the light damping's seeds, the mass's last seed at mu = 0.04, g at mu = 0.04, the
-# variants at l = 20, and the baseline's mu_c(40) bracket seeds.
+# the g seeds already begun, the baseline at l = 20, the light damping's seeds, the mass's last seed
+# at mu = 0.04, g at mu = 0.04, the baseline's mu_c(40) bracket seeds (short runs that give the
+# bracket its uncertainty), then the variants at l = 20, the strongest effects first.
 ALL = ([("g", "l40_mu0.1_phi0.1_", s) for s in (2, 3)]
        + [("baseline", f"l20_mu{mu}_phi0.24_", s) for mu in ("0.1", "0.4") for s in (1, 2, 3)]
        + [("c0.1", f"l40_mu{mu}_phi0.1_", s) for mu in ("0.1", "0.04") for s in (1, 2, 3)]
        + [("mass", "l40_mu0.04_phi0.1_", 2)]
        + [("g", "l40_mu0.04_phi0.1_", s) for s in (2, 3)]
+       + [("baseline", f"l40_mu{mu}_phi0.1_", s) for mu in ("0.06", "0.08") for s in (2, 3)]
        + [(v, f"l20_mu{mu}_phi0.24_", s) for v in ["mass", "g", "c2", "c0.1"] for mu in ("0.1", "0.4")
-          for s in (1, 2, 3)]
-       + [("baseline", f"l40_mu{mu}_phi0.1_", s) for mu in ("0.06", "0.08") for s in (2, 3)])
+          for s in (1, 2, 3)])
 
 _harvest_lock = threading.Lock()
 
