@@ -26,12 +26,12 @@ foreach(t ${RODPILE_VAL_TESTS})
     target_compile_definitions(${name} PRIVATE RODPILE_LAMMPS_EXE="${RODPILE_LAMMPS_EXE}")
   endif()
   gtest_add_tests(TARGET ${name} SOURCES ${t} TEST_LIST found)
-  # Slow tests get an hour. The two l = 40 time-step tests (about 10 min each alone, 2 threads) run
-  # alone: beside each other under ctest -j 2 their spinning OpenMP threads fought for the two
-  # cores and one run took 16 min instead of 3.
+  # Slow tests get an hour. The whole-workflow time-step tests (the two l = 40 ones about 10 min
+  # each alone, 2 threads; the scan's corners) run alone: beside each other under ctest -j 2 their
+  # spinning OpenMP threads fought for the two cores and one run took 16 min instead of 3.
   if(name MATCHES "_slow$")
     set_tests_properties(${found} PROPERTIES LABELS "validation;slow" TIMEOUT 3600 ENVIRONMENT "${RODPILE_TEST_ENV}")
-    if(name STREQUAL "val_timestep_l40_slow")
+    if(name STREQUAL "val_timestep_l40_slow" OR name STREQUAL "val_timestep_scan_slow")
       set_tests_properties(${found} PROPERTIES RUN_SERIAL TRUE)
     endif()
   elseif(name MATCHES "_short$")

@@ -2,7 +2,8 @@
 // Time-step convergence where it is deterministic: a few rods meeting each other or the floor,
 // run at a time step dt and at a 16x smaller reference step, and the rods' velocities and
 // angular velocities compared after the encounter. Shared by the short forms of the time-step
-// validations (val_timestep_short.cpp, l = 5; val_timestep_l40_short.cpp, l = 40). The contacts
+// validations (val_timestep_short.cpp, l = 5; val_timestep_l40_short.cpp, l = 40;
+// val_timestep_scan_short.cpp, the scan's corners l = 0.1 and 20 at mu = 1). The contacts
 // that limit the time step are those near the tips: the lever arm l/2 gives each rod there the
 // effective mass m/(1 + (l/2)^2 m/I) ~ m/4 for any l >> d (I ~ m l^2/12), the pair m_eff ~ 1/8 and
 // a contact time t_c = pi sqrt(m_eff/k_n) ~ 1.1 tau.
@@ -34,10 +35,10 @@ struct After {
 };
 
 /// Rods of length l (A along x at the origin, or out of the way above for a floor encounter),
-/// the default contact law at the paper's mu = 0.1 (docs/model.md: k_n = 1, k_t = 2/7,
-/// c_n = c_t = 0.5, gamma = 0.01, clipped) and the default floor (mu_W = 10, c = 2), g = 1e-3 for
-/// floor encounters; the velocities after t_end.
-inline After run_encounter(const Encounter& e, double length, double dt, double t_end) {
+/// the default contact law at friction mu (the paper's 0.1 unless told; docs/model.md: k_n = 1,
+/// k_t = 2/7, c_n = c_t = 0.5, gamma = 0.01, clipped) and the default floor (mu_W = 10, c = 2),
+/// g = 1e-3 for floor encounters; the velocities after t_end.
+inline After run_encounter(const Encounter& e, double length, double dt, double t_end, double mu = 0.1) {
   State st;
   st.shape = RodShape::uniform(1.0, length, 1.0);
   st.box.lo = {-200, -200, -200};
@@ -48,7 +49,7 @@ inline After run_encounter(const Encounter& e, double length, double dt, double 
   st.vel[1] = e.vb;
   st.angmom[1] = st.angmom_from_omega(1, e.wb);
   ForceField ff;
-  ff.pair.mu = 0.1;
+  ff.pair.mu = mu;
   if (e.floor) {
     ff.floor_enabled = true;
     ff.floor_z = e.xb.z - 0.5 * length * std::fabs(e.ub.z) / norm(e.ub) - 0.5 - 0.05;
@@ -73,12 +74,13 @@ inline After run_encounter(const Encounter& e, double length, double dt, double 
 }
 
 /// Largest difference of two outcomes in units of B's approach speed U = |v_B|; angular
-/// velocities enter as (l/2) |dw|, the speed they give the tips.
+/// velocities enter as max(l/2, d/2) |dw|, the speed they give the tips (the surface, for l < d).
 inline double outcome_difference(const After& a, const After& b, double U, double length) {
+  const double arm = std::max(0.5 * length, 0.5);
   double worst = 0;
   for (int i = 0; i < 2; ++i) {
     worst = std::max(worst, norm(a.v[i] - b.v[i]) / U);
-    worst = std::max(worst, 0.5 * length * norm(a.w[i] - b.w[i]) / U);
+    worst = std::max(worst, arm * norm(a.w[i] - b.w[i]) / U);
   }
   return worst;
 }
@@ -114,13 +116,13 @@ inline std::vector<Encounter> tip_encounters(double length) {
 /// Every encounter at each of `dts` against the reference dt_ref; each outcome within `tol` of the
 /// approach speed.
 inline void check_encounters(double length, const std::vector<double>& dts, double dt_ref, double t_end,
-                             double tol) {
+                             double tol, double mu = 0.1) {
   for (const Encounter& e : tip_encounters(length)) {
     const double U = norm(e.vb);
-    const After ref = run_encounter(e, length, dt_ref, t_end);
+    const After ref = run_encounter(e, length, dt_ref, t_end, mu);
     for (double dt : dts) {
-      const double d = outcome_difference(run_encounter(e, length, dt, t_end), ref, U, length);
-      std::cout << "[dt l" << length << "] " << e.name << ": dt " << dt
+      const double d = outcome_difference(run_encounter(e, length, dt, t_end, mu), ref, U, length);
+      std::cout << "[dt l" << length << " mu " << mu << "] " << e.name << ": dt " << dt
                 << " max |outcome - reference| / U = " << d << "\n";
       EXPECT_LT(d, tol) << e.name << " at dt " << dt;
     }
