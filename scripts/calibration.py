@@ -344,14 +344,28 @@ def cmd_table():
                     cell = f"**{cell}**"
             cells.append(cell)
         lines.append(f"| {title} | " + " | ".join(cells) + " |")
-    lines += ["", "mu_c(40) brackets (mean f(end) over the seeds against f = 0.3):", ""]
+    lines += ["", "mu_c(40) brackets (mean f(end) over the seeds against f = 0.3; where both ends have a "
+              "standard error, mu_c by linear interpolation of f between them, its error propagated from "
+              "theirs):", ""]
     for v in variants:
-        fs = sorted((mm, mean_se([p["f_end"] for p in ps])[0]) for (vv, ll, mm), ps in pts.items()
+        fs = sorted((mm, mean_se([p["f_end"] for p in ps])) for (vv, ll, mm), ps in pts.items()
                     if vv == v and ll == 40 and mean_se([p["f_end"] for p in ps]))
-        lo = [m for m, f in fs if f >= 0.3]
-        hi = [m for m, f in fs if f < 0.3]
-        br = f"({max(lo):g}, {min(hi):g}]" if lo and hi else "not bracketed yet"
-        lines.append(f"- {v}: " + ", ".join(f"mu = {m:g}: f = {f:.3f}" for m, f in fs) + f"; mu_c in {br}")
+        lo = [(m, ms) for m, ms in fs if ms[0] >= 0.3]
+        hi = [(m, ms) for m, ms in fs if ms[0] < 0.3]
+        br = f"(0, {min(hi)[0]:g}] (every point stands)" if hi and not lo else "not bracketed yet"
+        if lo and not hi:
+            br = f"({max(lo)[0]:g}, ...) (every point collapses)"
+        if lo and hi:
+            (m0, (f0, e0, _)), (m1, (f1, e1, _)) = max(lo), min(hi)
+            br = f"({m0:g}, {m1:g}]"
+            if not math.isnan(e0) and not math.isnan(e1):
+                mc = m0 + (f0 - 0.3) / (f0 - f1) * (m1 - m0)
+                # d mu_c / d f0 = (m1 - m0)(0.3 - f1)/(f0 - f1)^2, d mu_c / d f1 = (m1 - m0)(f0 - 0.3)/(f0 - f1)^2
+                emc = (m1 - m0) / (f0 - f1) ** 2 * math.hypot((0.3 - f1) * e0, (f0 - 0.3) * e1)
+                br += f", mu_c = {mc:.4f} ± {emc:.4f}" + (" (coarse: a wide bracket)" if m1 - m0 > 0.025 else "")
+                if f0 - 0.3 < e0:
+                    br += f" (f at mu = {m0:g} is within one standard error of 0.3: mu_c may lie at or below it)"
+        lines.append(f"- {v}: " + ", ".join(f"mu = {m:g}: f = {ms[0]:.3f}" for m, ms in fs) + f"; mu_c in {br}")
     lines += ["", "Points (variant, l, mu, seed, git, settle stop and end time):", ""]
     for k in sorted(pts):
         for p in sorted(pts[k], key=lambda p: p["seed"]):
