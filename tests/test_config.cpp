@@ -159,6 +159,12 @@ TEST(Config, OutOfRangeNamesKeyValueLineAndRange) {
   EXPECT_TRUE(has(
       msg, {"output.progress = \"loud\" (line 12) is not allowed: must be one of: auto, tty, plain, off"}));
   EXPECT_TRUE(has(msg, {"prepare.f_dec = 1.5 (line 14) out of range: must be in (0, 1)"}));
+  // The collapse's f-settled stop (issue 27): a window of at least one step, a change in [0, 1].
+  const std::string fm = error_of("[collapse]\nf_window = -5\nf_change = 1.5\n");
+  EXPECT_TRUE(has(fm, {"collapse.f_window = -5 (line 2) out of range: must be >= 0"})) << fm;
+  EXPECT_TRUE(has(fm, {"collapse.f_change = 1.5 (line 3) out of range: must be in [0, 1]"})) << fm;
+  EXPECT_TRUE(has(error_of("[collapse]\nf_window = 0.001\n"),
+                  {"collapse.f_window = 0.001 (line 2) out of range: shorter than one step"}));
 }
 
 TEST(Config, NanAndInfRejected) {

@@ -329,6 +329,68 @@ TEST(Runner, SettleEndsAtRestAtThePlateauOrAtTMax) {
   EXPECT_EQ(run_job(cfg, c)["stages"][1]["stop"], "t_max");
 }
 
+// Issue 27: collapse.f_window ends a collapse once f = N_out/N has stopped changing: at the first
+// stage time k W, k >= 2, with |f(k W) - f((k - 1) W)| <= f_change. The end is checked against
+// the f(t) the stage itself records (collapse_nout.csv, sampled on a grid that holds every k W),
+// and a run interrupted inside the stage and resumed ends at the same step with the same files.
+TEST(Runner, CollapseEndsWhenFHasStoppedChanging) {
+  RunConfig cfg = tiny();
+  cfg.collapse.t_max = 400;
+  cfg.collapse.nout_interval = 5;
+  cfg.collapse.f_window = 20;
+  cfg.collapse.f_change = 0.01;  // at most 1 of the tiny column's 150 rods per window
+  RunOptions a;
+  a.out_dir = fresh_dir("f_settled");
+  const nlohmann::json s = run_job(cfg, a);
+  const nlohmann::json& c = s["stages"][2];
+  ASSERT_EQ(c["name"], "collapse");
+  EXPECT_EQ(c["stop"], "f_settled") << c.dump();
+  // The expected end from the recorded f(t): the first k >= 2 whose window changed f by <= 0.01.
+  std::istringstream in(slurp(a.out_dir + "/collapse_nout.csv"));
+  std::string line;
+  std::getline(in, line);  // step,time,stage_time,n_out,f
+  std::vector<std::pair<double, double>> ft;
+  while (std::getline(in, line)) {
+    std::vector<std::string> v;
+    std::stringstream ls(line);
+    for (std::string x; std::getline(ls, x, ',');) v.push_back(x);
+    ft.emplace_back(std::stod(v[2]), std::stod(v[3]) / 150.0);  // n_out / N (f is printed to 6 digits)
+  }
+  double expect_end = -1, f_prev = 0, last_change = -1;
+  for (const auto& [t, f] : ft) {
+    const double k = std::round(t / 20.0);
+    if (std::fabs(t - 20.0 * k) > 1e-6 || k < 1) continue;
+    last_change = std::fabs(f - f_prev);
+    if (k >= 2 && last_change <= 0.01 + 1e-12) {
+      expect_end = t;
+      break;
+    }
+    f_prev = f;
+  }
+  ASSERT_GT(expect_end, 0) << "the tiny column's f must settle within 400 tau";
+  EXPECT_GT(expect_end, 40.0) << "some rods must leave in the windows before the end";
+  EXPECT_NEAR(c["end_time"].get<double>() - s["stages"][1]["end_time"].get<double>(), expect_end, 1e-6);
+  EXPECT_NEAR(c["f_change_last_window"].get<double>(), last_change, 1e-12);
+  EXPECT_NEAR(ft.back().first, expect_end, 1e-6) << "the stage's last f(t) row is its end";
+  // Interrupted inside the collapse (between two window ends) and resumed: the same end and files.
+  RunOptions b;
+  b.out_dir = fresh_dir("f_settled_resumed");
+  request_stop_after_steps(static_cast<long long>(
+      std::llround((s["stages"][1]["end_time"].get<double>() + 30) / cfg.integration.dt)));
+  EXPECT_THROW(run_job(cfg, b), Interrupted);
+  request_stop_after_steps(-1);
+  const nlohmann::json sb = resume_job(b.out_dir, b);
+  EXPECT_EQ(sb["stages"][2]["stop"], "f_settled");
+  EXPECT_EQ(slurp(a.out_dir + "/final.dump"), slurp(b.out_dir + "/final.dump"));
+  EXPECT_EQ(slurp(a.out_dir + "/collapse_nout.csv"), slurp(b.out_dir + "/collapse_nout.csv"));
+  // Off (f_window = 0) the same column runs to t_max.
+  cfg.collapse.f_window = 0;
+  cfg.collapse.t_max = 60;
+  RunOptions o;
+  o.out_dir = fresh_dir("f_window_off");
+  EXPECT_EQ(run_job(cfg, o)["stages"][2]["stop"], "t_max");
+}
+
 // Issue 8, item 4: the whole protocol (prepare minimiser, settle, collapse) gives bitwise the same
 // trajectory on 1 and 2 OpenMP threads, also when a run interrupted on 2 threads is resumed on 1.
 // N = 300 > the engine's serial cut-off (256 rods), so the parallel loops really run in parallel.

@@ -252,6 +252,8 @@ std::vector<Field> fields(RunConfig& c) {
   f.push_back({"collapse", "until_rest", &c.collapse.until_rest, any(), ""});
   add_rest(f, "collapse", c.collapse.rest);
   f.push_back({"collapse", "nout_interval", &c.collapse.nout_interval, ge(0), "tau; 0 = only at the end"});
+  f.push_back({"collapse", "f_window", &c.collapse.f_window, ge(0), "tau; 0 = off"});
+  f.push_back({"collapse", "f_change", &c.collapse.f_change, closed(0, 1), "fraction of N"});
 
   f.push_back({"tube", "diameter", &c.tube.diameter, ge(0), "d; 0 = no tube"});
   f.push_back({"tube", "height", &c.tube.height, ge(0), "d; 0 = the box's height"});
@@ -857,6 +859,7 @@ void finalize_impl(RunConfig& c, const Locations& loc, std::vector<std::string>&
                                                       {"lift.t_max", c.lift.t_max},
                                                       {"lift.nout_interval", c.lift.nout_interval},
                                                       {"collapse.nout_interval", c.collapse.nout_interval},
+                                                      {"collapse.f_window", c.collapse.f_window},
                                                       {"output.thermo_interval", c.output.thermo_interval},
                                                       {"output.dump_interval", c.output.dump_interval},
                                                       {"output.checkpoint_every", c.output.checkpoint_every},

@@ -201,6 +201,12 @@ struct CollapseSection {
   bool until_rest = false;      ///< stop early once at rest (off: metastable columns avalanche late)
   RestCriteria rest;            ///< TOML keys rest_ke, rest_speed, rest_window, check_interval
   double nout_interval = 10.0;  ///< how often N_out(t) is recorded [tau]; 0 = only at the end
+  /// f settled: the stage also ends at the first stage time k f_window (k >= 2: the first window
+  /// is the transient) at which f = N_out/N differs by at most f_change from its value at
+  /// (k - 1) f_window. For columns that creep without coming to rest; the paper states no end for
+  /// its f(mu) scan.
+  double f_window = 0.0;    ///< [tau]; 0 = off
+  double f_change = 0.002;  ///< [-] (a fraction of N)
   bool operator==(const CollapseSection&) const = default;
 };
 

@@ -332,6 +332,12 @@ struct StagePlan {
   RestCriteria rest;
   std::vector<StageOutput> outputs;
   double rest_after = 0;  ///< stage time before which rest (or the plateau) does not end the stage [tau]
+  /// An observable whose settling also ends the stage, whether or not until_rest (the collapse's
+  /// f, collapse.f_window): at each multiple k level_window (stage time, k >= 2) its value is
+  /// compared with the one at (k - 1) level_window; a change of at most level_change ends the stage.
+  std::function<double()> level{};
+  double level_window = 0;  ///< [tau]; 0 = off
+  double level_change = 0;
 };
 
 class Runner {
@@ -828,7 +834,9 @@ class Runner {
     bool at_rest = false;
     bool plateau = false;  ///< the creep plateau was reached (RestCriteria::plateau_window)
     double ke_per_rod = 0, max_speed = 0;
-    double plateau_ke = -1;  ///< mean KE per rod of the last finished plateau window (-1: none yet)
+    double plateau_ke = -1;      ///< mean KE per rod of the last finished plateau window (-1: none yet)
+    bool level_settled = false;  ///< StagePlan::level changed by at most level_change over a window
+    double level_step = -1;      ///< its change over the last finished window (-1: none yet)
   };
 
   /// Integrate the current stage up to t_max (stage time), optionally until at rest. Handles thermo,
@@ -875,8 +883,10 @@ class Runner {
     const std::int64_t chunk_max = 200;
     const std::int64_t plateau_every = steps_of(rest.plateau_window, "plateau_window");
     const std::int64_t rest_from = steps_of(plan.rest_after, "rest_after");
+    const std::int64_t level_every = plan.level ? steps_of(plan.level_window, "f_window") : 0;
     if (stage_step_ == 0) {
       scalars_["rest_since"] = -1;
+      if (level_every > 0) scalars_["level_prev"] = plan.level();
       // The creep plateau's running block: KE sum, samples, start step, previous block's mean.
       scalars_["plateau_sum"] = 0;
       scalars_["plateau_n"] = 0;
@@ -887,7 +897,8 @@ class Runner {
     }
     RestState rs;
     if (stage_step_ == 0) {
-      for (const char* k : {"rest_ke", "rest_vmax", "rest_at", "rest_plateau", "rest_plateau_ke"})
+      for (const char* k : {"rest_ke", "rest_vmax", "rest_at", "rest_plateau", "rest_plateau_ke",
+                            "rest_level", "rest_level_step"})
         scalars_.erase(k);
     } else {  // a stage continued (a pause, a resume): its last rest test
       const auto get = [&](const char* k, double d) {
@@ -899,6 +910,8 @@ class Runner {
       rs.at_rest = get("rest_at", 0.0) != 0.0;
       rs.plateau = get("rest_plateau", 0.0) != 0.0;
       rs.plateau_ke = get("rest_plateau_ke", -1.0);
+      rs.level_settled = get("rest_level", 0.0) != 0.0;
+      rs.level_step = get("rest_level_step", -1.0);
     }
     double w_last = wall_now();
     std::int64_t s_last = stage_step_;
@@ -954,7 +967,19 @@ class Runner {
         scalars_["rest_at"] = rs.at_rest;
         scalars_["rest_plateau"] = rs.plateau;
       }
-      const bool stage_over = (until_rest && (rs.at_rest || rs.plateau)) || stage_step_ >= nmax;
+      if (level_every > 0 && stage_step_ % level_every == 0) {
+        const double v = plan.level();
+        rs.level_step = std::fabs(v - scalars_["level_prev"]);
+        // From the second window on: the first holds the transient (f = 0 until rods reach the
+        // box's edge), so a stage ends no earlier than 2 level_window.
+        rs.level_settled =
+            stage_step_ >= std::max(rest_from, 2 * level_every) && rs.level_step <= plan.level_change;
+        scalars_["level_prev"] = v;
+        scalars_["rest_level"] = rs.level_settled;
+        scalars_["rest_level_step"] = rs.level_step;
+      }
+      const bool ends = (until_rest && (rs.at_rest || rs.plateau)) || rs.level_settled;
+      const bool stage_over = ends || stage_step_ >= nmax;
       // A stop asked for at a step that ends the stage waits for the stage's end (loop_stages).
       if (stage_over && (g_stop.load() || callback_stop)) {
         stop_pending_ = true;
@@ -987,15 +1012,15 @@ class Runner {
         w_last = now;
         s_last = stage_step_;
       }
-      return until_rest && (rs.at_rest || rs.plateau);
+      return ends;
     };
-    bool over = stage_step_ > 0 && until_rest && (rs.at_rest || rs.plateau);
+    bool over = stage_step_ > 0 && ((until_rest && (rs.at_rest || rs.plateau)) || rs.level_settled);
     if (scalars_.erase("redo_outputs") && stage_step_ > 0) over = after_steps();
     while (!over && stage_step_ < nmax) {
       std::int64_t next = std::min(nmax, stage_step_ + chunk_max);
       for (std::int64_t e : every)
         if (e > 0) next = std::min(next, (stage_step_ / e + 1) * e);
-      for (std::int64_t e : {rest_every, ckpt_every})
+      for (std::int64_t e : {rest_every, ckpt_every, level_every})
         if (e > 0) next = std::min(next, (stage_step_ / e + 1) * e);
       if (slip_offset >= 0) next = std::min(next, next_slip_reset(stage_step_));
       std::int64_t n = next - stage_step_;
@@ -1081,11 +1106,13 @@ class Runner {
 
   /// The stage's end: which criterion stopped it ("rest", "plateau" or "t_max") and its state then.
   json rest_json(const RestState& rs) const {
-    json j{{"at_rest", rs.at_rest},
-           {"stop", rs.at_rest ? "rest" : (rs.plateau ? "plateau" : "t_max")},
-           {"ke_per_rod", rs.ke_per_rod},
-           {"max_speed", rs.max_speed}};
+    json j{
+        {"at_rest", rs.at_rest},
+        {"stop", rs.at_rest ? "rest" : (rs.plateau ? "plateau" : (rs.level_settled ? "f_settled" : "t_max"))},
+        {"ke_per_rod", rs.ke_per_rod},
+        {"max_speed", rs.max_speed}};
     if (rs.plateau_ke >= 0) j["plateau_ke_per_rod"] = rs.plateau_ke;
+    if (rs.level_step >= 0) j["f_change_last_window"] = rs.level_step;
     return j;
   }
 
@@ -1473,11 +1500,16 @@ class CollapseStage : public Stage {
       f << st.step << "," << st.time << "," << st.time - t0 << "," << c.n_out << "," << c.f << "\n";
       append_file(in_dir(rn.opt_.out_dir, rundir::kNout), f.str());
     };
-    const Runner::RestState rs =
-        rn.advance("collapse", {rn.cfg_.collapse.t_max,
-                                rn.cfg_.collapse.until_rest,
-                                rn.cfg_.collapse.rest,
-                                {{"collapse.nout_interval", rn.cfg_.collapse.nout_interval, false, record}}});
+    StagePlan plan{rn.cfg_.collapse.t_max,
+                   rn.cfg_.collapse.until_rest,
+                   rn.cfg_.collapse.rest,
+                   {{"collapse.nout_interval", rn.cfg_.collapse.nout_interval, false, record}}};
+    plan.level = [&] {
+      return analysis::count_outside(rn.sim_->state(), rn.scalars_["y_lo"], rn.scalars_["y_hi"]).f;
+    };
+    plan.level_window = rn.cfg_.collapse.f_window;
+    plan.level_change = rn.cfg_.collapse.f_change;
+    const Runner::RestState rs = rn.advance("collapse", plan);
     const State& st = rn.sim_->state();
     const auto c = analysis::count_outside(st, rn.scalars_["y_lo"], rn.scalars_["y_hi"]);
     std::vector<double> ys;
