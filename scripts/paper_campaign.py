@@ -28,6 +28,8 @@ results/paper/<point>/ (--results) holds only what the report needs, small enoug
   scripts/paper_campaign.py park [--commit]            park every unfinished run directory
   scripts/paper_campaign.py harvest [POINT...]          harvest finished run directories again
   scripts/paper_campaign.py report                      results/paper/report.md from results/ alone
+        (with the scan's f(mu) and mu_c(l) from rodpile's own sweep aggregation of the done scan
+        points, written to results/paper/scan/: f_vs_mu.csv, mu_c.csv, sweep_fig4/5.png)
 
 --points FILE replaces POINTS by a JSON list of {"id", "group", "config", "sets", "cpu_h"} (the
 tests use a tiny one); --stop-at-rows N stops each run once its thermo.csv has N rows, as the
@@ -43,6 +45,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -69,6 +72,20 @@ SCAN_MU = {0.1: [0.02, 0.04, 0.06, 0.1, 0.2, 0.4, 0.6, 1.0],
            40: [0.02, 0.04, 0.05, 0.06, 0.07, 0.08, 0.1, 0.2, 0.4, 0.6, 1.0]}
 
 
+# Each scan settle ends at rest or at the creep plateau (as the calibration's, docs/validation.md
+# section 6), each collapse at rest, once f has stopped changing (f(kW) - f((k-1)W) <= 0.002 with
+# W = 2000 tau, k >= 2: 12 rods of 6144 over 2000 tau, a quarter of the l = 40, mu = 0.1 column's
+# creep at t = 1000-2000; docs/config.md, collapse.f_window) or at t = 20000, the paper's longest.
+SCAN_F_WINDOW = 2000.0
+SCAN_F_CHANGE = 0.002
+
+
+def scan_dt(l, mu):
+    """The scan's time step: 0.02 where a whole-workflow check covers (l, mu) (docs/timestep.md,
+    "The scan's corners": l <= 20 at every mu, l = 40 at mu <= 0.1), else the default 0.01."""
+    return 0.02 if l <= 20 or mu <= 0.1 else 0.01
+
+
 def default_points():
     pts = []
     for l, phi in TABLE1:
@@ -79,17 +96,20 @@ def default_points():
                     cpu_h=5.0))
     for l, mus in SCAN_MU.items():
         for mu in mus:
+            dt = scan_dt(l, mu)
             for seed in (1, 2):
                 pid = f"scan_l{l:g}_mu{mu:g}_seed{seed}"
                 pts.append(dict(id=pid, group="scan", config="examples/paper_a1/l40_mu0.1.toml",
-                                sets=[f"run.name={pid}", f"system.length={l:g}", f"system.phi0={SCAN_PHI0[l]:g}",
-                                      f"contact.mu={mu:g}", f"run.seed={seed}", "collapse.t_max=20000",
-                                      "collapse.until_rest=true", "output.dump_interval=1000"],
-                                cpu_h=1.0))
+                                sets=[f"run.name=\"{pid}\"", f"system.length={l:g}", f"system.phi0={SCAN_PHI0[l]:g}",
+                                      f"contact.mu={mu:g}", f"run.seed={seed}", f"integration.dt={dt:g}",
+                                      "settle.t_max=10000", "settle.plateau_window=200", "collapse.t_max=20000", "collapse.until_rest=true",
+                                      f"collapse.f_window={SCAN_F_WINDOW:g}", f"collapse.f_change={SCAN_F_CHANGE:g}",
+                                      "output.dump_interval=1000"],
+                                cpu_h=1.0 * 0.01 / dt))
     for mu in (0.06, 0.07, 0.08):
         pid = f"fig11_l40_mu{mu:g}"
         pts.append(dict(id=pid, group="fig11", config="examples/fig2_l40_mu0.1.toml",
-                        sets=[f"run.name={pid}", f"contact.mu={mu:g}"], cpu_h=5.0))
+                        sets=[f"run.name=\"{pid}\"", f"contact.mu={mu:g}"], cpu_h=5.0))
     return pts
 
 
@@ -326,6 +346,46 @@ def stages_of(summary):
     return out
 
 
+def scan_aggregate(points, results):
+    """Figs. 4 and 5 from the done scan points: `rodpile sweep --aggregate` (f(mu) per l over the
+    seeds, mu_c(l) where the mean f crosses 0.3, with its interval from f -+ sem: src/sweep/
+    aggregate.hpp) over a temporary sweep layout whose runs/ link to results/paper/<point>/; its
+    tables and plots are copied to results/paper/scan/. Returns that directory, or None."""
+    done = [p for p in points if p["group"] == "scan"
+            and (read_json(os.path.join(results, p["id"], "summary.json")) or {}).get("status") == "done"]
+    if not done:
+        return None
+    tmp = tempfile.mkdtemp(prefix="rodpile_scan_")
+    try:
+        os.makedirs(os.path.join(tmp, "runs"))
+        for p in done:
+            os.symlink(os.path.abspath(os.path.join(results, p["id"])), os.path.join(tmp, "runs", p["id"]))
+        r = subprocess.run([RODPILE, "sweep", "--aggregate", tmp], capture_output=True, text=True)
+        if r.returncode != 0:
+            print(f"report: the scan's aggregation failed: {r.stderr.strip()}", file=sys.stderr)
+            return None
+        out = os.path.join(results, "scan")
+        shutil.rmtree(out, ignore_errors=True)
+        shutil.copytree(os.path.join(tmp, "aggregate"), out)
+        return out
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def csv_table(path, cols):
+    """A markdown table of the columns `cols` of a CSV file (numbers to 4 significant digits)."""
+    with open(path) as fh:
+        rows = list(csv.DictReader(fh))
+
+    def cell(v):
+        try:
+            return f"{float(v):.4g}"
+        except ValueError:
+            return v
+    return ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)] + [
+        "| " + " | ".join(cell(r.get(c, "")) for c in cols) + " |" for r in rows]
+
+
 def cmd_report(points, a):
     """results/paper/report.md from results/paper/ alone (the points' committed files)."""
     lines = ["# The paper at its own size: campaign status and results", "",
@@ -358,7 +418,8 @@ def cmd_report(points, a):
                              f"compaction = {sts['settle'].get('compaction', float('nan')):.3f}")
             if "collapse" in sts:
                 c = sts["collapse"]
-                parts.append(f"f = {c.get('f', float('nan')):.4f} at t = {c.get('end_time', float('nan')):.0f}")
+                parts.append(f"f = {c.get('f', float('nan')):.4f} at t = {c.get('end_time', float('nan')):.0f} "
+                             f"({c.get('stop', '?')})")
             result = "; ".join(parts)
         lines.append(f"| {p['id']} | {st} | {used:.2f} | {', '.join(eng)}{flag} | {result} |")
     lines += ["", f"CPU-hours spent on committed points: {done_h:.1f}; estimated left: {left_h:.1f}.", ""]
@@ -373,6 +434,23 @@ def cmd_report(points, a):
         ours_c = f"{st['compaction']:.3f}" if "compaction" in st else "–"
         lines.append(f"| {l} | {phi0:.2f} | {phi_f:.3f} | {ours_phi} | {comp:.3f} | {ours_c} |")
     lines.append("")
+    # Figs. 4 and 5: the scan's f(mu) and mu_c(l), aggregated by the engine's own sweep code.
+    agg = scan_aggregate(points, a.results)
+    if agg:
+        lines += ["## Figs. 4 and 5: f(mu) and mu_c(l) (a = 1, N = 6144)", "",
+                  "From the done scan points by `rodpile sweep --aggregate` (results/paper/scan/). Each "
+                  "collapse ran to rest, to f settled (collapse.f_window) or to t = 20000: the points "
+                  "table above says which (its `stop`).", ""]
+        lines += csv_table(os.path.join(agg, "f_vs_mu.csv"), ["l", "mu", "n_runs", "f_mean", "f_sem"])
+        lines += [""]
+        if os.path.exists(os.path.join(agg, "mu_c.csv")):
+            lines += csv_table(os.path.join(agg, "mu_c.csv"), ["l", "mu_c", "mu_c_lo", "mu_c_hi", "mu_left",
+                                                              "mu_right", "flag"])
+            lines += [""]
+        for png in ("sweep_fig4.png", "sweep_fig5.png"):
+            if os.path.exists(os.path.join(agg, png)):
+                lines.append(f"![{png}](scan/{png})")
+        lines.append("")
     os.makedirs(a.results, exist_ok=True)
     with open(os.path.join(a.results, "report.md"), "w") as fh:
         fh.write("\n".join(lines))

@@ -2,7 +2,7 @@
 # scripts/paper_campaign.py end to end on a one-point campaign (the tiny column): a run stopped
 # mid-way is parked into results/, its run directory deleted (another machine), then unpacked,
 # resumed and harvested; its N_out(t) and final state equal an uninterrupted run's byte for byte,
-# and the report lists it as done with its engine.
+# and the report lists it as done with its engine and aggregates it as a scan point.
 # Usage: bash tests/cli/test_paper_campaign.sh BUILD/rodpile SOURCE_DIR
 set -euo pipefail
 exe="$1"
@@ -19,7 +19,7 @@ fail() {
 sets=(--set settle.t_max=200 --set collapse.t_max=100)
 "$exe" run "$src/tests/data/tiny.toml" --out "$tmp/straight" "${sets[@]}" --threads 1 --progress off >/dev/null 2>&1
 cat >"$tmp/points.json" <<JSON
-[{"id": "tiny", "group": "test", "config": "$src/tests/data/tiny.toml",
+[{"id": "tiny", "group": "scan", "config": "$src/tests/data/tiny.toml",
   "sets": ["settle.t_max=200", "collapse.t_max=100"], "cpu_h": 0.01}]
 JSON
 camp=("$py" "$src/scripts/paper_campaign.py")
@@ -50,6 +50,23 @@ $py -c "import json,sys; s=json.load(open('$tmp/results/tiny/summary.json')); sy
   fail "summary.json is not done with one engine"
 "${camp[@]}" report "${opts[@]}" >/dev/null
 grep -q "| tiny | done |" "$tmp/results/report.md" || fail "the report does not list the point as done"
+# The point is in the group "scan": the report aggregates it with rodpile's sweep code (Figs. 4, 5).
+grep -q "^2,0.1," "$tmp/results/scan/f_vs_mu.csv" || fail "no f(mu) row for l = 2, mu = 0.1 in scan/f_vs_mu.csv"
+grep -q "^## Figs. 4 and 5" "$tmp/results/report.md" || fail "the report has no scan section"
 "${camp[@]}" run "${opts[@]}" >"$tmp/run3.out" 2>&1
 ! grep -q "tiny:" "$tmp/run3.out" || fail "a committed point was run again"
+# Every point of the real campaign is a valid config (rodpile check: keys, ranges, string quoting).
+(cd "$src" && $py - "$exe" <<'PY') || fail "a campaign point does not pass rodpile check"
+import subprocess, sys
+sys.path.insert(0, "scripts")
+import paper_campaign
+bad = 0
+for p in paper_campaign.default_points():
+    cmd = [sys.argv[1], "check", p["config"]] + [x for kv in p["sets"] for x in ("--set", kv)]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        bad += 1
+        print(p["id"], (r.stdout + r.stderr).strip().splitlines()[-1], file=sys.stderr)
+sys.exit(1 if bad else 0)
+PY
 echo "ok"
