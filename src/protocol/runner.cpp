@@ -1104,7 +1104,8 @@ class Runner {
     append_file(in_dir(opt_.out_dir, rundir::kThermo), line);
   }
 
-  /// The stage's end: which criterion stopped it ("rest", "plateau" or "t_max") and its state then.
+  /// The stage's end: which criterion stopped it ("rest", "plateau", "f_settled" or "t_max") and its
+  /// state then.
   json rest_json(const RestState& rs) const {
     json j{
         {"at_rest", rs.at_rest},
