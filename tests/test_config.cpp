@@ -484,6 +484,10 @@ TEST(Config, AllExamplesParse) {
       EXPECT_EQ(g.rods, 18432);
       EXPECT_EQ(c.system.aspect, 3.0);
       EXPECT_GE(g.lx, 3 * c.system.length);  // the paper's L_x > 3 l
+      // The a = 3 column's fall makes transient overlaps beyond the default guard of d/2 (the
+      // campaign's table1_l40_phi0.10 stopped at t = 433 with 0.5 d): every paper-size example
+      // that settles raises it, as the a = 1 columns of paper_a1 do.
+      EXPECT_GE(c.integration.max_overlap, 0.9);
     }
   }
   EXPECT_GE(n, 22);
