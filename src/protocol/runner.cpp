@@ -1494,9 +1494,13 @@ class CollapseStage : public Stage {
     }
     rn.sim_->set_force_field(rn.force_field("collapse"));
     const double t0 = rn.sim_->state().time - rn.stage_step_ * rn.cfg_.integration.dt;
+    // N_out against the box's y range before the walls went: recorded, tested for f settled, reported.
+    auto outside = [&] {
+      return analysis::count_outside(rn.sim_->state(), rn.scalars_["y_lo"], rn.scalars_["y_hi"]);
+    };
     auto record = [&]() {
       const State& st = rn.sim_->state();
-      const auto c = analysis::count_outside(st, rn.scalars_["y_lo"], rn.scalars_["y_hi"]);
+      const auto c = outside();
       std::ostringstream f;
       f << st.step << "," << st.time << "," << st.time - t0 << "," << c.n_out << "," << c.f << "\n";
       append_file(in_dir(rn.opt_.out_dir, rundir::kNout), f.str());
@@ -1505,14 +1509,12 @@ class CollapseStage : public Stage {
                    rn.cfg_.collapse.until_rest,
                    rn.cfg_.collapse.rest,
                    {{"collapse.nout_interval", rn.cfg_.collapse.nout_interval, false, record}}};
-    plan.level = [&] {
-      return analysis::count_outside(rn.sim_->state(), rn.scalars_["y_lo"], rn.scalars_["y_hi"]).f;
-    };
+    plan.level = [&] { return outside().f; };
     plan.level_window = rn.cfg_.collapse.f_window;
     plan.level_change = rn.cfg_.collapse.f_change;
     const Runner::RestState rs = rn.advance("collapse", plan);
     const State& st = rn.sim_->state();
-    const auto c = analysis::count_outside(st, rn.scalars_["y_lo"], rn.scalars_["y_hi"]);
+    const auto c = outside();
     std::vector<double> ys;
     for (std::size_t i = 0; i < st.size(); ++i) ys.push_back(st.pos[i].y);
     std::sort(ys.begin(), ys.end());
