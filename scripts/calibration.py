@@ -31,11 +31,12 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import threading
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import slip_table  # noqa: E402  (the frame analysis both slip scripts share)
-from run_layer import stages  # noqa: E402  (summary.json by the code base's one rule)
+from run_layer import f_at, stages, sweep_aggregate, write_overlaps  # noqa: E402  (summary.json by the code base's one rule)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 VARIANTS = ["baseline", "c0.1", "c2", "mass", "g"]
@@ -212,22 +213,6 @@ def blow_up(run_dir):
     return errs[-1] if errs else None
 
 
-def write_overlaps(run_dir, dest):
-    """overlaps.json: the largest overlap (thermo.csv's max_overlap) in each stage of the run [d]."""
-    path = os.path.join(run_dir, "thermo.csv")
-    if not os.path.exists(path):
-        return
-    out = {}
-    with open(path) as fh:
-        for r in csv.DictReader(fh):
-            try:
-                out[r["stage"]] = max(out.get(r["stage"], 0.0), float(r["max_overlap"]))
-            except (KeyError, ValueError):
-                continue
-    with open(os.path.join(dest, "overlaps.json"), "w") as fh:
-        json.dump(out, fh, indent=2)
-
-
 def cmd_backfill(args):
     """overlaps.json for results harvested before it existed, from run directories still here."""
     for v in args or VARIANTS:
@@ -246,15 +231,6 @@ def mean_se(xs):
         return m, float("nan"), len(xs)
     s = math.sqrt(sum((x - m) ** 2 for x in xs) / (len(xs) - 1))
     return m, s / math.sqrt(len(xs)), len(xs)
-
-
-def f_at(rows, t):
-    """f at stage time t (the last sample at or before it; a column at rest keeps its f)."""
-    best = None
-    for st, f in rows:
-        if st <= t + 1e-6:
-            best = f
-    return best
 
 
 def load_points():
@@ -305,27 +281,49 @@ def fmt(ms, digits=3):
     return f"{m:.{digits}f} ± {se:.{digits}f} ({n})" if not math.isnan(se) else f"{m:.{digits}f} (1)"
 
 
+def aggregate_mu_c(variant):
+    """mu_c(l) rows (mu_c.csv) of `rodpile sweep --aggregate` over this variant's committed points
+    (run_layer.sweep_aggregate): one mu_c rule for the whole code base."""
+    dirs = [os.path.dirname(sj) for sj in glob.glob(os.path.join(RESULTS, variant, "*", "summary.json"))]
+    if not dirs:
+        return []
+    tmp = tempfile.mkdtemp(prefix="rodpile_cal_")
+    try:
+        agg = sweep_aggregate(RODPILE, dirs, os.path.join(tmp, "aggregate"))
+        with open(os.path.join(agg, "mu_c.csv")) as fh:
+            return list(csv.DictReader(fh))
+    except RuntimeError as e:
+        raise SystemExit(f"calibration: rodpile sweep --aggregate failed for {variant}: {e}")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 def cmd_table():
     pts = load_points()
-    quantities = [("compaction, l = 40, mu = 0.1 (Table 1)", 40, 0.1, "compaction"),
-                  ("f(t = 1000), l = 40, mu = 0.1", 40, 0.1, "f1000"),
-                  ("f(end), l = 40, mu = 0.1", 40, 0.1, "f_end"),
-                  ("f(end), l = 40, mu = 0.04", 40, 0.04, "f_end"),
-                  ("f(end), l = 20, mu = 0.1", 20, 0.1, "f_end"),
-                  ("f(end), l = 20, mu = 0.4", 20, 0.4, "f_end"),
-                  ("slipping fraction at t = 1000, l = 40, mu = 0.1", 40, 0.1, "slipping"),
-                  ("at-cap fraction at t = 1000, l = 40, mu = 0.1", 40, 0.1, "at_cap"),
-                  ("run-out [d], l = 40, mu = 0.1", 40, 0.1, "runout"),
-                  ("largest overlap in the settle [d], l = 40, every mu", 40, None, "settle_overlap"),
-                  ("largest overlap in the settle [d], l = 20, every mu", 20, None, "settle_overlap")]
+    # (title, l, mu, key, the paper's statement: its place in the paper; a = 3 there, a = 1 here)
+    quantities = [("compaction, l = 40, mu = 0.1 (Table 1)", 40, 0.1, "compaction", "0.26 (Table 1, phi0 = 0.10)"),
+                  ("f(t = 1000), l = 40, mu = 0.1", 40, 0.1, "f1000", "stands (Fig. 2)"),
+                  ("f(end), l = 40, mu = 0.1", 40, 0.1, "f_end", "< 0.3, 'only a few particles' (Figs. 2, 4)"),
+                  ("f(end), l = 40, mu = 0.04", 40, 0.04, "f_end", "> 0.3, collapses completely (Fig. 3)"),
+                  ("f(end), l = 20, mu = 0.1", 20, 0.1, "f_end", "> 0.3, collapses (Gravity-settled state)"),
+                  ("f(end), l = 20, mu = 0.4", 20, 0.4, "f_end", "< 0.3, stands (Gravity-settled state)"),
+                  ("slipping fraction at t = 1000, l = 40, mu = 0.1", 40, 0.1, "slipping",
+                   "'a very small fraction' (Fig. 12)"),
+                  ("at-cap fraction at t = 1000, l = 40, mu = 0.1", 40, 0.1, "at_cap", "'a very small fraction' (Fig. 12)"),
+                  ("run-out [d], l = 40, mu = 0.1", 40, 0.1, "runout", "not stated"),
+                  ("largest overlap in the settle [d], l = 40, every mu", 40, None, "settle_overlap",
+                   "small against d (a Hookean contact)"),
+                  ("largest overlap in the settle [d], l = 20, every mu", 20, None, "settle_overlap",
+                   "small against d (a Hookean contact)")]
     variants = [v for v in VARIANTS if any(k[0] == v for k in pts)]
     lines = ["# Calibration of the unstated parameters (issue 26, item 3)", "",
              "Generated by `scripts/calibration.py table` from results/calibration/ alone. Each cell: mean ± "
              "standard error (seeds). **Bold**: changed against the baseline by more than twice the combined "
-             "standard error. Times of the g variant are scaled by 2 (t = 2000 there is t = 1000 here).", ""]
-    lines.append("| quantity | " + " | ".join(variants) + " |")
-    lines.append("|---|" + "---|" * len(variants))
-    for title, l, mu, key in quantities:
+             "standard error. Times of the g variant are scaled by 2 (t = 2000 there is t = 1000 here). The paper's "
+             "statements are for its a = 3 columns (Table 1, Figs. 2, 3, 12; a = 1 for Fig. 4); these runs are a = 1, N = 6144.", ""]
+    lines.append("| quantity | the paper | " + " | ".join(variants) + " |")
+    lines.append("|---|---|" + "---|" * len(variants))
+    for title, l, mu, key, paper in quantities:
         cells = []
         base = None
         for v in variants:
@@ -343,29 +341,31 @@ def cmd_table():
                 if abs(ms[0] - base[0]) > 2 * math.sqrt(ms[1] ** 2 + base[1] ** 2):
                     cell = f"**{cell}**"
             cells.append(cell)
-        lines.append(f"| {title} | " + " | ".join(cells) + " |")
-    lines += ["", "mu_c(40) brackets (mean f(end) over the seeds against f = 0.3; where both ends have a "
-              "standard error, mu_c by linear interpolation of f between them, its error propagated from "
-              "theirs):", ""]
+        lines.append(f"| {title} | {paper} | " + " | ".join(cells) + " |")
+    lines += ["", "mu_c brackets, from `rodpile sweep --aggregate` over each variant's points (src/sweep/"
+              "aggregate.cpp, the rule of the sweep and the paper campaign: mean f(end) over the seeds against "
+              "f = 0.3, mu_c by linear interpolation between the bracketing mu, its interval [lo, hi] where "
+              "f -+ sem cross 0.3, clipped to the bracket):", ""]
     for v in variants:
-        fs = sorted((mm, mean_se([p["f_end"] for p in ps])) for (vv, ll, mm), ps in pts.items()
-                    if vv == v and ll == 40 and mean_se([p["f_end"] for p in ps]))
-        lo = [(m, ms) for m, ms in fs if ms[0] >= 0.3]
-        hi = [(m, ms) for m, ms in fs if ms[0] < 0.3]
-        br = f"(0, {min(hi)[0]:g}] (every point stands)" if hi and not lo else "not bracketed yet"
-        if lo and not hi:
-            br = f"({max(lo)[0]:g}, ...) (every point collapses)"
-        if lo and hi:
-            (m0, (f0, e0, _)), (m1, (f1, e1, _)) = max(lo), min(hi)
-            br = f"({m0:g}, {m1:g}]"
-            if not math.isnan(e0) and not math.isnan(e1):
-                mc = m0 + (f0 - 0.3) / (f0 - f1) * (m1 - m0)
-                # d mu_c / d f0 = (m1 - m0)(0.3 - f1)/(f0 - f1)^2, d mu_c / d f1 = (m1 - m0)(f0 - 0.3)/(f0 - f1)^2
-                emc = (m1 - m0) / (f0 - f1) ** 2 * math.hypot((0.3 - f1) * e0, (f0 - 0.3) * e1)
-                br += f", mu_c = {mc:.4f} ± {emc:.4f}" + (" (coarse: a wide bracket)" if m1 - m0 > 0.025 else "")
-                if f0 - 0.3 < e0:
-                    br += f" (f at mu = {m0:g} is within one standard error of 0.3: mu_c may lie at or below it)"
-        lines.append(f"- {v}: " + ", ".join(f"mu = {m:g}: f = {ms[0]:.3f}" for m, ms in fs) + f"; mu_c in {br}")
+        for r in aggregate_mu_c(v):
+            l, mc, lo, hi, flag = float(r["l"]), float(r["mu_c"]), float(r["mu_c_lo"]), float(r["mu_c_hi"]), r["flag"]
+            fs = sorted((mm, mean_se([p["f_end"] for p in ps])) for (vv, ll, mm), ps in pts.items()
+                        if vv == v and ll == l and mean_se([p["f_end"] for p in ps]))
+            head = f"- {v}, l = {l:g}: " + ", ".join(f"mu = {m:g}: f = {ms[0]:.3f}" for m, ms in fs) + "; "
+            if flag == "ok":
+                br = (f"mu_c in ({float(r['mu_left']):g}, {float(r['mu_right']):g}], mu_c = {mc:.4f} "
+                      f"[{lo:.4f}, {hi:.4f}] ({r['err_method']})")
+                if float(r["mu_right"]) - float(r["mu_left"]) > 0.025:
+                    br += " (coarse: a wide bracket)"
+                if r["err_method"] == "sem" and lo <= float(r["mu_left"]) + 1e-12:
+                    br += f" (f -+ sem reaches 0.3 at mu = {float(r['mu_left']):g}: mu_c may lie at or below it)"
+            elif flag == "always_stands":
+                br = f"mu_c in (0, {float(r['mu_min']):g}] (every point stands)"
+            elif flag == "always_collapses":
+                br = f"mu_c above {float(r['mu_max']):g} (every point collapses)"
+            else:
+                br = f"not bracketed ({flag})"
+            lines.append(head + br)
     lines += ["", "Points (variant, l, mu, seed, git, settle stop and end time):", ""]
     for k in sorted(pts):
         for p in sorted(pts[k], key=lambda p: p["seed"]):
