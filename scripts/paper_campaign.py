@@ -2,16 +2,22 @@
 """The paper at its own size (issue 27): a campaign of long runs that survives interruptions and
 moves between machines with nothing but git.
 
-Points (POINTS below, in the order they are run): Table 1 (the eight settling runs, a = 3,
-N = 18432), Figs. 2 and 3 (l = 40, a = 3, N = 18432, mu = 0.1 and 0.04, to t = 20000), the
-Fig. 4/5 scan (a = 1, N = 6144, l = 0.1, 10, 20, 40, two seeds) and Fig. 11 (l = 40 near mu_c).
+Points (default_points() below, in the order they are run): Table 1 (the eight settling runs,
+a = 3, N = 18432), Figs. 2 and 3 (l = 40, a = 3, N = 18432, mu = 0.1 and 0.04, to t = 20000),
+Fig. 10 (l = 10, mu = 0.1, a = 3, to rest), the Fig. 4/5 scan (a = 1, N = 6144, l = 0.1, 10, 20,
+40, two seeds) and Fig. 11 (l = 40 near mu_c, a = 3, to t = 20000).
+
+A point is its config file and its --set overrides; a run directory or parked run started under
+another definition (campaign_point.json holds the fingerprint) is stale: `run` moves it aside to
+<id>.stale-<n> and starts the point afresh.
 
 Run directories live outside the work tree (--runs, default $PAPER_RUNS or /work/runs/paper);
 results/paper/<point>/ (--results) holds only what the report needs, small enough to commit:
 
   done      summary.json (status done; "engines" lists every build that ran part of it),
-            config.toml, collapse_nout.csv, and analysis/ (`rodpile analyze`: CSVs, JSON, plots;
-            files over 512 kB gzipped)
+            config.toml, collapse_nout.csv, overlaps.json (largest overlap per stage), and
+            analysis/ (what the report draws of `rodpile analyze`'s output: keep_analysis below;
+            files over 512 kB gzipped, pictures not)
   failed    failure.txt (the blow-up message), summary.json, config.toml
   parked    resume/: the unfinished run's checkpoint, summary, config, logs and stage dumps,
             gzipped, so that any machine can continue it (replaced at each park, never
@@ -27,9 +33,11 @@ results/paper/<point>/ (--results) holds only what the report needs, small enoug
         with --park they are then parked (and committed with --commit).
   scripts/paper_campaign.py park [--commit]            park every unfinished run directory
   scripts/paper_campaign.py harvest [POINT...]          harvest finished run directories again
-  scripts/paper_campaign.py report                      results/paper/report.md from results/ alone
-        (with the scan's f(mu) and mu_c(l) from rodpile's own sweep aggregation of the done scan
-        points, written to results/paper/scan/: f_vs_mu.csv, mu_c.csv, sweep_fig4/5.png)
+  scripts/paper_campaign.py report [--doc]              results/paper/report.md from results/ alone
+        (scripts/paper_report.py: every table and figure of the paper beside ours, the figures in
+        results/paper/figs/; the scan's f(mu) and mu_c(l) from rodpile's own sweep aggregation of
+        the done scan points, in results/paper/scan/); --doc also writes docs/reproduction.md,
+        followed by the quick reduced-size report of docs/reproduction-reduced.md
 
 --points FILE replaces POINTS by a JSON list of {"id", "group", "config", "sets", "cpu_h"} (the
 tests use a tiny one); --stop-at-rows N stops each run once its thermo.csv has N rows, as the
@@ -39,6 +47,7 @@ import argparse
 import csv
 import glob
 import gzip
+import hashlib
 import json
 import os
 import shutil
@@ -49,11 +58,14 @@ import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from paper_numbers import PAPER_TABLE1  # noqa: E402
+from run_layer import sweep_aggregate, write_overlaps  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RODPILE = os.environ.get("RODPILE", os.path.join(REPO, "build", "rodpile"))
 GZIP_ABOVE = 512 * 1024  # result files larger than this are committed gzipped [bytes]
+# analyze finds its plot scripts beside a build tree; a binary copied elsewhere (as the campaign's
+# is, so that a rebuild cannot replace it under a running point) is told where they are.
+ANALYZE_ENV = dict(os.environ, RODPILE_SCRIPTS=os.environ.get("RODPILE_SCRIPTS", os.path.join(REPO, "scripts", "plots")))
 
 # ------------------------------------------------------------------------------------------------
 # The points. cpu_h: the expected cost on one core of the 2-core development machine, from the
@@ -90,10 +102,14 @@ def default_points():
     pts = []
     for l, phi in TABLE1:
         pts.append(dict(id=f"table1_{l}_phi{phi}", group="table1", config=f"examples/table1_{l}_phi{phi}.toml",
-                        sets=[], cpu_h=1.0 if l == "l10" else 0.6))
+                        sets=[], cpu_h=1.2 if l == "l10" else 0.8))  # l10 phi0.41: 1.14 h (2026-12-24)
     pts.append(dict(id="fig2_l40_mu0.1", group="fig23", config="examples/fig2_l40_mu0.1.toml", sets=[], cpu_h=5.0))
     pts.append(dict(id="fig3_l40_mu0.04", group="fig23", config="examples/fig3_l40_mu0.04.toml", sets=[],
                     cpu_h=5.0))
+    # Fig. 10 (l = 10, mu = 0.1: local strain of a sphere-like failure at the base, over by t ~ 1000):
+    # to rest, at most t = 20000, at dt = 0.01 (docs/timestep.md: dt = 0.02 lengthens its run-out by 3 %).
+    pts.append(dict(id="fig10_l10_mu0.1", group="fig10", config="examples/fig10_l10_mu0.1.toml",
+                    sets=["collapse.until_rest=true", "output.dump_interval=100"], cpu_h=3.0))
     for l, mus in SCAN_MU.items():
         for mu in mus:
             dt = scan_dt(l, mu)
@@ -124,13 +140,49 @@ def read_json(path):
         return None
 
 
+def fingerprint(p):
+    """What defines a point: its config file's bytes and its --set overrides (sha256). A run
+    directory or parked run made under another definition is stale: it is not resumed."""
+    h = hashlib.sha256()
+    with open(os.path.join(REPO, p["config"]), "rb") as fh:
+        h.update(fh.read())
+    h.update("\0".join(p["sets"]).encode())
+    return h.hexdigest()
+
+
+POINT_FILE = "campaign_point.json"  # in the run directory: {"id", "fingerprint", "config", "sets"}
+
+
+def point_record(p):
+    return dict(id=p["id"], fingerprint=fingerprint(p), config=p["config"], sets=p["sets"])
+
+
+def recorded_fingerprint(run, res):
+    """The definition a run directory (or else a parked run) was started under; None if unknown."""
+    rec = read_json(os.path.join(run, POINT_FILE))
+    if rec is None and os.path.exists(os.path.join(res, "resume", POINT_FILE + ".gz")):
+        try:
+            with gzip.open(os.path.join(res, "resume", POINT_FILE + ".gz"), "rt") as fh:
+                rec = json.load(fh)
+        except (OSError, ValueError):
+            rec = None
+    return (rec or {}).get("fingerprint")
+
+
 def state(p, runs, results):
-    res, run = os.path.join(results, p["id"]), os.path.join(runs, p["id"])
+    """A point's state from its run directory under `runs` and its results; runs=None: from the
+    results alone (what another machine sees): done, failed, stale, parked or pending."""
+    res = os.path.join(results, p["id"])
+    run = os.path.join(runs, p["id"]) if runs else os.path.join(res, ".no-run-directory")
     s = read_json(os.path.join(res, "summary.json"))
     if s and s.get("status") == "done":
         return "done"
     if os.path.exists(os.path.join(res, "failure.txt")):
         return "failed"
+    unfinished = os.path.exists(os.path.join(run, "checkpoint.bin")) or os.path.exists(
+        os.path.join(res, "resume", "checkpoint.bin.gz"))
+    if unfinished and recorded_fingerprint(run, res) != fingerprint(p):
+        return "stale"  # started under another definition of the point (or by hand): start afresh
     rs = read_json(os.path.join(run, "summary.json"))
     if rs and rs.get("status") == "done":
         return "finished"  # run complete, not harvested yet
@@ -139,6 +191,13 @@ def state(p, runs, results):
     if os.path.exists(os.path.join(res, "resume", "checkpoint.bin.gz")):
         return "parked"
     return "pending"
+
+
+def hours(p, st, summary):
+    """(CPU-hours spent, CPU-hours estimated left) of a point in state st."""
+    used = cpu_seconds(summary) / 3600.0
+    left = 0.0 if st in ("done", "failed", "finished") else max(0.0, p["cpu_h"] - used)
+    return used, left
 
 
 def cpu_seconds(summary):
@@ -151,7 +210,7 @@ def cpu_seconds(summary):
 # ------------------------------------------------------------------------------------------------
 # Moving a run between its directory and results/.
 
-RESUME_FILES = ["checkpoint.bin", "config.toml", "config.input.toml", "summary.json", "thermo.csv",
+RESUME_FILES = [POINT_FILE, "checkpoint.bin", "config.toml", "config.input.toml", "summary.json", "thermo.csv",
                 "collapse_nout.csv", "lift_nout.csv", "log.txt"]
 
 
@@ -177,6 +236,20 @@ def park(p, runs, results):
     return True
 
 
+def set_aside(p, runs, results):
+    """A stale run directory is moved to <id>.stale-<n> (kept, not deleted) and a stale parked
+    run removed from results/, so that the point starts afresh under its current definition."""
+    run = os.path.join(runs, p["id"])
+    if os.path.exists(run):
+        n = 1
+        while os.path.exists(f"{run}.stale-{n}"):
+            n += 1
+        os.rename(run, f"{run}.stale-{n}")
+        print(f"== {p['id']}: its run directory was made under another definition of the point; "
+              f"moved to {os.path.basename(run)}.stale-{n}", flush=True)
+    shutil.rmtree(os.path.join(results, p["id"], "resume"), ignore_errors=True)
+
+
 def unpark(p, runs, results):
     """The run directory again from results/<id>/resume/ (on this or another machine)."""
     run, src = os.path.join(runs, p["id"]), os.path.join(results, p["id"], "resume")
@@ -184,6 +257,78 @@ def unpark(p, runs, results):
     for f in sorted(glob.glob(os.path.join(src, "*.gz"))):
         with gzip.open(f, "rb") as fi, open(os.path.join(run, os.path.basename(f)[:-3]), "wb") as fo:
             shutil.copyfileobj(fi, fo)
+
+
+# What a point keeps of `rodpile analyze`'s output (small enough to commit): the run's series and
+# f(t), the plots and renders, and of the analysed frames only the settled one, the last one and
+# those nearest the paper's moments of its figure; per-rod files (com.csv, strain.csv: 1-2 MB at
+# N = 18432) only where a figure draws rods.
+MOMENTS = {"fig10": [300.0], "fig23": [1000.0], "fig11": [1000.0]}  # [tau after the walls go]
+PER_ROD = {"fig10": ("com.csv", "strain.csv"), "fig23": ("com.csv",), "fig11": ("com.csv",)}
+RENDER_AT = {"fig23": [1000.0]}  # Figs. 2 and 3 (B): the intermediate stage, beside (A) and (C)
+PER_ROD_FILES = ("com.csv", "strain.csv")
+
+
+def analysed_frames(adir):
+    """{frame name: (time [tau], state file)} from the analysis's meta.json."""
+    m = read_json(os.path.join(adir, "meta.json")) or {}
+    frames = (m.get("analyze") or {}).get("frames") or {}
+    return {k: (float(v.get("time", float("nan"))), v.get("file")) for k, v in frames.items()}
+
+
+def nearest(frames, t):
+    cands = [(abs(tt - t), k) for k, (tt, _) in frames.items() if k not in ("settled",) and tt == tt]
+    return min(cands)[1] if cands else None
+
+
+def put(src, dst):
+    """Copies src to dst, gzipped (dst.gz) above GZIP_ABOVE; pictures stay as they are (already
+    compressed, and the report shows them)."""
+    os.makedirs(os.path.dirname(dst), exist_ok=True)
+    if os.path.getsize(src) > GZIP_ABOVE and not src.endswith(".png"):
+        gz_copy(src, dst + ".gz")
+    else:
+        shutil.copy2(src, dst)
+
+
+def keep_analysis(p, run, src, dest):
+    shutil.rmtree(dest, ignore_errors=True)
+    if not os.path.isdir(src):
+        return
+    frames = analysed_frames(src)
+    keep = {"settled", "final"} | {nearest(frames, t) for t in MOMENTS.get(p["group"], [])}
+    per_rod = PER_ROD.get(p["group"], ())
+    for name in sorted(os.listdir(src)):
+        f = os.path.join(src, name)
+        if os.path.isfile(f):
+            put(f, os.path.join(dest, name))
+        elif name in ("plots", "render"):
+            for q in sorted(glob.glob(os.path.join(f, "*"))):
+                put(q, os.path.join(dest, name, os.path.basename(q)))
+        elif name in keep:
+            for q in sorted(glob.glob(os.path.join(f, "*"))):
+                if os.path.basename(q) not in PER_ROD_FILES or os.path.basename(q) in per_rod:
+                    put(q, os.path.join(dest, name, os.path.basename(q)))
+    # Renders at the figure's intermediate moments: the single state analysed alone.
+    for t in RENDER_AT.get(p["group"], []):
+        k = nearest(frames, t)
+        if k == "final":
+            continue  # rendered already
+        state_file = frames[k][1] if k else None
+        if state_file and not os.path.exists(state_file):  # meta.json's path is relative to analyze's cwd
+            state_file = os.path.join(run, "traj", os.path.basename(state_file))
+        if not state_file or not os.path.exists(state_file):
+            continue
+        tmp = tempfile.mkdtemp(prefix="rodpile_render_")
+        try:
+            subprocess.run([RODPILE, "analyze", state_file, "--config", os.path.join(run, "config.toml"),
+                            "--out", tmp, "--no-plots", "--progress", "off"], check=False,
+                           stdout=subprocess.DEVNULL, env=ANALYZE_ENV)
+            for q in sorted(glob.glob(os.path.join(tmp, "render", "*.png"))):
+                view = "side" if q.endswith("_side.png") else "oblique"
+                put(q, os.path.join(dest, "render", f"{k}_{view}.png"))
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
 
 
 def harvest(p, runs, results):
@@ -203,20 +348,10 @@ def harvest(p, runs, results):
             fh.write(errs[-1] + "\n")
     else:
         subprocess.run([RODPILE, "analyze", run, "--no-movie", "--progress", "off"], check=False,
-                       stdout=subprocess.DEVNULL)
-        dest = os.path.join(res, "analysis")
-        shutil.rmtree(dest, ignore_errors=True)
-        src = os.path.join(run, "analysis")
-        for root, _, files in os.walk(src):
-            for name in files:
-                f = os.path.join(root, name)
-                out = os.path.join(dest, os.path.relpath(f, src))
-                os.makedirs(os.path.dirname(out), exist_ok=True)
-                if os.path.getsize(f) > GZIP_ABOVE:
-                    gz_copy(f, out + ".gz")
-                else:
-                    shutil.copy2(f, out)
-    for name in ("config.toml", "collapse_nout.csv", "lift_nout.csv", "summary.json"):  # summary last
+                       stdout=subprocess.DEVNULL, env=ANALYZE_ENV)
+        keep_analysis(p, run, os.path.join(run, "analysis"), os.path.join(res, "analysis"))
+    write_overlaps(run, res)  # the largest overlap of each stage (the settle's impact), from thermo.csv
+    for name in (POINT_FILE, "config.toml", "collapse_nout.csv", "lift_nout.csv", "summary.json"):  # summary last
         if os.path.exists(os.path.join(run, name)):
             shutil.copy2(os.path.join(run, name), os.path.join(res, name))
     shutil.rmtree(os.path.join(res, "resume"), ignore_errors=True)
@@ -239,12 +374,9 @@ def cmd_plan(points, a):
         st = state(p, a.runs, a.results)
         s = read_json(os.path.join(a.results, p["id"], "summary.json")) or read_json(
             os.path.join(a.runs, p["id"], "summary.json"))
-        used = cpu_seconds(s) / 3600.0
-        if st in ("done", "failed", "finished"):
-            done_h += used
-        else:
-            done_h += used
-            left_h += max(0.0, p["cpu_h"] - used)
+        used, left = hours(p, st, s)
+        done_h += used
+        left_h += left
         eng = ",".join((s or {}).get("engines", [(s or {}).get("git", "")])) if s else ""
         print(f"{p['id']:34s} {p['group']:7s} {st:9s} {used:6.2f}  {eng}")
     print(f"\nCPU-hours: {done_h:.1f} spent, about {left_h:.1f} left (estimates: POINTS' cpu_h)")
@@ -252,7 +384,7 @@ def cmd_plan(points, a):
 
 def cmd_run(points, a):
     todo = [p for p in points if (not a.group or p["group"] in a.group)
-            and state(p, a.runs, a.results) in ("pending", "local", "parked", "finished")]
+            and state(p, a.runs, a.results) in ("pending", "local", "parked", "finished", "stale")]
     deadline = time.time() + a.hours * 3600.0 if a.hours else float("inf")
     running = {}  # id -> (point, Popen)
 
@@ -274,6 +406,9 @@ def cmd_run(points, a):
         if st == "finished":
             finish(p, 0)
             return
+        if st == "stale":
+            set_aside(p, a.runs, a.results)
+            st = "pending"
         if st == "parked":
             unpark(p, a.runs, a.results)
             st = "local"
@@ -285,6 +420,10 @@ def cmd_run(points, a):
                 cmd += ["--set", kv]
         cmd += ["--threads", "1", "--progress", "off"]
         os.makedirs(a.runs, exist_ok=True)
+        if st != "local":
+            os.makedirs(run, exist_ok=True)
+            with open(os.path.join(run, POINT_FILE), "w") as fh:
+                json.dump(point_record(p), fh, indent=1)
         log = open(os.path.join(a.runs, p["id"] + ".out"), "a")
         print(f"== {p['id']}: {'resume' if st == 'local' else 'start'}", flush=True)
         running[p["id"]] = (p, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
@@ -338,38 +477,20 @@ def cmd_harvest(points, a):
             print(f"harvested {p['id']}")
 
 
-def stages_of(summary):
-    out = {}
-    for st in summary.get("stages", []):
-        if st.get("status") == "done":
-            out[st["name"]] = st  # the last finished entry of its name (the rule of src/run)
-    return out
-
-
 def scan_aggregate(points, results):
     """Figs. 4 and 5 from the done scan points: `rodpile sweep --aggregate` (f(mu) per l over the
     seeds, mu_c(l) where the mean f crosses 0.3, with its interval from f -+ sem: src/sweep/
-    aggregate.hpp) over a temporary sweep layout whose runs/ link to results/paper/<point>/; its
-    tables and plots are copied to results/paper/scan/. Returns that directory, or None."""
+    aggregate.hpp, through run_layer.sweep_aggregate) over the done points' results/paper/<point>/;
+    its tables and plots go to results/paper/scan/. Returns that directory, or None."""
     done = [p for p in points if p["group"] == "scan"
             and (read_json(os.path.join(results, p["id"], "summary.json")) or {}).get("status") == "done"]
     if not done:
         return None
-    tmp = tempfile.mkdtemp(prefix="rodpile_scan_")
     try:
-        os.makedirs(os.path.join(tmp, "runs"))
-        for p in done:
-            os.symlink(os.path.abspath(os.path.join(results, p["id"])), os.path.join(tmp, "runs", p["id"]))
-        r = subprocess.run([RODPILE, "sweep", "--aggregate", tmp], capture_output=True, text=True)
-        if r.returncode != 0:
-            print(f"report: the scan's aggregation failed: {r.stderr.strip()}", file=sys.stderr)
-            return None
-        out = os.path.join(results, "scan")
-        shutil.rmtree(out, ignore_errors=True)
-        shutil.copytree(os.path.join(tmp, "aggregate"), out)
-        return out
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+        return sweep_aggregate(RODPILE, [os.path.join(results, p["id"]) for p in done], os.path.join(results, "scan"))
+    except RuntimeError as e:
+        print(f"report: the scan's aggregation failed: {e}", file=sys.stderr)
+        return None
 
 
 def csv_table(path, cols):
@@ -387,74 +508,9 @@ def csv_table(path, cols):
 
 
 def cmd_report(points, a):
-    """results/paper/report.md from results/paper/ alone (the points' committed files)."""
-    lines = ["# The paper at its own size: campaign status and results", "",
-             "Generated by `scripts/paper_campaign.py report` from results/paper/ alone. A point run by more "
-             "than one engine build is flagged (†): compare it with care, or rerun it.", ""]
-    lines += ["| point | state | CPU-h | engine | result |", "|---|---|---|---|---|"]
-    done_h = left_h = 0.0
-    for p in points:
-        res = os.path.join(a.results, p["id"])
-        s = read_json(os.path.join(res, "summary.json"))
-        st = "pending"
-        if s and s.get("status") == "done":
-            st = "done"
-        elif os.path.exists(os.path.join(res, "failure.txt")):
-            st = "blew up"
-        elif os.path.exists(os.path.join(res, "resume", "checkpoint.bin.gz")):
-            st = "parked"
-        used = cpu_seconds(s) / 3600.0 if s else 0.0
-        done_h += used
-        if st in ("pending", "parked"):
-            left_h += max(0.0, p["cpu_h"] - used)
-        eng = s.get("engines", [s.get("git", "?")]) if s else []
-        flag = " †" if len(eng) > 1 else ""
-        result = ""
-        if st == "done":
-            sts = stages_of(s)
-            parts = []
-            if "settle" in sts:
-                parts.append(f"phi_settled = {sts['settle'].get('phi_settled', float('nan')):.4f}, "
-                             f"compaction = {sts['settle'].get('compaction', float('nan')):.3f}")
-            if "collapse" in sts:
-                c = sts["collapse"]
-                parts.append(f"f = {c.get('f', float('nan')):.4f} at t = {c.get('end_time', float('nan')):.0f} "
-                             f"({c.get('stop', '?')})")
-            result = "; ".join(parts)
-        lines.append(f"| {p['id']} | {st} | {used:.2f} | {', '.join(eng)}{flag} | {result} |")
-    lines += ["", f"CPU-hours spent on committed points: {done_h:.1f}; estimated left: {left_h:.1f}.", ""]
-    # Table 1 beside the paper's: the settled packing fraction and the compaction of each point.
-    lines += ["## Table 1 (a = 3, N = 18432, mu = 0.1)", "",
-              "| l | phi0 | phi_f (paper) | phi_f (ours) | compaction (paper) | compaction (ours) |",
-              "|---|---|---|---|---|---|"]
-    for l, phi0, phi_f, comp in PAPER_TABLE1:
-        s = read_json(os.path.join(a.results, f"table1_l{l}_phi{phi0:.2f}", "summary.json"))
-        st = stages_of(s).get("settle", {}) if s and s.get("status") == "done" else {}
-        ours_phi = f"{st['phi_settled']:.4f}" if "phi_settled" in st else "–"
-        ours_c = f"{st['compaction']:.3f}" if "compaction" in st else "–"
-        lines.append(f"| {l} | {phi0:.2f} | {phi_f:.3f} | {ours_phi} | {comp:.3f} | {ours_c} |")
-    lines.append("")
-    # Figs. 4 and 5: the scan's f(mu) and mu_c(l), aggregated by the engine's own sweep code.
-    agg = scan_aggregate(points, a.results)
-    if agg:
-        lines += ["## Figs. 4 and 5: f(mu) and mu_c(l) (a = 1, N = 6144)", "",
-                  "From the done scan points by `rodpile sweep --aggregate` (results/paper/scan/). Each "
-                  "collapse ran to rest, to f settled (collapse.f_window) or to t = 20000: the points "
-                  "table above says which (its `stop`).", ""]
-        lines += csv_table(os.path.join(agg, "f_vs_mu.csv"), ["l", "mu", "n_runs", "f_mean", "f_sem"])
-        lines += [""]
-        if os.path.exists(os.path.join(agg, "mu_c.csv")):
-            lines += csv_table(os.path.join(agg, "mu_c.csv"), ["l", "mu_c", "mu_c_lo", "mu_c_hi", "mu_left",
-                                                              "mu_right", "flag"])
-            lines += [""]
-        for png in ("sweep_fig4.png", "sweep_fig5.png"):
-            if os.path.exists(os.path.join(agg, png)):
-                lines.append(f"![{png}](scan/{png})")
-        lines.append("")
-    os.makedirs(a.results, exist_ok=True)
-    with open(os.path.join(a.results, "report.md"), "w") as fh:
-        fh.write("\n".join(lines))
-    print("\n".join(lines))
+    """results/paper/report.md (and with --doc docs/reproduction.md) from results/paper/ alone."""
+    import paper_report  # the report's sections and figures (matplotlib through scripts/plots/)
+    print("\n".join(paper_report.report(points, a.results, doc=a.doc)))
 
 
 def main():
@@ -466,9 +522,11 @@ def main():
     ap.add_argument("--points", help="a JSON list of points instead of the built-in campaign")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--hours", type=float, default=0.0, help="stop after this many hours (0: never)")
-    ap.add_argument("--group", action="append", help="table1, fig23, scan, fig11 (repeatable)")
+    ap.add_argument("--group", action="append", help="table1, fig23, fig10, scan, fig11 (repeatable)")
     ap.add_argument("--commit", action="store_true", help="git commit each harvested or parked point")
     ap.add_argument("--park", action="store_true", help="run: park the unfinished points at the end")
+    ap.add_argument("--doc", nargs="?", const=os.path.join(REPO, "docs", "reproduction.md"), default=None,
+                    help="report: also write docs/reproduction.md (or the path given)")
     ap.add_argument("--stop-at-rows", type=int, default=0, help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.points:

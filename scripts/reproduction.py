@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Reproduction report: docs/reproduction.md and docs/img/reproduction/*.png from real runs.
+"""Reduced-size reproduction report: docs/reproduction-reduced.md and docs/img/reproduction/*.png from real runs.
 
 Sources (any of them may be missing or unfinished; what is missing is reported as such):
   * a sweep directory (`rodpile sweep`, default runs/sweep-reduced): Table 1, Figs. 4 and 5, and the
@@ -11,7 +11,7 @@ Everything the report says about our runs is computed here from the run files (s
 sweep.json, collapse_nout.csv) and from `rodpile analyze` / `rodpile sweep --aggregate`, which this
 script runs into --work (default runs/reproduction), never into the sources. Their outputs are
 cached: a step is rerun only when its inputs (size and mtime of every input file, the command, the
-executable) changed. The paper's numbers are the PAPER_* constants below, each with the place in
+executable) changed. The paper's numbers are the PAPER_* constants (below and in scripts/paper_numbers.py), each with the place in
 the paper it comes from.
 
 Run with Debian's /usr/bin/python3 (matplotlib, numpy): `bash scripts/reproduction.sh`.
@@ -46,8 +46,10 @@ from run_layer import stages  # noqa: E402  (summary.json by the code base's one
 # shared/seed/collapse-of-columns-of-granular-rods.tex). Section names are those of the paper.
 
 # Table 1 ("Gravity-settled state within container"): l, phi0, phi_f, compaction; mu = 0.1, a = 3
-# (scripts/paper_numbers.py, shared with scripts/paper_campaign.py).
-from paper_numbers import PAPER_TABLE1  # noqa: E402
+# (scripts/paper_numbers.py, shared with scripts/paper_report.py).
+from paper_numbers import (PAPER_END_PER_ROD, PAPER_FIG11_MU, PAPER_L20_COLLAPSES_MU, PAPER_L20_STANDS_MU,  # noqa: E402
+                           PAPER_L40_COLLAPSES_MU, PAPER_L40_STANDS_MU, PAPER_ORDER_L40,
+                           PAPER_SIDE_TOP, PAPER_T_INTERMEDIATE, PAPER_T_LATE, PAPER_TABLE1, PAPER_THRESHOLD)
 # "Particle-surface interactions": mu_W = 10, c_t = c_n = 2 at the floor; k_n = 1, k_t = 2 k_n / 7 and
 # gamma = 0.01 for rods and floor alike.
 PAPER_KT = 2.0 / 7.0
@@ -63,29 +65,6 @@ PAPER_A_FIG45 = 1
 PAPER_A_SETTLED = 3
 # Fig. 4 caption: l = 0.1 ... 40; "Gravity-settled state": l = 10 ... 40, at l = 10, 20, 40.
 PAPER_LENGTHS_SETTLED = (10, 20, 40)
-# "Transition ...": threshold f = 0.3 defines mu_c (dotted line of Fig. 4).
-PAPER_THRESHOLD = 0.3
-# Fig. 11 caption: intermediate time t = 1000, late time t = 20000 after the walls are removed.
-PAPER_T_INTERMEDIATE = 1000.0
-PAPER_T_LATE = 20000.0
-# Fig. 11 panels: mu = 0.08, 0.07, 0.06 close to mu_c(l = 40).
-PAPER_FIG11_MU = (0.08, 0.07, 0.06)
-# Figs. 2, 3 and "Gravity-settled state": l = 40 stands at mu = 0.1, collapses at mu = 0.04;
-# l = 20 collapses at mu = 0.1 and needs mu = 0.4 to stand (a = 3).
-PAPER_L40_STANDS_MU = 0.1
-PAPER_L40_COLLAPSES_MU = 0.04
-PAPER_L20_COLLAPSES_MU = 0.1
-PAPER_L20_STANDS_MU = 0.4
-# "Gravity-settled state" (after Fig. 6): order parameter 1 - 3<cos^2 theta> = 0.2 for the l = 40
-# column of Fig. 2A; all other systems, in particular shorter rods, smaller.
-PAPER_ORDER_L40 = 0.2
-# Text after Fig. 7: towards the upper end approx. 7 - 7.5 side contacts per rod for every l;
-# minimal 6 - 6.5 in isotropically jammed frictional packings (PRE 103, 052903).
-PAPER_SIDE_TOP = (7.0, 7.5)
-PAPER_SIDE_JAMMED = (6.0, 6.5)
-# Conclusion: "only every second rod has on average an end contact when l = 40, while rods with
-# l = 20 have one contact per rod on average"; text after Fig. 7: end contacts ~ 1/l.
-PAPER_END_PER_ROD = {20: 1.0, 40: 0.5}
 # Text around Fig. 9: f_n and f_t/mu grow linearly with depth, f_t/mu somewhat smaller than f_n,
 # f_{n,t} ~ l for l = 10, 20, 40; vertical pressure p_v = rho_m g (h_max - h), independent of l.
 PAPER_FORCE_EXPONENT = 1.0
@@ -1593,7 +1572,7 @@ def main():
     ap.add_argument("--sweep", default=os.path.join(here, "runs", "sweep-reduced"))
     ap.add_argument("--central", default=os.path.join(here, "runs", "central"))
     ap.add_argument("--work", default=os.path.join(here, "runs", "reproduction"), help="analysis outputs (cache)")
-    ap.add_argument("--out", default=os.path.join(here, "docs", "reproduction.md"))
+    ap.add_argument("--out", default=os.path.join(here, "docs", "reproduction-reduced.md"))
     ap.add_argument("--img", default=None, help="image directory (default: img/reproduction next to --out)")
     ap.add_argument("--rodpile", default=os.environ.get("RODPILE", os.path.join(here, "build", "rodpile")))
     ap.add_argument("--profile-mu", type=float, default=0.1, help="μ of the settled states of Table 1, Figs. 6, 7, 9")

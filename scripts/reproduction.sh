@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The reproduction report: docs/reproduction.md and docs/img/reproduction/*.png, the paper's
+# The reduced-size reproduction report: docs/reproduction-reduced.md and docs/img/reproduction/*.png, the paper's
 # Table 1 and Figs. 4, 5, 6, 7, 9, 11, 12 beside its numbers, from the reduced sweep
 # (runs/sweep-reduced, `rodpile sweep examples/sweeps/reduced.toml`) and the single runs
 # (runs/central, scripts/central_result.sh). It starts no simulation: it runs `rodpile analyze` and

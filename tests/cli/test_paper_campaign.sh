@@ -2,13 +2,14 @@
 # scripts/paper_campaign.py end to end on a one-point campaign (the tiny column): a run stopped
 # mid-way is parked into results/, its run directory deleted (another machine), then unpacked,
 # resumed and harvested; its N_out(t) and final state equal an uninterrupted run's byte for byte,
-# and the report lists it as done with its engine and aggregates it as a scan point.
+# and the report lists it as done with its engine and aggregates it as a scan point (every section
+# of the report: tests/cli/test_paper_report.sh).
 # Usage: bash tests/cli/test_paper_campaign.sh BUILD/rodpile SOURCE_DIR
 set -euo pipefail
 exe="$1"
 src="$2"
 tmp="$(mktemp -d)"
-trap 'rm -rf "$tmp"' EXIT
+trap '[ -n "${KEEP:-}" ] && echo "kept $tmp" || rm -rf "$tmp"' EXIT
 export OMP_NUM_THREADS=1
 export RODPILE="$exe"
 py=/usr/bin/python3
@@ -55,6 +56,21 @@ grep -q "^2,0.1," "$tmp/results/scan/f_vs_mu.csv" || fail "no f(mu) row for l = 
 grep -q "^## Figs. 4 and 5" "$tmp/results/report.md" || fail "the report has no scan section"
 "${camp[@]}" run "${opts[@]}" >"$tmp/run3.out" 2>&1
 ! grep -q "tiny:" "$tmp/run3.out" || fail "a committed point was run again"
+# A point whose definition changes (here its sets) is not resumed from the run directory of the
+# old one: that directory is stale, moved aside (kept) and the point starts afresh.
+sed 's/"tiny"/"tiny2"/' "$tmp/points.json" >"$tmp/points2.json"
+opts2=(--points "$tmp/points2.json" --runs "$tmp/runs" --results "$tmp/results")
+"${camp[@]}" run "${opts2[@]}" --stop-at-rows 12 >"$tmp/run4.out" 2>&1
+grep -q "tiny2: stopped" "$tmp/run4.out" || fail "tiny2 was not stopped: $(cat "$tmp/run4.out")"
+sed -i 's/collapse.t_max=100/collapse.t_max=90/' "$tmp/points2.json"
+"${camp[@]}" plan "${opts2[@]}" >"$tmp/plan.out"
+grep -q "^tiny2 .* stale" "$tmp/plan.out" || fail "plan does not show the redefined point stale: $(cat "$tmp/plan.out")"
+"${camp[@]}" run "${opts2[@]}" >"$tmp/run5.out" 2>&1
+grep -q "tiny2: its run directory was made under another definition" "$tmp/run5.out" &&
+  grep -q "tiny2: start" "$tmp/run5.out" && grep -q "tiny2: done, harvested" "$tmp/run5.out" ||
+  fail "the stale point was not restarted afresh: $(cat "$tmp/run5.out")"
+[ -d "$tmp/runs/tiny2.stale-1" ] || fail "the stale run directory was not kept aside"
+grep -q '"collapse.t_max=90"' "$tmp/results/tiny2/campaign_point.json" || fail "the harvest lacks the point record"
 # Every point of the real campaign is a valid config (rodpile check: keys, ranges, string quoting).
 (cd "$src" && $py - "$exe" <<'PY') || fail "a campaign point does not pass rodpile check"
 import subprocess, sys

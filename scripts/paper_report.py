@@ -1,0 +1,472 @@
+#!/usr/bin/python3
+"""The paper at its own size (issue 27): the report, from results/paper/ alone.
+
+`scripts/paper_campaign.py report [--doc]` calls report() below. It reads only the committed files
+of each point (summary.json, collapse_nout.csv, analysis/: see paper_campaign.py), so it runs on
+any machine that has the repository. Its figures are drawn by the figure scripts of
+scripts/plots/ (the ones `rodpile analyze` uses) over a temporary copy of the points' analysis
+files with the gzipped ones unpacked, and written to results/paper/figs/. The scan's f(mu) and
+mu_c(l) come from `rodpile sweep --aggregate` (results/paper/scan/).
+
+Output: results/paper/report.md (image paths relative to results/paper/); with --doc also
+docs/reproduction.md, the same text with paths relative to docs/, followed by the quick
+reduced-size report (docs/reproduction-reduced.md, `bash scripts/reproduction.sh`) as its second
+section.
+"""
+import csv
+import gzip
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import paper_campaign as pc  # noqa: E402
+from run_layer import f_at, stages  # noqa: E402  (summary.json by the code base's one rule, src/run)
+from paper_numbers import (PAPER_END_PER_ROD, PAPER_FIG11_MU, PAPER_L40_COLLAPSES_MU,  # noqa: E402
+                           PAPER_L40_STANDS_MU, PAPER_ORDER_L40, PAPER_SIDE_TOP, PAPER_T_INTERMEDIATE,
+                           PAPER_T_LATE, PAPER_TABLE1, PAPER_THRESHOLD)
+
+PY = "/usr/bin/python3"  # Debian's, with matplotlib and numpy (the figure scripts need them)
+PLOTS = os.path.join(pc.REPO, "scripts", "plots")
+TOP_BAND = (0.7, 0.9)  # h/h_max band "towards the upper end" of the paper's side contacts (Fig. 7)
+FIT_BAND = (0.1, 0.9)  # h/h_max range of the force and pressure comparison of Fig. 9
+SMALL_SLIDING = 0.2    # f_sl below this counts as the paper's "very small fraction" (Fig. 12)
+T_FIG10 = 300.0        # Fig. 10 caption: the l = 10 column at t = 300
+
+
+# ------------------------------------------------------------------------------------------------
+# Reading a point.
+
+class Point:
+    """A done point: its summary, config values and committed files."""
+
+    def __init__(self, p, results):
+        self.p, self.id, self.group = p, p["id"], p["group"]
+        self.dir = os.path.join(results, p["id"])
+        self.summary = pc.read_json(os.path.join(self.dir, "summary.json")) or {}
+        cfg = self.summary.get("config", {})
+        self.l = cfg.get("system", {}).get("length", math.nan)
+        self.phi0 = cfg.get("system", {}).get("phi0", math.nan)
+        self.mu = cfg.get("contact", {}).get("mu", math.nan)
+        self.stages = stages(self.summary)
+
+    def frame(self, t=None, name=None):
+        """(name, time, scalars) of the kept analysis frame nearest t (or named); None if none."""
+        adir = os.path.join(self.dir, "analysis")
+        best = None
+        if not os.path.isdir(adir):
+            return None
+        for n in sorted(os.listdir(adir)):
+            sj = pc.read_json(os.path.join(adir, n, "summary.json"))
+            if not sj:
+                continue
+            if name is not None:
+                if n == name:
+                    return n, sj.get("time", math.nan), sj.get("scalars", {})
+                continue
+            if n == "settled":
+                continue
+            d = abs(sj.get("time", math.inf) - t)
+            if best is None or d < best[0]:
+                best = (d, n, sj.get("time", math.nan), sj.get("scalars", {}))
+        return best[1:] if best else None
+
+    def csv(self, frame, name):
+        path = os.path.join(self.dir, "analysis", frame, name)
+        if os.path.exists(path + ".gz"):
+            fh = gzip.open(path + ".gz", "rt")
+        elif os.path.exists(path):
+            fh = open(path)
+        else:
+            return None
+        with fh:
+            rows = list(csv.DictReader(fh))
+        return {k: np.array([float(r[k]) if r[k] not in ("", "nan") else math.nan for r in rows])
+                for k in (rows[0].keys() if rows else [])}
+
+    def collapse_time(self):
+        """How long the collapse ran [tau after the walls go] (stage end_time is the run's clock)."""
+        c, st = self.stages.get("collapse", {}), self.stages.get("settle", {})
+        return c.get("end_time", math.nan) - st.get("end_time", 0.0)
+
+    def f_at(self, t):
+        """f at collapse time t (run_layer.f_at over collapse_nout.csv); nan without a sample."""
+        path = os.path.join(self.dir, "collapse_nout.csv")
+        if not os.path.exists(path):
+            return math.nan
+        with open(path) as fh:
+            f = f_at([(float(r["stage_time"]), float(r["f"])) for r in csv.DictReader(fh)], t)
+        return math.nan if f is None else f
+
+
+def done(points, results, group):
+    out = []
+    for p in points:
+        if p["group"] != group:
+            continue
+        s = pc.read_json(os.path.join(results, p["id"], "summary.json"))
+        if s and s.get("status") == "done":
+            out.append(Point(p, results))
+    return out
+
+
+def band_mean(x, y, w, band):
+    """Weighted mean of y over the bins with band[0] <= x < band[1] (weights w; nan skipped)."""
+    m = (x >= band[0]) & (x < band[1]) & np.isfinite(y) & np.isfinite(w) & (w > 0)
+    return float(np.sum(y[m] * w[m]) / np.sum(w[m])) if m.any() else math.nan
+
+
+def fmt(x, nd=3):
+    return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{nd}f}"
+
+
+# ------------------------------------------------------------------------------------------------
+# Figures: the figure scripts over a staged copy of the points' analysis files.
+
+class Figures:
+    def __init__(self, results):
+        self.out = os.path.join(results, "figs")
+        self.tmp = tempfile.mkdtemp(prefix="rodpile_paper_report_")
+        shutil.rmtree(self.out, ignore_errors=True)
+        os.makedirs(self.out)
+
+    def stage(self, pt):
+        """A run-like directory with pt's analysis files, gzipped ones unpacked (PNG left out)."""
+        dst = os.path.join(self.tmp, pt.id)
+        if os.path.isdir(dst):
+            return dst
+        src = os.path.join(pt.dir, "analysis")
+        for root, _, files in os.walk(src):
+            for name in files:
+                if name.endswith(".png"):
+                    continue
+                f = os.path.join(root, name)
+                o = os.path.join(dst, "analysis", os.path.relpath(f, src))
+                os.makedirs(os.path.dirname(o), exist_ok=True)
+                if name.endswith(".gz"):
+                    with gzip.open(f, "rb") as fi, open(o[:-3], "wb") as fo:
+                        shutil.copyfileobj(fi, fo)
+                else:
+                    shutil.copy2(f, o)
+        return dst
+
+    def draw(self, script, pts, png, *extra):
+        """Runs scripts/plots/<script> over the points; returns the PNG's name or None."""
+        if not pts:
+            return None
+        out = os.path.join(self.out, png)
+        cmd = [PY, os.path.join(PLOTS, script)] + [self.stage(pt) for pt in pts] + ["-o", out] + list(extra)
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0 or not os.path.exists(out):
+            print(f"report: {script} failed: {(r.stderr or r.stdout).strip()[-400:]}", file=sys.stderr)
+            return None
+        return png
+
+    def linked(self, rel, script, pts, png, caption, *extra):
+        """Markdown lines showing the figure drawn by draw(), or none if it could not be drawn."""
+        name = self.draw(script, pts, png, *extra)
+        return [f"![{caption}]({rel(os.path.join(self.out, name))})", ""] if name else []
+
+    def close(self):
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+
+# ------------------------------------------------------------------------------------------------
+# Sections. Each returns markdown lines; `rel` turns a path under results/paper/ into a link.
+
+def section_status(points, results):
+    lines = ["| point | state | CPU-h | engine | result |", "|---|---|---|---|---|"]
+    done_h = left_h = 0.0
+    for p in points:
+        res = os.path.join(results, p["id"])
+        s = pc.read_json(os.path.join(res, "summary.json"))
+        st = pc.state(p, None, results)  # from the results alone
+        used, left = pc.hours(p, st, s)
+        done_h += used
+        left_h += left
+        if st == "failed":
+            st = "blew up"
+        eng = s.get("engines", [s.get("git", "?")]) if s else []
+        flag = " †" if len(eng) > 1 else ""
+        rec = pc.read_json(os.path.join(res, pc.POINT_FILE))
+        if st == "done" and rec and rec.get("fingerprint") != pc.fingerprint(p):
+            flag += " ‡"
+        result = ""
+        if st == "done":
+            sts = stages(s)
+            parts = []
+            if "settle" in sts:
+                parts.append(f"phi_settled = {sts['settle'].get('phi_settled', math.nan):.4f}, "
+                             f"compaction = {sts['settle'].get('compaction', math.nan):.3f}")
+            if "collapse" in sts:
+                c = sts["collapse"]
+                t_c = c.get("end_time", math.nan) - sts.get("settle", {}).get("end_time", 0.0)
+                parts.append(f"f = {c.get('f', math.nan):.4f} at t = {t_c:.0f} after the walls went "
+                             f"({c.get('stop', '?')})")
+            result = "; ".join(parts)
+        lines.append(f"| {p['id']} | {st} | {used:.2f} | {', '.join(eng)}{flag} | {result} |")
+    lines += ["", f"CPU-hours spent on committed points: {done_h:.1f}; estimated left: {left_h:.1f} "
+              "(one core of the 2-core development machine).", ""]
+    return lines
+
+
+def section_table1(pts):
+    lines = ["## Table 1: compaction during settling (a = 3, N = 18432, μ = 0.1)", "",
+             "φ_f = N v_p/(L_x L_y h_max) as in the paper (h_max: the centre of the topmost rod above the "
+             "floor); the settle ends at rest (the strict criterion) or, for a column that keeps creeping, at "
+             "the creep plateau (docs/config.md), and the table says which and when.", "",
+             "| ℓ | φ0 | φ_f (paper) | φ_f (ours) | compaction (paper) | compaction (ours) | settle ended | "
+             "largest overlap [d] |", "|---|---|---|---|---|---|---|---|"]
+    found = 0
+    for l, phi0, phi_f, comp in PAPER_TABLE1:
+        m = [pt for pt in pts if abs(pt.l - l) < 1e-9 and abs(pt.phi0 - phi0) < 1e-9]
+        st = m[0].stages.get("settle", {}) if m else {}
+        found += bool(st)
+        ov = (pc.read_json(os.path.join(m[0].dir, "overlaps.json")) or {}).get("settle", math.nan) if m else math.nan
+        end = f"{st.get('stop', '?')} at t = {st.get('end_time', math.nan):.0f}" if st else "–"
+        lines.append(f"| {l} | {phi0:.2f} | {phi_f:.3f} | {fmt(st.get('phi_settled', math.nan), 4)} | "
+                     f"{100 * comp:.1f}% | "
+                     f"{(fmt(100 * st['compaction'], 1) + '%') if 'compaction' in st else '–'} | {end} | {fmt(ov, 3)} |")
+    for pt in pts:  # done points the paper's table has no row for
+        if not any(abs(pt.l - l) < 1e-9 and abs(pt.phi0 - phi0) < 1e-9 for l, phi0, _, _ in PAPER_TABLE1):
+            st = pt.stages.get("settle", {})
+            lines.append(f"| {pt.l:g} | {pt.phi0:.2f} | (not in the paper) | {fmt(st.get('phi_settled', math.nan), 4)} | – | "
+                         f"{fmt(100 * st.get('compaction', math.nan), 1)}% | {st.get('stop', '?')} at "
+                         f"t = {st.get('end_time', math.nan):.0f} | – |")
+    lines.append("")
+    if not pts:
+        lines += ["Not available yet: no Table 1 point is done (`scripts/paper_campaign.py run --group table1`).", ""]
+        return lines
+    if not found:
+        return lines
+    diffs = []
+    for l, phi0, phi_f, comp in PAPER_TABLE1:
+        m = [pt for pt in pts if abs(pt.l - l) < 1e-9 and abs(pt.phi0 - phi0) < 1e-9]
+        if m and "compaction" in m[0].stages.get("settle", {}):
+            c = m[0].stages["settle"]["compaction"]
+            diffs.append(f"ℓ = {l}, φ0 = {phi0:.2f}: {100 * c:.1f}% against {100 * comp:.1f}% "
+                         f"({'+' if c >= comp else '−'}{abs(100 * (c - comp)):.1f} points)")
+    lines += ["Ours against the paper's compaction: " + "; ".join(diffs) + ".", ""]
+    return lines
+
+
+def section_fig23(pts, fig, rel):
+    lines = ["## Figs. 2 and 3: ℓ = 40 at μ = 0.1 (stands) and μ = 0.04 (collapses), a = 3, N = 18432", ""]
+    if not pts:
+        return lines + ["Not available yet: neither point is done (`scripts/paper_campaign.py run --group fig23`).", ""]
+    lines += [f"| μ | paper | f(t = {PAPER_T_INTERMEDIATE:g}) | f(end) | end | run-out [d] | verdict |",
+              "|---|---|---|---|---|---|---|"]
+    for pt in sorted(pts, key=lambda q: -q.mu):
+        c = pt.stages.get("collapse", {})
+        f_end = c.get("f", math.nan)
+        if abs(pt.mu - PAPER_L40_STANDS_MU) < 1e-9:
+            paper, ok = "stands: only a few rods slide off the top (Fig. 2)", f_end < PAPER_THRESHOLD
+        elif abs(pt.mu - PAPER_L40_COLLAPSES_MU) < 1e-9:
+            paper, ok = "collapses completely (Fig. 3)", f_end >= PAPER_THRESHOLD
+        else:
+            paper, ok = "–", None
+        verdict = "–" if ok is None else ("as the paper (by f = 0.3)" if ok else "**differs** (by f = 0.3)")
+        lines.append(f"| {pt.mu:g} | {paper} | {fmt(pt.f_at(PAPER_T_INTERMEDIATE), 4)} | {fmt(f_end, 4)} | "
+                     f"t = {pt.collapse_time():.0f} ({c.get('stop', '?')}) | {fmt(c.get('runout', math.nan), 1)} | "
+                     f"{verdict} |")
+    lines += ["", "Side views coloured by cos²θ (dark red: horizontal, light yellow: vertical), as the paper's "
+              "(A) after settling, (B) the intermediate stage (the frame nearest t = 1000), (C) the end:", "",
+              "| μ | (A) settled | (B) intermediate | (C) final |", "|---|---|---|---|"]
+    for pt in sorted(pts, key=lambda q: -q.mu):
+        mid = pt.frame(PAPER_T_INTERMEDIATE)
+        cells = []
+        for name in ("settled", mid[0] if mid else None, "final"):
+            png = os.path.join(pt.dir, "analysis", "render", f"{name}_side.png") if name else None
+            cells.append(f"![{pt.id} {name}]({rel(png)})" if png and os.path.exists(png) else "–")
+        lines.append(f"| {pt.mu:g} | " + " | ".join(cells) + " |")
+    lines.append("")
+    lines += fig.linked(rel, "fig4_fout.py", sorted(pts, key=lambda q: -q.mu), "fig2_3_fout.png", "f(t) of Figs. 2 and 3")
+    return lines
+
+
+def section_scan(points, results, rel):
+    agg = pc.scan_aggregate(points, results)
+    lines = ["## Figs. 4 and 5: f(μ) and μ_c(ℓ) (a = 1, N = 6144)", ""]
+    if not agg:
+        return lines + ["Not available yet: no scan point is done (`scripts/paper_campaign.py run --group scan`).", ""]
+    lines += ["From the done scan points by `rodpile sweep --aggregate` (results/paper/scan/). Each "
+              "collapse ran to rest, to f settled (collapse.f_window) or to t = 20000: the points "
+              "table above says which (its `stop`).", ""]
+    lines += pc.csv_table(os.path.join(agg, "f_vs_mu.csv"), ["l", "mu", "n_runs", "f_mean", "f_sem"])
+    lines += [""]
+    if os.path.exists(os.path.join(agg, "mu_c.csv")):
+        lines += pc.csv_table(os.path.join(agg, "mu_c.csv"), ["l", "mu_c", "mu_c_lo", "mu_c_hi", "mu_left",
+                                                             "mu_right", "flag"])
+        lines += [""]
+    for png in ("sweep_fig4.png", "sweep_fig5.png"):
+        if os.path.exists(os.path.join(agg, png)):
+            lines.append(f"![{png}]({rel(os.path.join(agg, png))})")
+    lines.append("")
+    return lines
+
+
+def section_settled(pts, fig, rel):
+    """Figs. 6, 7 and 9 from the settled Table 1 columns (a = 3, mu = 0.1)."""
+    lines = ["## Figs. 6, 7 and 9: the settled columns (a = 3, N = 18432, μ = 0.1)", ""]
+    if not pts:
+        return lines + ["Not available yet: they are drawn from the done Table 1 points.", ""]
+    pts = sorted(pts, key=lambda q: (q.l, q.phi0))
+    lines += ["σ_zz is compared, over h/h_max in [0.1, 0.9), with the paper's p_v = ρ_m g (h_max − h) "
+              "(ρ_m = N m/(L_x L_y h_max)) and with the weight of the rods above per area (m g N_above/(L_x L_y), "
+              "the force balance); docs/analysis.md defines both.", "",
+              "| ℓ | φ0 | order parameter 1 − 3⟨cos²θ⟩ | side contacts per rod, h/h_max in [0.7, 0.9) | "
+              "end contacts per rod | σ_zz / ρ_m g (h_max − h) | σ_zz / weight above |", "|---|---|---|---|---|---|---|"]
+    for pt in pts:
+        _, _, sc = pt.frame(name="settled") or (None, None, {})
+        cp = pt.csv("settled", "contacts_profile.csv")
+        pp = pt.csv("settled", "pressure_profile.csv")
+        top = band_mean(cp["h_over_hmax"], cp["side_per_rod"], cp["rods"], TOP_BAND) if cp else math.nan
+        ratios = []
+        for ref in ("hydrostatic", "weight_above"):
+            r = math.nan
+            if pp:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    q = pp["sigma_zz"] / pp[ref]
+                r = band_mean(pp["h_over_hmax"], q, np.ones_like(q), FIT_BAND)
+            ratios.append(fmt(r, 3))
+        lines.append(f"| {pt.l:g} | {pt.phi0:.2f} | {fmt(sc.get('order_parameter', math.nan))} | {fmt(top, 2)} | "
+                     f"{fmt(sc.get('end_per_rod', math.nan), 2)} | {ratios[0]} | {ratios[1]} |")
+    lines += ["", f"The paper: order parameter {PAPER_ORDER_L40} for the ℓ = 40 column of Fig. 2A and smaller for "
+              f"shorter rods; {PAPER_SIDE_TOP[0]:g}–{PAPER_SIDE_TOP[1]:g} side contacts per rod towards the upper end "
+              "for every ℓ; on average " + " and ".join(f"{v:g} end contact(s) per rod at ℓ = {k}" for k, v in
+                                                         sorted(PAPER_END_PER_ROD.items())) +
+              "; the vertical pressure follows p_v = ρ_m g (h_max − h), independent of ℓ (a ratio of 1).", ""]
+    for script, png, cap in (("fig6_orientation.py", "fig6.png", "Fig. 6: P(cos θ) of the settled columns"),
+                             ("fig7_contacts.py", "fig7.png", "Fig. 7: side and end contacts per rod versus h/h_max"),
+                             ("fig9_forces.py", "fig9.png", "Fig. 9: contact forces and σ_zz versus depth")):
+        lines += fig.linked(rel, script, pts, png, cap)
+    return lines
+
+
+def section_fig10(pts, fig, rel):
+    lines = ["## Fig. 10: local strain, ℓ = 10, μ = 0.1 (a = 3, N = 18432)", ""]
+    if not pts:
+        return lines + ["Not available yet (`scripts/paper_campaign.py run --group fig10`).", ""]
+    pt = pts[0]
+    fr = pt.frame(T_FIG10)
+    c = pt.stages.get("collapse", {})
+    lines += [f"The frame nearest the paper's t = {T_FIG10:g}: {fr[0]} (t = {fr[1]:.0f}); the collapse ended at "
+              f"t = {pt.collapse_time():.0f} ({c.get('stop', '?')}) with f = {fmt(c.get('f', math.nan), 4)} "
+              f"and a run-out of {fmt(c.get('runout', math.nan), 1)} d. The paper: the column fails at its base like "
+              "a column of spheres, the strain concentrated in the lower part, the upper part nearly undeformed in "
+              "free fall, a stagnant zone in the centre above the floor.", ""]
+    lines += fig.linked(rel, "fig10_strain.py", [pt], "fig10.png", "Fig. 10", "--time", f"{T_FIG10:g}")
+    return lines
+
+
+def section_fig11(pts, fig, rel):
+    lines = ["## Fig. 11: ℓ = 40 near μ_c, centres of mass at t = 1000 and t = 20000 (a = 3, N = 18432)", ""]
+    if not pts:
+        return lines + ["Not available yet (`scripts/paper_campaign.py run --group fig11`).", ""]
+    pts = sorted(pts, key=lambda q: -q.mu)
+    lines += ["| μ | f(t = 1000) | f(t = 20000) | end | run-out [d] |", "|---|---|---|---|---|"]
+    for pt in pts:
+        c = pt.stages.get("collapse", {})
+        lines.append(f"| {pt.mu:g} | {fmt(pt.f_at(PAPER_T_INTERMEDIATE), 4)} | {fmt(pt.f_at(PAPER_T_LATE), 4)} | "
+                     f"t = {pt.collapse_time():.0f} ({c.get('stop', '?')}) | {fmt(c.get('runout', math.nan), 1)} |")
+    missing = [m for m in PAPER_FIG11_MU if not any(abs(pt.mu - m) < 1e-9 for pt in pts)]
+    lines += ["", "The paper's panels: μ = " + ", ".join(f"{m:g}" for m in PAPER_FIG11_MU) +
+              (f" (not done yet: μ = {', '.join(f'{m:g}' for m in missing)})" if missing else "") + ".", ""]
+    lines += fig.linked(rel, "fig11_com.py", pts, "fig11.png", "Fig. 11", "--times", f"{PAPER_T_INTERMEDIATE:g}",
+                        f"{PAPER_T_LATE:g}")
+    return lines
+
+
+def section_fig12(pts, fig, rel):
+    lines = ["## Fig. 12: sliding contacts versus height at t = 1000 (ℓ = 40, a = 3)", ""]
+    if not pts:
+        return lines + ["Not available yet: drawn from the done Figs. 2, 3 and 11 points.", ""]
+    pts = sorted(pts, key=lambda q: -q.mu)
+    lines += ["| point | μ | frame | at-cap (sliding) fraction | slipping fraction | f(end) | paper |",
+              "|---|---|---|---|---|---|---|"]
+    for pt in pts:
+        fr = pt.frame(PAPER_T_INTERMEDIATE)
+        sc = fr[2] if fr else {}
+        f_end = pt.stages.get("collapse", {}).get("f", math.nan)
+        paper = "stable: a very small fraction" if f_end < PAPER_THRESHOLD else "collapsing: a large fraction"
+        lines.append(f"| {pt.id} | {pt.mu:g} | {fr[0] if fr else '–'} | {fmt(sc.get('sliding_fraction', math.nan))} | "
+                     f"{fmt(sc.get('slipping_fraction', math.nan))} | {fmt(f_end, 4)} | {paper} |")
+    lines += ["", f"At-cap: |f_t| at μ|f_n| (today's flag); slipping: a slip above the analysis threshold over the "
+              f"run's slip window (docs/analysis.md says which one the paper's Fig. 12 most likely counts). The "
+              f"report counts a fraction below {SMALL_SLIDING} as the paper's \"very small\".", ""]
+    lines += fig.linked(rel, "fig12_sliding.py", pts, "fig12.png", "Fig. 12", "--time", f"{PAPER_T_INTERMEDIATE:g}")
+    return lines
+
+
+# ------------------------------------------------------------------------------------------------
+
+MARK = "@@results@@/"  # where a link under results/paper/ starts; replaced per output file
+
+
+def report(points, results, doc=None):
+    """Writes results/report.md and, with doc (a path, normally docs/reproduction.md), that page;
+    returns the report's lines."""
+    results = os.path.abspath(results)
+    fig = Figures(results)
+
+    def rel(path):
+        return MARK + os.path.relpath(path, results)
+    try:
+        t1, f23, f11 = (done(points, results, g) for g in ("table1", "fig23", "fig11"))
+        lines = ["# The paper at its own size: *Collapse of columns of granular rods*", "",
+                 "Generated by `scripts/paper_campaign.py report` (scripts/paper_report.py) from results/paper/ "
+                 "alone; do not edit by hand. Each point's committed files are its summary.json, f(t) and the "
+                 "tables of `rodpile analyze`; the figures are drawn from them by scripts/plots/. A point run by "
+                 "more than one engine build is flagged (†): compare it with care, or rerun it. A point whose "
+                 "definition (config file or overrides) has changed since it ran is flagged (‡): rerun it.", ""]
+        status = section_status(points, results)
+        n_done = sum(1 for p in points if (pc.read_json(os.path.join(results, p["id"], "summary.json")) or {})
+                     .get("status") == "done")
+        lines += [f"**{n_done} of {len(points)} points done.** " + status[-2] + " Every point, its state and "
+                  "engine: [Campaign status](#campaign-status) at the end of this section. Run or continue the "
+                  "campaign with `scripts/paper_campaign.py run --jobs 2 --hours H --park --commit`, regenerate "
+                  "this page with `scripts/paper_campaign.py report --doc` (docs/campaign.md).", ""]
+        lines += section_table1(t1)
+        lines += section_fig23(f23, fig, rel)
+        lines += section_scan(points, results, rel)
+        lines += section_settled(t1, fig, rel)
+        lines += section_fig10(done(points, results, "fig10"), fig, rel)
+        lines += section_fig11(f11, fig, rel)
+        lines += section_fig12(f23 + f11, fig, rel)
+        lines += ["## Campaign status", ""] + status
+        os.makedirs(results, exist_ok=True)
+        text = "\n".join(lines)
+        with open(os.path.join(results, "report.md"), "w") as fh:
+            fh.write(text.replace(MARK, "") + "\n")
+        if doc:
+            doc = os.path.abspath(doc)
+            write_doc(doc, text.replace(MARK, os.path.relpath(results, os.path.dirname(doc)) + "/").splitlines())
+        return text.replace(MARK, "").splitlines()
+    finally:
+        fig.close()
+
+
+def write_doc(path, lines):
+    """docs/reproduction.md (path): the paper-size report, then the quick reduced-size one
+    (docs/reproduction-reduced.md, its headings one level down outside code blocks)."""
+    quick = os.path.join(pc.REPO, "docs", "reproduction-reduced.md")
+    out = list(lines)
+    if os.path.exists(quick):
+        out += ["", "# Second section: the quick report at reduced size", "",
+                "Copied from docs/reproduction-reduced.md (`bash scripts/reproduction.sh`: N = 400–1450 sweeps and "
+                "four N = 6144 single runs, minutes to hours instead of the campaign's days).", ""]
+        fence = False
+        with open(quick) as fh:
+            for ln in fh.read().splitlines():
+                if ln.startswith("```"):
+                    fence = not fence
+                out.append("#" + ln if ln.startswith("#") and not fence else ln)
+    tmp = path + ".tmp"
+    with open(tmp, "w") as fh:
+        fh.write("\n".join(out) + "\n")
+    os.replace(tmp, path)

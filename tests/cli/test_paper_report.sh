@@ -1,0 +1,73 @@
+#!/usr/bin/env bash
+# scripts/paper_report.py (scripts/paper_campaign.py report) end to end: tiny runs harvested as
+# points of every group, then their run directories moved away; the report, from results/ alone,
+# gives every section its table and its figure (drawn by scripts/plots/), and each figure is linked.
+# Usage: bash tests/cli/test_paper_report.sh BUILD/rodpile SOURCE_DIR
+set -euo pipefail
+exe="$1"
+src="$2"
+tmp="$(mktemp -d)"
+trap '[ -n "${KEEP:-}" ] && echo "kept $tmp" || rm -rf "$tmp"' EXIT
+export OMP_NUM_THREADS=1
+export RODPILE="$exe"
+py=/usr/bin/python3
+fail() {
+  echo "FAIL: $*" >&2
+  exit 1
+}
+cat >"$tmp/points.json" <<JSON
+[{"id": "tiny", "group": "scan", "config": "$src/tests/data/tiny.toml",
+  "sets": ["settle.t_max=200", "collapse.t_max=100"], "cpu_h": 0.01}]
+JSON
+camp=("$py" "$src/scripts/paper_campaign.py")
+# Every section of the report draws its figure and table from committed files alone: tiny runs
+# harvested as points of each group (Table 1, Figs. 2/3, 10, 11), then the run directories
+# deleted (the report reads results/ only). Figs. 2/3 and 11 look at t = 1000, a frame analyze
+# names when the collapse reaches t = 2000: one such run (at dt = 0.04, a quarter of the steps)
+# serves both; Table 1 and Fig. 10 reuse the short scan run. (harvest takes any finished run
+# directory of a point's id.)
+if "$py" -c 'import matplotlib, numpy' >/dev/null 2>&1; then
+  "$py" - "$tmp/points.json" "$tmp/points3.json" <<'PY'
+import json, sys
+base = json.load(open(sys.argv[1]))[0]
+long = ["settle.t_max=200", "collapse.t_max=2000", "output.dump_interval=100", "integration.dt=0.04"]
+pts = [dict(base, id=f"tiny_{g}", group=g, sets=long if g in ("fig23", "fig11") else base["sets"])
+       for g in ("scan", "table1", "fig23", "fig10", "fig11")]
+json.dump(pts, open(sys.argv[2], "w"))
+PY
+  opts3=(--points "$tmp/points3.json" --runs "$tmp/runs" --results "$tmp/results")
+  "${camp[@]}" run "${opts3[@]}" --group scan --group fig23 >"$tmp/run6.out" 2>&1
+  grep -q "tiny_fig23: done, harvested" "$tmp/run6.out" && grep -q "tiny_scan: done, harvested" "$tmp/run6.out" ||
+    fail "the tiny runs failed: $(cat "$tmp/run6.out")"
+  cp -r "$tmp/runs/tiny_fig23" "$tmp/runs/tiny_fig11"
+  cp -r "$tmp/runs/tiny_scan" "$tmp/runs/tiny_table1"
+  cp -r "$tmp/runs/tiny_scan" "$tmp/runs/tiny_fig10"
+  "${camp[@]}" harvest tiny_table1 tiny_fig10 tiny_fig11 "${opts3[@]}" >/dev/null
+  [ -s "$tmp/results/tiny_fig11/analysis/final/com.csv" ] || fail "a fig11 point keeps no com.csv"
+  [ ! -e "$tmp/results/tiny_table1/analysis/final/com.csv" ] || fail "a table1 point keeps per-rod files"
+  [ -s "$tmp/results/tiny_fig23/analysis/render/t001000_side.png" ] || fail "no render at t = 1000 for fig23"
+  [ -s "$tmp/results/tiny_fig11/analysis/t001000/com.csv" ] || fail "a fig11 point keeps no com.csv at t = 1000"
+  mv "$tmp/runs" "$tmp/runs.away"
+  "${camp[@]}" report "${opts3[@]}" >/dev/null 2>"$tmp/report.err" || fail "report failed: $(cat "$tmp/report.err")"
+  for png in fig2_3_fout fig6 fig7 fig9 fig10 fig11 fig12; do
+    [ -s "$tmp/results/figs/$png.png" ] || fail "report drew no figs/$png.png: $(cat "$tmp/report.err")"
+    grep -q "(figs/$png.png)" "$tmp/results/report.md" || fail "report.md does not show figs/$png.png"
+  done
+  grep -q "| 2 | 0.20 |" "$tmp/results/report.md" || fail "no row of the settled columns' table"
+  ! grep -q "Not available yet" "$tmp/results/report.md" || fail "a section is empty: $(grep "Not available" "$tmp/results/report.md")"
+  grep -q "^## Figs. 4 and 5" "$tmp/results/report.md" && grep -q "(scan/sweep_fig4.png)" "$tmp/results/report.md" ||
+    fail "the report has no scan section"
+  # --doc PATH: the page with links relative to its own folder, each resolving, then the quick
+  # reduced-size report as its second section.
+  mkdir -p "$tmp/docs"
+  "${camp[@]}" report "${opts3[@]}" --doc "$tmp/docs/reproduction.md" >/dev/null 2>"$tmp/report.err" ||
+    fail "report --doc failed: $(cat "$tmp/report.err")"
+  links=$(grep -o '](\.\./results/[^)]*)' "$tmp/docs/reproduction.md" | sed 's/^](//; s/)$//')
+  [ -n "$links" ] || fail "docs page has no links into results/"
+  for l in $links; do [ -s "$tmp/docs/$l" ] || fail "docs page links a missing file: $l"; done
+  grep -q "^# Second section: the quick report at reduced size" "$tmp/docs/reproduction.md" ||
+    fail "docs page lacks the reduced-size section"
+else
+  echo "skip: $py lacks matplotlib or numpy"
+fi
+echo "ok"
