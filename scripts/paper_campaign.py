@@ -150,6 +150,27 @@ def fingerprint(p):
     return h.hexdigest()
 
 
+ENGINES_FILE = "engines.json"  # in results/: builds declared to compute the same (docs/campaign.md)
+
+
+def engine_classes(results):
+    """{hash: class} from results/engines.json, {"equivalent": [{"engines": [hash, ...], "why": ...}]}:
+    builds listed together compute bitwise the same (the same src/ and app/; "why" says how that
+    was checked), so a run resumed across them is not a run of two engines. A hash not listed is
+    its own class."""
+    data = read_json(os.path.join(results, ENGINES_FILE)) or {}
+    out = {}
+    for i, e in enumerate(data.get("equivalent", [])):
+        for h in e.get("engines", []):
+            out[h] = f"class{i}"
+    return out
+
+
+def distinct_engines(engines, classes):
+    """How many different engines ran a point: its builds counted once per equivalence class."""
+    return len({classes.get(h, h) for h in engines})
+
+
 POINT_FILE = "campaign_point.json"  # in the run directory: {"id", "fingerprint", "config", "sets"}
 
 

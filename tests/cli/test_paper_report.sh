@@ -57,6 +57,22 @@ PY
   ! grep -q "Not available yet" "$tmp/results/report.md" || fail "a section is empty: $(grep "Not available" "$tmp/results/report.md")"
   grep -q "^## Figs. 4 and 5" "$tmp/results/report.md" && grep -q "(scan/sweep_fig4.png)" "$tmp/results/report.md" ||
     fail "the report has no scan section"
+  # A point resumed under a second build is flagged (†) in the status table, unless
+  # results/engines.json declares the two builds equivalent (then joined by ≡, no flag).
+  "$py" - "$tmp/results/tiny_table1/summary.json" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1]))
+s["engines"] = [s["git"], "fffffff"]
+json.dump(s, open(sys.argv[1], "w"))
+PY
+  "${camp[@]}" report "${opts3[@]}" >/dev/null 2>"$tmp/report.err" || fail "report failed: $(cat "$tmp/report.err")"
+  grep -q "^| tiny_table1 | done | .*, fffffff † |" "$tmp/results/report.md" ||
+    fail "a point of two engines is not flagged: $(grep '^| tiny_table1 ' "$tmp/results/report.md")"
+  git_hash=$("$py" -c 'import json,sys; print(json.load(open(sys.argv[1]))["git"])' "$tmp/results/tiny_table1/summary.json")
+  printf '{"equivalent": [{"engines": ["%s", "fffffff"], "why": "test"}]}\n' "$git_hash" >"$tmp/results/engines.json"
+  "${camp[@]}" report "${opts3[@]}" >/dev/null 2>"$tmp/report.err" || fail "report failed: $(cat "$tmp/report.err")"
+  grep -q "^| tiny_table1 | done | .* ≡ fffffff |" "$tmp/results/report.md" ||
+    fail "declared-equivalent engines are still flagged: $(grep '^| tiny_table1 ' "$tmp/results/report.md")"
   # --doc PATH: the page with links relative to its own folder, each resolving, then the quick
   # reduced-size report as its second section.
   mkdir -p "$tmp/docs"
