@@ -466,3 +466,63 @@ TEST(CliChecks, ASweepWithoutPointsIsAnError) {
     EXPECT_NE(e.find("configuration error"), std::string::npos) << vary << ": " << e;
   }
 }
+
+// A compression stopped inside a FIRE minimisation (SIGTERM, here request_stop_after_steps, which
+// counts FIRE iterations inside prepare) writes a checkpoint there; the resumed run's prepare
+// state and report are bitwise those of the uninterrupted run, for stops before the first
+// iteration, inside the intermediate steps, after phi_jam, near the end, and for a run stopped
+// twice. The packing is compressed past its jamming density (phi_jam set; the step after it goes
+// straight to phi0), so both branches of the compression are crossed by a resume.
+TEST(ResumeSaysWhat, ACompressionStoppedInsideFireResumesBitwise) {
+  RunConfig cfg = tiny();
+  cfg.run.stages = {"prepare"};
+  cfg.system.phi0 = 0.5;
+  cfg.system.lx.reset();
+  cfg.prepare.phi_start = 0.3;
+  cfg.prepare.max_overlap = 1e-300;  // reached only when no rods touch: FIRE works in every step
+  cfg = finalize_config(cfg);
+  RunOptions a;
+  a.out_dir = fresh_dir("prep_straight");
+  const nlohmann::json ref = run_job(cfg, a)["stages"][0];
+  ASSERT_FALSE(ref["phi_jam"].is_null()) << ref.dump();
+  ASSERT_GT(ref["compression_steps"].get<int>(), 5) << ref.dump();
+  const long long total = ref["minimizer_steps"].get<long long>();
+  ASSERT_GT(total, 300) << ref.dump();
+  const std::string dump = slurp(a.out_dir + "/prepare.dump");
+  const std::vector<std::vector<long long>> cases{{0}, {25}, {130}, {total / 2, total / 5}, {total - 10}};
+  for (const std::vector<long long>& stops : cases) {
+    RunOptions b;
+    b.out_dir = fresh_dir("prep_stopped");
+    std::string label = "stops at";
+    for (long long s : stops) label.append(1, ' ').append(std::to_string(s));
+    request_stop_after_steps(stops[0]);
+    EXPECT_THROW(run_job(cfg, b), Interrupted) << label;
+    for (std::size_t k = 1; k < stops.size(); ++k) {
+      request_stop_after_steps(stops[k]);
+      EXPECT_THROW(resume_job(b.out_dir, b), Interrupted) << label;
+    }
+    request_stop_after_steps(-1);
+    ASSERT_TRUE(fs::exists(b.out_dir + "/checkpoint.bin")) << label;
+    const nlohmann::json got = resume_job(b.out_dir, b)["stages"][0];
+    EXPECT_EQ(slurp(b.out_dir + "/prepare.dump"), dump) << label;
+    for (const char* k : {"minimizer_steps", "compression_steps", "energy", "max_overlap", "max_force",
+                          "max_torque", "phi_jam", "phi0", "rsa_trials_per_rod", "stop"})
+      EXPECT_EQ(got[k], ref[k]) << label << ": " << k;
+    EXPECT_NE(slurp(b.out_dir + "/log.txt").find("going on with the compression from its checkpoint"),
+              std::string::npos)
+        << label;
+  }
+  // A crash (nothing written at the moment it dies) with a checkpoint every few iterations
+  // (output.checkpoint_interval of wall time, here so small that every iteration writes one):
+  // the resume from the last periodic checkpoint is bitwise the same too.
+  cfg.output.checkpoint_interval = 1e-9;
+  RunOptions c;
+  c.out_dir = fresh_dir("prep_crashed");
+  simulate_crash_after_steps(total / 3);
+  EXPECT_THROW(run_job(cfg, c), SimulatedCrash);
+  simulate_crash_after_steps(-1);
+  ASSERT_TRUE(fs::exists(c.out_dir + "/checkpoint.bin"));
+  ASSERT_TRUE(fs::exists(c.out_dir + "/summary.json"));
+  resume_job(c.out_dir, c);
+  EXPECT_EQ(slurp(c.out_dir + "/prepare.dump"), dump) << "after a crash";
+}

@@ -1,13 +1,17 @@
 // FIRE energy minimisation over positions and orientations of the rods.
 #include <algorithm>
 #include <cmath>
+#include <string>
 
+#include "core/errors.hpp"
 #include "engine/simulation.hpp"
 
 namespace rodpile {
 
 MinimizeResult Simulation::minimize(const MinimizeParams& p,
-                                    const std::function<void(const MinimizeResult&)>& progress) {
+                                    const std::function<void(const MinimizeResult&)>& progress,
+                                    const FireState* from,
+                                    const std::function<void(const FireState&)>& at_boundary) {
   // The loops below work on st_, force_ and torque_ (state order, so the sums keep their order):
   // each evaluation reads st_ in and writes the forces out (sync_in, sync_out: O(N) each).
   sync_out();
@@ -32,9 +36,23 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
   // normal forces act through the backbone, so they exert no torque about the axis).
   const double m = st_.shape.mass, I = st_.shape.inertia_perp;
   const double h = st_.shape.half_length();
-  std::vector<Vec3> v(n), w(n);
-  double dt = p.dt_start, alpha = p.alpha_start;
-  int since_negative = 0;
+  FireState fs;
+  if (from) {
+    if (from->v.size() != n || from->w.size() != n)
+      throw InputError("FIRE state for " + std::to_string(from->v.size()) + " rods, the simulation holds " +
+                       std::to_string(n));
+    fs = *from;
+  } else {
+    fs.v.assign(n, Vec3{});
+    fs.w.assign(n, Vec3{});
+    fs.dt = p.dt_start;
+    fs.alpha = p.alpha_start;
+  }
+  std::vector<Vec3>& v = fs.v;
+  std::vector<Vec3>& w = fs.w;
+  double& dt = fs.dt;
+  double& alpha = fs.alpha;
+  int& since_negative = fs.since_negative;
   MinimizeResult r;
 
   auto measure = [&]() {
@@ -65,9 +83,15 @@ MinimizeResult Simulation::minimize(const MinimizeParams& p,
     compute_forces(0.0);
     sync_out();
   };
+  // The forces of the state held: at a boundary taken from an earlier minimisation they are
+  // those it had evaluated there (the evaluation depends on the positions alone).
   evaluate();
   measure();
-  for (r.steps = 0; r.steps < p.max_steps && !r.converged; ++r.steps) {
+  for (r.steps = fs.steps; r.steps < p.max_steps && !r.converged; ++r.steps) {
+    if (at_boundary) {
+      fs.steps = r.steps;
+      at_boundary(fs);
+    }
     double P = 0, vv = 0, ff = 0;
     for (std::size_t i = 0; i < n; ++i) {
       P += dot(force_[i], v[i]) + dot(torque_[i], w[i]);

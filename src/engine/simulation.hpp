@@ -91,6 +91,18 @@ struct MinimizeParams {
   double f_inc = 1.1, f_dec = 0.5, alpha_start = 0.1, f_alpha = 0.99;
 };
 
+/// FIRE's own state between two of its iterations: with the rods' positions and orientations,
+/// everything a minimisation needs to go on bitwise (what a checkpoint written inside the prepare
+/// stage holds; docs/checkpoints.md).
+struct FireState {
+  std::vector<Vec3> v;     ///< velocities [d/tau]
+  std::vector<Vec3> w;     ///< angular velocities [1/tau]
+  double dt = 0;           ///< the current FIRE step [tau]
+  double alpha = 0;        ///< the current mixing parameter [-]
+  int since_negative = 0;  ///< iterations since the power P = F.v was last <= 0
+  std::int64_t steps = 0;  ///< iterations done
+};
+
 /// Which criterion ended a minimisation.
 enum class MinimizeStop { none, overlap, force, steps };
 
@@ -167,8 +179,14 @@ class Simulation {
   /// Frictionless energy minimisation of positions AND orientations with FIRE: no gravity, no
   /// floor, no damping, no tangential springs (the force field is restored afterwards, histories
   /// and velocities are cleared). The callback, if set, is called every 1000 steps.
+  /// `from`: go on from a FireState that `at_boundary` reported for the state now held (the
+  /// result is bitwise that of the minimisation it was taken from). `at_boundary`, if set, is
+  /// called before every iteration with FIRE's state (for checkpoints; it may throw to stop, and
+  /// the simulation is then left mid-minimisation: restore or rebuild it before reuse).
   MinimizeResult minimize(const MinimizeParams& p,
-                          const std::function<void(const MinimizeResult&)>& progress = {});
+                          const std::function<void(const MinimizeResult&)>& progress = {},
+                          const FireState* from = nullptr,
+                          const std::function<void(const FireState&)>& at_boundary = {});
 
   /// Re-evaluate forces at the current state without advancing springs (e.g. after editing).
   void recompute_forces();

@@ -225,36 +225,50 @@ void rescale_to_phi(State& st, double phi) {
   for (auto& x : st.pos) x = lo + s * (x - lo);
 }
 
-CompressReport compress_to(Simulation& sim, const CompressSettings& s,
-                           const std::function<void(const CompressStepResult&)>& on_step,
-                           const std::function<void(const MinimizeResult&)>& progress) {
+CompressReport compress_to(
+    Simulation& sim, const CompressSettings& s, const std::function<void(const CompressStepResult&)>& on_step,
+    const std::function<void(const MinimizeResult&)>& progress, const CompressResume* from,
+    const std::function<void(const CompressProgress&, const FireState&)>& at_boundary) {
   CompressReport rep;
   auto phi_of = [&] {
     const State& st = sim.state();
     return static_cast<double>(st.size()) * st.shape.volume() / st.box.volume();
   };
-  double phi = phi_of();
-  // The start is minimised too (RSA leaves none, a given state may have some).
-  bool last = phi >= s.phi_target;
+  CompressProgress at;
+  if (from) {
+    at = from->where;
+  } else {
+    at.phi = phi_of();
+    // The start is minimised too (RSA leaves none, a given state may have some).
+    at.last = at.phi >= s.phi_target;
+  }
+  rep.phi_jam = at.phi_jam;
+  rep.fire_steps = at.fire_steps;
+  rep.step_count = at.steps_done;
+  const FireState* fire_from = from ? &from->fire : nullptr;
   for (;;) {
-    const MinimizeParams& mp = last ? s.final_ : s.step;
+    const MinimizeParams& mp = at.last ? s.final_ : s.step;
     CompressStepResult step;
-    step.phi = phi;
-    step.r = sim.minimize(mp, progress);
+    step.phi = at.phi;
+    std::function<void(const FireState&)> hook;
+    if (at_boundary) hook = [&](const FireState& f) { at_boundary(at, f); };
+    step.r = sim.minimize(mp, progress, fire_from, hook);
+    fire_from = nullptr;
     rep.fire_steps += step.r.steps;
-    if (rep.phi_jam == 0 && step.r.max_overlap > s.step.max_overlap) rep.phi_jam = phi;
+    if (rep.phi_jam == 0 && step.r.max_overlap > s.step.max_overlap) rep.phi_jam = at.phi;
     rep.steps.push_back(step);
+    ++rep.step_count;
     if (on_step) on_step(step);
-    if (last) {
+    if (at.last) {
       rep.final_ = step.r;
       break;
     }
     // Once a step could not remove its overlaps the packing is jammed: smaller steps would only
     // repeat expensive minimisations that end jammed too, so go straight to phi_target.
-    phi = rep.phi_jam > 0 ? s.phi_target : std::min(s.phi_target, phi * (1.0 + s.growth));
-    last = phi >= s.phi_target;
+    double phi = rep.phi_jam > 0 ? s.phi_target : std::min(s.phi_target, at.phi * (1.0 + s.growth));
+    at.last = phi >= s.phi_target;
     State& st = sim.mutable_state();
-    if (last && s.target_lengths[0] > 0) {
+    if (at.last && s.target_lengths[0] > 0) {
       const Vec3 lo = st.box.lo;
       Vec3 f;
       for (int k = 0; k < 3; ++k) f[k] = s.target_lengths[k] / st.box.length(k);
@@ -266,6 +280,10 @@ CompressReport compress_to(Simulation& sim, const CompressSettings& s,
       rescale_to_phi(st, phi);
     }
     sim.invalidate();
+    at.phi = phi;
+    at.phi_jam = rep.phi_jam;
+    at.fire_steps = rep.fire_steps;
+    at.steps_done = rep.step_count;
   }
   return rep;
 }

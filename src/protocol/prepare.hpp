@@ -60,8 +60,21 @@ struct CompressStepResult {
   MinimizeResult r;
 };
 
+/// Where a compression stands before one of its FIRE iterations: with the state and FireState,
+/// all compress_to needs to go on bitwise (a checkpoint inside the prepare stage).
+struct CompressProgress {
+  double phi = 0;               ///< the packing fraction of the step being minimised [-]
+  bool last = false;            ///< that step is the one at phi_target
+  double phi_jam = 0;           ///< CompressReport::phi_jam so far [-]
+  std::int64_t fire_steps = 0;  ///< FIRE iterations of the steps finished before it
+  std::int64_t steps_done = 0;  ///< compression steps finished before it
+};
+
 struct CompressReport {
-  std::vector<CompressStepResult> steps;  ///< one per compression step; the last is at phi_target
+  /// One per compression step run by this call (a call that went on from a CompressProgress
+  /// holds only those after it); the last is at phi_target.
+  std::vector<CompressStepResult> steps;
+  std::int64_t step_count = 0;  ///< compression steps of the whole compression, resumed or not
   /// First phi at which a step's minimisation did not bring the largest overlap down to its
   /// max_overlap (the protocol's jamming density for this packing); 0 when none did [-].
   double phi_jam = 0;
@@ -74,9 +87,19 @@ struct CompressReport {
 /// the last one landing on phi_target, minimising after each; after the first step that cannot
 /// remove its overlaps (phi_jam) the next step goes to phi_target directly. `on_step` is called after every
 /// step (for logs and progress; it may throw to abort). The box keeps its aspect ratio.
-CompressReport compress_to(Simulation& sim, const CompressSettings& s,
-                           const std::function<void(const CompressStepResult&)>& on_step = {},
-                           const std::function<void(const MinimizeResult&)>& progress = {});
+/// `at_boundary`, if set, is called before every FIRE iteration with where the compression stands
+/// (for checkpoints; it may throw to stop). `from`: go on from what it reported, for the state
+/// `sim` now holds (restored from that moment); the result is bitwise that of the uninterrupted
+/// compression.
+struct CompressResume {
+  CompressProgress where;
+  FireState fire;
+};
+CompressReport compress_to(
+    Simulation& sim, const CompressSettings& s,
+    const std::function<void(const CompressStepResult&)>& on_step = {},
+    const std::function<void(const MinimizeResult&)>& progress = {}, const CompressResume* from = nullptr,
+    const std::function<void(const CompressProgress&, const FireState&)>& at_boundary = {});
 
 /// Affine rescaling of a periodic state to packing fraction phi (box and centres about the box's
 /// lower corner).

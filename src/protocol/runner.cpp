@@ -815,8 +815,31 @@ class Runner {
     write_file_atomic(in_dir(opt_.out_dir, rundir::kSummary), std::string_view(summary_.dump(2)));
   }
 
-  void write_checkpoint_now() {
+  /// A checkpoint inside the prepare stage's compression, before a FIRE iteration: where the
+  /// compression stands (scalars compress_*, fire_*) and FIRE's velocities v and angular
+  /// velocities w in the rods' vel and angmom slots (at rest otherwise; docs/checkpoints.md).
+  void prepare_checkpoint(const CompressProgress& at, const FireState& f, double trials_per_rod) {
+    scalars_["compress_phi"] = at.phi;
+    scalars_["compress_last"] = at.last ? 1.0 : 0.0;
+    scalars_["compress_phi_jam"] = at.phi_jam;
+    scalars_["compress_fire_steps"] = static_cast<double>(at.fire_steps);
+    scalars_["compress_steps_done"] = static_cast<double>(at.steps_done);
+    scalars_["compress_trials_per_rod"] = trials_per_rod;
+    scalars_["fire_dt"] = f.dt;
+    scalars_["fire_alpha"] = f.alpha;
+    scalars_["fire_since_negative"] = f.since_negative;
+    scalars_["fire_steps"] = static_cast<double>(f.steps);
+    stage_step_ = at.fire_steps + f.steps;
+    write_checkpoint_now(&f);
+    write_summary();  // the first one of the run: resume reads it
+  }
+
+  void write_checkpoint_now(const FireState* fire = nullptr) {
     CheckpointData c = sim_->checkpoint();
+    if (fire) {
+      c.state.vel = fire->v;
+      c.state.angmom = fire->w;
+    }
     c.config_toml = to_toml(cfg_);
     c.stage_index = stage_index_;
     c.stage_step = stage_step_;
@@ -1172,23 +1195,29 @@ class FireStage : public Stage {
   }
 
   /// prepare: a packing at phi0 by prepare.protocol (unless a state is given: then FIRE only);
-  /// minimize: FIRE only. Not resumable mid-way: a run killed inside restarts the stage from the
-  /// last checkpoint.
+  /// minimize: FIRE only. The compress protocol resumes mid-way from the checkpoints it writes
+  /// inside its compression (bitwise); the others, and minimize, restart the stage from the last
+  /// checkpoint.
   static json prepare_or_minimize(Runner& rn, const MinimizeSection& m, bool generate) {
     const double w0 = wall_now();
     const std::string label = generate ? "prepare" : "minimize";
+    bool compressing = false;
     auto progress = [&](const MinimizeResult& x) {
       char b[160];
       std::snprintf(b, sizeof b, "FIRE step %lld  max overlap %.3g  max |F| %.3g",
                     static_cast<long long>(x.steps), x.max_overlap, x.max_force);
       rn.progress_.update(label, 0, 0, x.steps / std::max(1e-9, wall_now() - w0), b, false);
-      if (g_stop.load()) throw Interrupted("interrupted during " + label);
+      // (The compression stops at its next iteration instead, after a checkpoint.)
+      if (g_stop.load() && !compressing) throw Interrupted("interrupted during " + label);
     };
     const bool build = generate && !rn.sim_ && rn.cfg_.system.from.empty();
+    // A checkpoint written inside the compression (prepare_checkpoint): go on from it.
+    const bool resume_compress = generate && rn.sim_ && rn.scalars_.count("compress_phi");
     const PrepareSection& pp = rn.cfg_.prepare;
+    compressing = resume_compress || (build && pp.protocol == "compress");
     json j;
     MinimizeResult r;
-    if (build && pp.protocol == "compress") {
+    if (compressing) {
       r = prepare_compress(rn, progress, j);
     } else if (build && pp.protocol == "pour") {
       r = prepare_pour(rn, j);
@@ -1266,6 +1295,43 @@ class FireStage : public Stage {
                 {"chi2_dof", o.n_bins - 1}};
   }
 
+  /// The scalars of a checkpoint inside the compression (Runner::prepare_checkpoint).
+  static constexpr const char* kCompressScalars[] = {"compress_phi",
+                                                     "compress_last",
+                                                     "compress_phi_jam",
+                                                     "compress_fire_steps",
+                                                     "compress_steps_done",
+                                                     "compress_trials_per_rod",
+                                                     "fire_dt",
+                                                     "fire_alpha",
+                                                     "fire_since_negative",
+                                                     "fire_steps"};
+
+  /// Where the compression stood at the checkpoint the run was restored from: its scalars, and
+  /// FIRE's velocities, which the checkpoint carries in the rods' velocity and angular-momentum
+  /// slots (zeroed here: the minimisation's force field does not read them).
+  static CompressResume compress_resume_point(Runner& rn) {
+    for (const char* k : kCompressScalars)
+      if (!rn.scalars_.count(k))
+        throw InputError(std::string("cannot resume the prepare stage: its checkpoint lacks ") + k);
+    CompressResume c;
+    const auto& sc = rn.scalars_;
+    c.where.phi = sc.at("compress_phi");
+    c.where.last = sc.at("compress_last") != 0;
+    c.where.phi_jam = sc.at("compress_phi_jam");
+    c.where.fire_steps = static_cast<std::int64_t>(sc.at("compress_fire_steps"));
+    c.where.steps_done = static_cast<std::int64_t>(sc.at("compress_steps_done"));
+    c.fire.dt = sc.at("fire_dt");
+    c.fire.alpha = sc.at("fire_alpha");
+    c.fire.since_negative = static_cast<int>(sc.at("fire_since_negative"));
+    c.fire.steps = static_cast<std::int64_t>(sc.at("fire_steps"));
+    State& st = rn.sim_->mutable_state();
+    c.fire.v = st.vel;
+    c.fire.w = st.angmom;
+    for (std::size_t i = 0; i < st.size(); ++i) st.vel[i] = st.angmom[i] = Vec3{};
+    return c;
+  }
+
   /// compress: RSA at phi_start in the box scaled up from the configured one, then compression.
   static MinimizeResult prepare_compress(Runner& rn,
                                          const std::function<void(const MinimizeResult&)>& progress,
@@ -1279,18 +1345,56 @@ class FireStage : public Stage {
     if (!pp.phi_start) throw std::logic_error("prepare.phi_start is not resolved");
     const double phi_start = std::min(g.phi0, *pp.phi_start);
     const double s = std::cbrt(g.phi0 / phi_start);
-    std::int64_t trials = 0;
-    const double w0 = wall_now();
-    State st = rsa_rods(g.rods, s * g.lx, s * g.ly, s * g.lz, shape, rn.cfg_.run.seed, 1000000, &trials);
-    char b[320];
-    std::snprintf(b, sizeof b,
-                  "prepare: %lld rods of l = %g placed by random sequential addition at phi = %.4g "
-                  "(%.3g trials per rod, %.1f s); compressing to phi0 = %.4g in steps of %.3g %%",
-                  static_cast<long long>(g.rods), rn.cfg_.system.length, phi_start,
-                  static_cast<double>(trials) / static_cast<double>(std::max<std::int64_t>(1, g.rods)),
-                  wall_now() - w0, g.phi0, 100 * pp.growth);
-    rn.log(b);
-    rn.sim_ = std::make_shared<Simulation>(std::move(st), rn.force_field("prepare"), rn.engine_options());
+    std::optional<CompressResume> from;
+    double trials_per_rod = 0;
+    if (rn.sim_ && rn.scalars_.count("compress_phi")) {
+      from = compress_resume_point(rn);
+      trials_per_rod = rn.scalars_.at("compress_trials_per_rod");
+      char b[240];
+      std::snprintf(b, sizeof b,
+                    "prepare: going on with the compression from its checkpoint at phi = %.5f, FIRE "
+                    "iteration %lld of that step (%lld compression steps done)",
+                    from->where.phi, static_cast<long long>(from->fire.steps),
+                    static_cast<long long>(from->where.steps_done));
+      rn.log(b);
+    } else {
+      std::int64_t trials = 0;
+      const double w0 = wall_now();
+      State st = rsa_rods(g.rods, s * g.lx, s * g.ly, s * g.lz, shape, rn.cfg_.run.seed, 1000000, &trials);
+      trials_per_rod = static_cast<double>(trials) / static_cast<double>(std::max<std::int64_t>(1, g.rods));
+      char b[320];
+      std::snprintf(b, sizeof b,
+                    "prepare: %lld rods of l = %g placed by random sequential addition at phi = %.4g "
+                    "(%.3g trials per rod, %.1f s); compressing to phi0 = %.4g in steps of %.3g %%",
+                    static_cast<long long>(g.rods), rn.cfg_.system.length, phi_start, trials_per_rod,
+                    wall_now() - w0, g.phi0, 100 * pp.growth);
+      rn.log(b);
+      rn.sim_ = std::make_shared<Simulation>(std::move(st), rn.force_field("prepare"), rn.engine_options());
+    }
+    // Checkpoints inside the compression, before a FIRE iteration: every
+    // output.checkpoint_interval of wall time and on a stop request (SIGINT/SIGTERM), so that a
+    // long compression above jamming loses at most that much work.
+    const auto at_boundary = [&](const CompressProgress& at, const FireState& f) {
+      // Tests: FIRE iterations count as the steps of request_stop_after_steps and
+      // simulate_crash_after_steps.
+      if (const long long a = g_stop_after.load(); a >= 0) {
+        if (a == 0) g_stop.store(true);
+        g_stop_after.store(a - 1);
+      }
+      if (const long long c = g_crash_after.load(); c >= 0) {
+        g_crash_after.store(c - 1);
+        if (c == 0)
+          throw SimulatedCrash("simulated crash inside the compression at phi = " + std::to_string(at.phi));
+      }
+      const bool stop = g_stop.load();
+      const double every = rn.cfg_.output.checkpoint_interval;
+      if (!stop && !(every > 0 && wall_now() - rn.last_ckpt_wall_ > every)) return;
+      rn.prepare_checkpoint(at, f, trials_per_rod);
+      if (stop)
+        throw Interrupted(
+            "interrupted inside the prepare stage (compression at phi = " + std::to_string(at.phi) +
+            "); checkpoint written. Continue with: rodpile run --resume " + rn.opt_.out_dir);
+    };
     CompressSettings cs;
     cs.phi_target = g.phi0;
     cs.growth = pp.growth;
@@ -1310,13 +1414,13 @@ class FireStage : public Stage {
             rn.log(c);
           }
         },
-        progress);
+        progress, from ? &*from : nullptr, at_boundary);
     rn.stage_step_ = rep.fire_steps;
+    for (const char* key : kCompressScalars) rn.scalars_.erase(key);
     j["protocol"] = "compress";
     j["phi_start"] = phi_start;
-    j["rsa_trials_per_rod"] =
-        static_cast<double>(trials) / static_cast<double>(std::max<std::int64_t>(1, g.rods));
-    j["compression_steps"] = rep.steps.size();
+    j["rsa_trials_per_rod"] = trials_per_rod;
+    j["compression_steps"] = rep.step_count;
     j["growth"] = pp.growth;
     if (rep.phi_jam > 0) {
       j["phi_jam"] = rep.phi_jam;
@@ -1399,7 +1503,7 @@ class FireStage : public Stage {
 };
 
 /// prepare: a packing at phi0 by prepare.protocol (unless a state is given: then FIRE only).
-/// Not resumable mid-way: a run killed inside restarts the stage from the last checkpoint.
+/// The compression resumes mid-way from its own checkpoints; the other protocols restart.
 class PrepareStage : public FireStage {
  public:
   json run(Runner& rn) const override { return prepare_or_minimize(rn, rn.cfg_.prepare, true); }
@@ -1688,7 +1792,8 @@ std::unique_ptr<Runner> make_resume(const std::string& dir, RunOptions opt) {
       throw InputError("cannot resume: " + dir + " holds no run (no config.toml, no checkpoint.bin)");
     throw InputError("cannot resume: " + dir +
                      " holds no checkpoint: the run stopped before its first one (written when the first "
-                     "stage, usually prepare, ends), so there is nothing to continue; " +
+                     "stage, usually prepare, ends, or inside prepare's compression every "
+                     "output.checkpoint_interval and on SIGINT/SIGTERM), so there is nothing to continue; " +
                      redo());
   }
   if (!fs::is_regular_file(ckpt)) throw InputError("cannot resume: " + ckpt + " is not a regular file");

@@ -124,10 +124,12 @@ std::vector<std::string> stage_names();
 
 /// SIGINT / SIGTERM set a flag that the stage loops poll; they checkpoint and stop cleanly.
 void install_signal_handlers();
-/// For tests: request a stop as if a signal had arrived after `steps` more MD steps (-1: never).
+/// For tests: request a stop as if a signal had arrived after `steps` more MD steps, or FIRE
+/// iterations inside the prepare stage's compression (-1: never).
 void request_stop_after_steps(long long steps);
-/// For tests: after `steps` more MD steps, throw SimulatedCrash at once, writing nothing (no
-/// checkpoint, no summary), as if the process had been killed there (-1: never).
+/// For tests: after `steps` more MD steps (or FIRE iterations inside the compression), throw
+/// SimulatedCrash at once, writing nothing (no checkpoint, no summary), as if the process had
+/// been killed there (-1: never).
 void simulate_crash_after_steps(long long steps);
 struct SimulatedCrash : std::runtime_error {
   using std::runtime_error::runtime_error;
