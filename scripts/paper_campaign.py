@@ -214,11 +214,38 @@ def state(p, runs, results):
     return "pending"
 
 
-def hours(p, st, summary):
-    """(CPU-hours spent, CPU-hours estimated left) of a point in state st."""
-    used = cpu_seconds(summary) / 3600.0
+def hours(p, st, summary, runs=None, results=None):
+    """(CPU-hours spent, CPU-hours estimated left) of a point in state st. An unfinished run's
+    summary counts only its finished stages: its time so far is thermo.csv's last wall_s (the
+    run directory's, under runs, or the parked copy's, under results)."""
+    used = cpu_seconds(summary)
+    if st in ("local", "parked") and (runs or results):
+        used = max(used, thermo_wall_s(p, st, runs, results))
+    used /= 3600.0
     left = 0.0 if st in ("done", "failed", "finished") else max(0.0, p["cpu_h"] - used)
     return used, left
+
+
+def thermo_wall_s(p, st, runs, results):
+    """The last wall_s of a point's thermo.csv (seconds since the run started, over every
+    process that ran it): the run directory's when local, resume/thermo.csv.gz when parked."""
+    if st == "local" and runs:
+        path, opener = os.path.join(runs, p["id"], "thermo.csv"), open
+    elif st == "parked" and results:
+        path, opener = os.path.join(results, p["id"], "resume", "thermo.csv.gz"), gzip.open
+    else:
+        return 0.0
+    last = 0.0
+    try:
+        with opener(path, "rt") as fh:
+            for r in csv.DictReader(fh):
+                try:
+                    last = float(r["wall_s"])
+                except (KeyError, TypeError, ValueError):
+                    continue
+    except OSError:
+        return 0.0
+    return last
 
 
 def cpu_seconds(summary):
@@ -395,7 +422,7 @@ def cmd_plan(points, a):
         st = state(p, a.runs, a.results)
         s = read_json(os.path.join(a.results, p["id"], "summary.json")) or read_json(
             os.path.join(a.runs, p["id"], "summary.json"))
-        used, left = hours(p, st, s)
+        used, left = hours(p, st, s, a.runs, a.results)
         done_h += used
         left_h += left
         eng = ",".join((s or {}).get("engines", [(s or {}).get("git", "")])) if s else ""

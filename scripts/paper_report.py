@@ -187,7 +187,7 @@ def section_status(points, results):
         res = os.path.join(results, p["id"])
         s = pc.read_json(os.path.join(res, "summary.json"))
         st = pc.state(p, None, results)  # from the results alone
-        used, left = pc.hours(p, st, s)
+        used, left = pc.hours(p, st, s, None, results)
         done_h += used
         left_h += left
         if st == "failed":

@@ -40,6 +40,19 @@ plan local || fail "plan does not show the run directory"
 # Another machine: only results/ exists.
 rm -rf "$tmp/runs"
 plan parked || fail "plan does not show the point parked"
+# A parked point's time so far is its thermo.csv's last wall_s (its summary counts only finished
+# stages): the CPU-hours that plan and the report give it.
+"$py" - "$src/scripts" "$tmp/points.json" "$tmp/results" <<'PY' || fail "a parked point counts no time spent"
+import gzip, json, sys
+sys.path.insert(0, sys.argv[1])
+import paper_campaign as pc
+p = json.load(open(sys.argv[2]))[0]
+rows = gzip.open(f"{sys.argv[3]}/tiny/resume/thermo.csv.gz", "rt").read().splitlines()
+want = float(rows[-1].split(",")[rows[0].split(",").index("wall_s")])
+got = pc.thermo_wall_s(p, "parked", None, sys.argv[3])
+used, _ = pc.hours(p, "parked", None, None, sys.argv[3])
+assert want > 0 and got == want and abs(used * 3600 - want) < 1e-9, (want, got, used)
+PY
 "${camp[@]}" run "${opts[@]}" >"$tmp/run2.out" 2>&1
 grep -q "tiny: resume" "$tmp/run2.out" || fail "the parked point was not resumed: $(cat "$tmp/run2.out")"
 grep -q "tiny: done, harvested" "$tmp/run2.out" || fail "the point was not harvested: $(cat "$tmp/run2.out")"
