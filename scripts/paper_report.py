@@ -15,6 +15,7 @@ section.
 """
 import csv
 import gzip
+import json
 import math
 import os
 import shutil
@@ -26,6 +27,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import paper_campaign as pc  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "plots"))
+import plotlib  # noqa: E402  (the figure scripts' helpers: the frames of an analysis dir)
 from run_layer import f_at, stages  # noqa: E402  (summary.json by the code base's one rule, src/run)
 from paper_numbers import (PAPER_END_PER_ROD, PAPER_FIG11_MU, PAPER_L40_COLLAPSES_MU,  # noqa: E402
                            PAPER_L40_STANDS_MU, PAPER_ORDER_L40, PAPER_SIDE_TOP, PAPER_T_INTERMEDIATE,
@@ -56,25 +59,22 @@ class Point:
         self.stages = stages(self.summary)
 
     def frame(self, t=None, name=None):
-        """(name, time, scalars) of the kept analysis frame nearest t (or named); None if none."""
+        """(name, time, scalars) of the kept analysis frame nearest t (the settled one left out),
+        or of the frame named; None if none (plotlib.frame_dirs: the frames of an analysis dir)."""
         adir = os.path.join(self.dir, "analysis")
-        best = None
         if not os.path.isdir(adir):
             return None
-        for n in sorted(os.listdir(adir)):
-            sj = pc.read_json(os.path.join(adir, n, "summary.json"))
-            if not sj:
-                continue
-            if name is not None:
-                if n == name:
-                    return n, sj.get("time", math.nan), sj.get("scalars", {})
-                continue
-            if n == "settled":
-                continue
-            d = abs(sj.get("time", math.inf) - t)
-            if best is None or d < best[0]:
-                best = (d, n, sj.get("time", math.nan), sj.get("scalars", {}))
-        return best[1:] if best else None
+        dirs = [d for d in plotlib.frame_dirs(adir)
+                if (os.path.basename(d) == name if name is not None else os.path.basename(d) != "settled")]
+        if not dirs:
+            return None
+
+        def dist(d):
+            ft = plotlib.frame_time(d)
+            return math.inf if math.isnan(ft) else abs(ft - t)
+        best = dirs[0] if name is not None else min(dirs, key=dist)
+        sj = pc.read_json(os.path.join(best, "summary.json")) or {}
+        return os.path.basename(best), sj.get("time", math.nan), sj.get("scalars", {})
 
     def csv(self, frame, name):
         path = os.path.join(self.dir, "analysis", frame, name)
@@ -179,6 +179,15 @@ class Figures:
 # ------------------------------------------------------------------------------------------------
 # Sections. Each returns markdown lines; `rel` turns a path under results/paper/ into a link.
 
+def parked_summary(res):
+    """The summary.json of a parked run (resume/summary.json.gz), or None."""
+    try:
+        with gzip.open(os.path.join(res, "resume", "summary.json.gz"), "rt") as fh:
+            return json.load(fh)
+    except (OSError, ValueError):
+        return None
+
+
 def section_status(points, results):
     lines = ["| point | state | CPU-h | engine | result |", "|---|---|---|---|---|"]
     classes = pc.engine_classes(results)
@@ -192,7 +201,8 @@ def section_status(points, results):
         left_h += left
         if st == "failed":
             st = "blew up"
-        eng = s.get("engines", [s.get("git", "?")]) if s else []
+        es = s or (parked_summary(res) if st == "parked" else None)  # a parked run's engines so far
+        eng = es.get("engines", [es.get("git", "?")]) if es else []
         flag = " †" if pc.distinct_engines(eng, classes) > 1 else ""
         sep = " ≡ " if len(eng) > 1 and not flag else ", "
         rec = pc.read_json(os.path.join(res, pc.POINT_FILE))
