@@ -14,6 +14,7 @@ reduced-size report (docs/reproduction-reduced.md, `bash scripts/reproduction.sh
 section.
 """
 import csv
+import glob
 import gzip
 import json
 import math
@@ -227,27 +228,42 @@ def section_status(points, results):
     return lines
 
 
-def section_table1(pts):
+def jamming_density(jam_dir, protocol, l):
+    """Mean phi_J over the seeds of results/jamming/<protocol>_l<l>_s*.json (scripts/jamming_curve.py:
+    the protocol's practical jamming density), or nan when there are none."""
+    vals = []
+    for path in sorted(glob.glob(os.path.join(jam_dir, f"{protocol}_l{l:g}_s*.json"))):
+        j = pc.read_json(path) or {}
+        if isinstance(j.get("phi_J"), (int, float)):
+            vals.append(float(j["phi_J"]))
+    return sum(vals) / len(vals) if vals else math.nan
+
+
+def section_table1(pts, jam_dir=None):
     lines = ["## Table 1: compaction during settling (a = 3, N = 18432, μ = 0.1)", "",
              "φ_f = N v_p/(L_x L_y h_max) as in the paper (h_max: the centre of the topmost rod above the "
              "floor); the settle ends at rest (the strict criterion) or, for a column that keeps creeping, at "
-             "the creep plateau (docs/config.md), and the table says which and when.", "",
-             "| ℓ | φ0 | φ_f (paper) | φ_f (ours) | compaction (paper) | compaction (ours) | settle ended | "
-             "largest overlap [d] |", "|---|---|---|---|---|---|---|---|"]
+             "the creep plateau (docs/config.md), and the table says which and when. φ0/φ_J: how close the "
+             "prepared packing is to the jamming density φ_J of our prepare protocol (compress; "
+             "results/jamming, docs/validation.md §5); the paper chose its φ0 'close to the (frictionless) "
+             "jamming density of the particular ℓ' of its own protocol.", "",
+             "| ℓ | φ0 | φ0/φ_J (ours) | φ_f (paper) | φ_f (ours) | compaction (paper) | compaction (ours) | "
+             "settle ended | largest overlap [d] |", "|---|---|---|---|---|---|---|---|---|"]
     found = 0
+    phi_j = {l: jamming_density(jam_dir, "compress", l) if jam_dir else math.nan for l, _, _, _ in PAPER_TABLE1}
     for l, phi0, phi_f, comp in PAPER_TABLE1:
         m = [pt for pt in pts if abs(pt.l - l) < 1e-9 and abs(pt.phi0 - phi0) < 1e-9]
         st = m[0].stages.get("settle", {}) if m else {}
         found += bool(st)
         ov = (pc.read_json(os.path.join(m[0].dir, "overlaps.json")) or {}).get("settle", math.nan) if m else math.nan
         end = f"{st.get('stop', '?')} at t = {st.get('end_time', math.nan):.0f}" if st else "–"
-        lines.append(f"| {l} | {phi0:.2f} | {phi_f:.3f} | {fmt(st.get('phi_settled', math.nan), 4)} | "
-                     f"{100 * comp:.1f}% | "
+        lines.append(f"| {l} | {phi0:.2f} | {fmt(phi0 / phi_j[l], 2)} | {phi_f:.3f} | "
+                     f"{fmt(st.get('phi_settled', math.nan), 4)} | {100 * comp:.1f}% | "
                      f"{(fmt(100 * st['compaction'], 1) + '%') if 'compaction' in st else '–'} | {end} | {fmt(ov, 3)} |")
     for pt in pts:  # done points the paper's table has no row for
         if not any(abs(pt.l - l) < 1e-9 and abs(pt.phi0 - phi0) < 1e-9 for l, phi0, _, _ in PAPER_TABLE1):
             st = pt.stages.get("settle", {})
-            lines.append(f"| {pt.l:g} | {pt.phi0:.2f} | (not in the paper) | {fmt(st.get('phi_settled', math.nan), 4)} | – | "
+            lines.append(f"| {pt.l:g} | {pt.phi0:.2f} | – | (not in the paper) | {fmt(st.get('phi_settled', math.nan), 4)} | – | "
                          f"{fmt(100 * st.get('compaction', math.nan), 1)}% | {st.get('stop', '?')} at "
                          f"t = {st.get('end_time', math.nan):.0f} | – |")
     lines.append("")
@@ -264,7 +280,46 @@ def section_table1(pts):
             diffs.append(f"ℓ = {l}, φ0 = {phi0:.2f}: {100 * c:.1f}% against {100 * comp:.1f}% "
                          f"({'+' if c >= comp else '−'}{abs(100 * (c - comp)):.1f} points)")
     lines += ["Ours against the paper's compaction: " + "; ".join(diffs) + ".", ""]
+    lines += table1_reading(pts, phi_j, jam_dir)
     return lines
+
+
+def table1_reading(pts, phi_j, jam_dir):
+    """Where our compaction is off the paper's by more than a quarter of it (at least 2 points),
+    the likely cause, from the numbers: the start's distance to our protocol's jamming density
+    against that of the rows that agree."""
+    close, off = [], []
+    for l, phi0, _, comp in PAPER_TABLE1:
+        m = [pt for pt in pts if abs(pt.l - l) < 1e-9 and abs(pt.phi0 - phi0) < 1e-9]
+        if not m or "compaction" not in m[0].stages.get("settle", {}):
+            continue
+        c = m[0].stages["settle"]["compaction"]
+        row = (l, phi0, c, comp, phi0 / phi_j[l] if phi_j[l] > 0 else math.nan, m[0])
+        (off if abs(c - comp) > max(0.02, 0.25 * comp) else close).append(row)
+    if not off:
+        return ["Every done row agrees with the paper's compaction within a quarter of it (or 2 points).", ""]
+    out = ["Reading:", ""]
+    for l, phi0, c, comp, rel, pt in off:
+        sc = (pt.frame(name="settled") or (None, None, {}))[2]
+        text = (f"* ℓ = {l}, φ0 = {phi0:.2f}: {100 * c:.1f}% against the paper's {100 * comp:.1f}%. This column "
+                f"starts at φ0/φ_J = {fmt(rel, 2)} of our compress protocol's jamming density "
+                f"(φ_J = {fmt(phi_j[l], 3)})")
+        if close:
+            text += (", where the rows that agree start at " +
+                     ", ".join(f"{fmt(r[4], 2)} (ℓ = {r[0]}, φ0 = {r[1]:.2f})" for r in close))
+        text += (": a packing further below jamming has more room to compact, and the paper chose each φ0 close to "
+                 "the jamming density of its own protocol. ")
+        inflate = jamming_density(jam_dir, "inflate", l) if jam_dir else math.nan
+        if not math.isnan(inflate):
+            text += (f"Our inflate protocol jams at φ_J = {inflate:.3f} for this ℓ, so a protocol like the paper's "
+                     f"may jam near its φ0 and start it jammed. ")
+        if sc.get("overlap_mean") is not None:
+            text += (f"The settled column's mean rod–rod overlap is {sc['overlap_mean']:.3f} d (largest "
+                     f"{sc.get('overlap_max', math.nan):.2f} d): the soft contacts under the column's weight add "
+                     "to the compaction as well.")
+        out.append(text)
+    out.append("")
+    return out
 
 
 def section_fig23(pts, fig, rel):
@@ -445,7 +500,7 @@ def report(points, results, doc=None):
                   "engine: [Campaign status](#campaign-status) at the end of this section. Run or continue the "
                   "campaign with `scripts/paper_campaign.py run --jobs 2 --hours H --park --commit`, regenerate "
                   "this page with `scripts/paper_campaign.py report --doc` (docs/campaign.md).", ""]
-        lines += section_table1(t1)
+        lines += section_table1(t1, os.path.join(os.path.dirname(results), "jamming"))
         lines += section_fig23(f23, fig, rel)
         lines += section_scan(points, results, rel)
         lines += section_settled(t1, fig, rel)
