@@ -98,11 +98,18 @@ def scan_dt(l, mu):
     return 0.02 if l <= 20 or mu <= 0.1 else 0.01
 
 
+# One core, no other load (2026-12-24): l10 phi0.41 1.14 h (settle to t = 8000); l20 phi0.24 and
+# l40 phi0.10 settle to rest at t = 7828 and 9785, about 220-250 steps/s (1.0-1.1 h); l10 phi0.42's
+# prepare (above our phi_J) compresses for about an hour first.
+TABLE1_CPU_H = {("l10", "0.41"): 1.2, ("l10", "0.42"): 2.5, ("l20", "0.22"): 1.2, ("l20", "0.23"): 1.2,
+                ("l20", "0.24"): 1.2, ("l40", "0.08"): 1.3, ("l40", "0.09"): 1.3, ("l40", "0.10"): 1.3}
+
+
 def default_points():
     pts = []
     for l, phi in TABLE1:
         pts.append(dict(id=f"table1_{l}_phi{phi}", group="table1", config=f"examples/table1_{l}_phi{phi}.toml",
-                        sets=[], cpu_h=1.2 if l == "l10" else 0.8))  # l10 phi0.41: 1.14 h (2026-12-24)
+                        sets=[], cpu_h=TABLE1_CPU_H[(l, phi)]))
     pts.append(dict(id="fig2_l40_mu0.1", group="fig23", config="examples/fig2_l40_mu0.1.toml", sets=[], cpu_h=5.0))
     pts.append(dict(id="fig3_l40_mu0.04", group="fig23", config="examples/fig3_l40_mu0.04.toml", sets=[],
                     cpu_h=5.0))
