@@ -239,6 +239,17 @@ def jamming_density(jam_dir, protocol, l):
     return sum(vals) / len(vals) if vals else math.nan
 
 
+def a1_compaction(base_dir, l, phi0):
+    """The settle compactions of the calibration's baseline runs at this l and phi0 with mu = 0.1
+    (a = 1, N = 6144: results/calibration/baseline/l<l>_mu0.1_phi<phi0>_seed*/summary.json)."""
+    out = []
+    for d in sorted(glob.glob(os.path.join(base_dir, f"l{l:g}_mu0.1_phi{phi0:g}_seed*"))):
+        st = stages(pc.read_json(os.path.join(d, "summary.json")) or {}).get("settle", {})
+        if isinstance(st.get("compaction"), (int, float)):
+            out.append(float(st["compaction"]))
+    return out
+
+
 def section_table1(pts, jam_dir=None):
     lines = ["## Table 1: compaction during settling (a = 3, N = 18432, μ = 0.1)", "",
              "φ_f = N v_p/(L_x L_y h_max) as in the paper (h_max: the centre of the topmost rod above the "
@@ -313,6 +324,16 @@ def table1_reading(pts, phi_j, jam_dir):
         if not math.isnan(inflate):
             text += (f"Our inflate protocol jams at φ_J = {inflate:.3f} for this ℓ, so a protocol like the paper's "
                      f"may jam near its φ0 and start it jammed. ")
+        a1 = a1_compaction(os.path.join(os.path.dirname(jam_dir), "calibration", "baseline"), l, phi0) \
+            if jam_dir else []
+        if a1:
+            c1 = sum(a1) / len(a1)
+            near = abs(c1 - comp) <= max(0.02, 0.25 * comp)
+            text += (f"The same ℓ, φ0 and μ at a = 1 (N = 6144, the calibration's baseline, results/calibration) "
+                     f"compacts by {100 * c1:.1f}% ({len(a1)} seeds), "
+                     + ("close to the paper's a = 3 value: our excess comes with the threefold height and weight "
+                        "of the a = 3 column. " if near else
+                        f"against the paper's {100 * comp:.1f}% at a = 3. "))
         if sc.get("overlap_mean") is not None:
             text += (f"The settled column's mean rod–rod overlap is {sc['overlap_mean']:.3f} d (largest "
                      f"{sc.get('overlap_max', math.nan):.2f} d): the soft contacts under the column's weight add "
