@@ -320,10 +320,6 @@ def table1_reading(pts, phi_j, jam_dir):
                      ", ".join(f"{fmt(r[4], 2)} (ℓ = {r[0]}, φ0 = {r[1]:.2f})" for r in close))
         text += (": a packing further below jamming has more room to compact, and the paper chose each φ0 close to "
                  "the jamming density of its own protocol. ")
-        inflate = jamming_density(jam_dir, "inflate", l) if jam_dir else math.nan
-        if not math.isnan(inflate):
-            text += (f"Our inflate protocol jams at φ_J = {inflate:.3f} for this ℓ, so a protocol like the paper's "
-                     f"may jam near its φ0 and start it jammed. ")
         a1 = a1_compaction(os.path.join(os.path.dirname(jam_dir), "calibration", "baseline"), l, phi0) \
             if jam_dir else []
         if a1:
