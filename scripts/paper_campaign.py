@@ -274,6 +274,12 @@ def gz_copy(src, dst):
         shutil.copyfileobj(fi, fo)
 
 
+# Left out of a park: the contact dumps of the frictionless stages (no tangential springs, so
+# `rodpile analyze` recomputes them exactly from the state; at N = 18432 above jamming 11 MB
+# gzipped, twice the checkpoint), which no report section reads.
+UNPARKED_DUMPS = ("prepare.contacts.dump", "minimize.contacts.dump")
+
+
 def park(p, runs, results):
     """results/<id>/resume/ from the run directory: replaced whole (written beside, then renamed)."""
     run, res = os.path.join(runs, p["id"]), os.path.join(results, p["id"])
@@ -282,7 +288,8 @@ def park(p, runs, results):
     tmp, dest = os.path.join(res, "resume.tmp"), os.path.join(res, "resume")
     shutil.rmtree(tmp, ignore_errors=True)
     os.makedirs(tmp)
-    names = RESUME_FILES + [os.path.basename(f) for f in sorted(glob.glob(os.path.join(run, "*.dump")))]
+    names = RESUME_FILES + [os.path.basename(f) for f in sorted(glob.glob(os.path.join(run, "*.dump")))
+                            if os.path.basename(f) not in UNPARKED_DUMPS]
     for name in names:
         if os.path.exists(os.path.join(run, name)):
             gz_copy(os.path.join(run, name), os.path.join(tmp, name + ".gz"))

@@ -37,6 +37,7 @@ plan local || fail "plan does not show the run directory"
 [ -s "$tmp/results/tiny/resume/checkpoint.bin.gz" ] || fail "park wrote no compressed checkpoint"
 [ -s "$tmp/results/tiny/resume/settle.dump.gz" ] || [ -s "$tmp/results/tiny/resume/prepare.dump.gz" ] ||
   fail "park carried no stage dump"
+[ ! -e "$tmp/results/tiny/resume/prepare.contacts.dump.gz" ] || fail "park carried the prepare's contact dump"
 # Another machine: only results/ exists.
 rm -rf "$tmp/runs"
 plan parked || fail "plan does not show the point parked"
