@@ -250,6 +250,11 @@ def a1_compaction(base_dir, l, phi0):
     return out
 
 
+def table1_matches(pts, l, phi0):
+    """The done points of one Table 1 row (its l and phi0)."""
+    return [pt for pt in pts if abs(pt.l - l) < 1e-9 and abs(pt.phi0 - phi0) < 1e-9]
+
+
 def section_table1(pts, jam_dir=None):
     lines = ["## Table 1: compaction during settling (a = 3, N = 18432, μ = 0.1)", "",
              "φ_f = N v_p/(L_x L_y h_max) as in the paper (h_max: the centre of the topmost rod above the "
@@ -263,7 +268,7 @@ def section_table1(pts, jam_dir=None):
     found = 0
     phi_j = {l: jamming_density(jam_dir, "compress", l) if jam_dir else math.nan for l, _, _, _ in PAPER_TABLE1}
     for l, phi0, phi_f, comp in PAPER_TABLE1:
-        m = [pt for pt in pts if abs(pt.l - l) < 1e-9 and abs(pt.phi0 - phi0) < 1e-9]
+        m = table1_matches(pts, l, phi0)
         st = m[0].stages.get("settle", {}) if m else {}
         found += bool(st)
         ov = (pc.read_json(os.path.join(m[0].dir, "overlaps.json")) or {}).get("settle", math.nan) if m else math.nan
@@ -272,7 +277,7 @@ def section_table1(pts, jam_dir=None):
                      f"{fmt(st.get('phi_settled', math.nan), 4)} | {100 * comp:.1f}% | "
                      f"{(fmt(100 * st['compaction'], 1) + '%') if 'compaction' in st else '–'} | {end} | {fmt(ov, 3)} |")
     for pt in pts:  # done points the paper's table has no row for
-        if not any(abs(pt.l - l) < 1e-9 and abs(pt.phi0 - phi0) < 1e-9 for l, phi0, _, _ in PAPER_TABLE1):
+        if not any(table1_matches([pt], l, phi0) for l, phi0, _, _ in PAPER_TABLE1):
             st = pt.stages.get("settle", {})
             lines.append(f"| {pt.l:g} | {pt.phi0:.2f} | – | (not in the paper) | {fmt(st.get('phi_settled', math.nan), 4)} | – | "
                          f"{fmt(100 * st.get('compaction', math.nan), 1)}% | {st.get('stop', '?')} at "
@@ -285,7 +290,7 @@ def section_table1(pts, jam_dir=None):
         return lines
     diffs = []
     for l, phi0, phi_f, comp in PAPER_TABLE1:
-        m = [pt for pt in pts if abs(pt.l - l) < 1e-9 and abs(pt.phi0 - phi0) < 1e-9]
+        m = table1_matches(pts, l, phi0)
         if m and "compaction" in m[0].stages.get("settle", {}):
             c = m[0].stages["settle"]["compaction"]
             diffs.append(f"ℓ = {l}, φ0 = {phi0:.2f}: {100 * c:.1f}% against {100 * comp:.1f}% "
@@ -301,7 +306,7 @@ def table1_reading(pts, phi_j, jam_dir):
     against that of the rows that agree."""
     close, off = [], []
     for l, phi0, _, comp in PAPER_TABLE1:
-        m = [pt for pt in pts if abs(pt.l - l) < 1e-9 and abs(pt.phi0 - phi0) < 1e-9]
+        m = table1_matches(pts, l, phi0)
         if not m or "compaction" not in m[0].stages.get("settle", {}):
             continue
         c = m[0].stages["settle"]["compaction"]
