@@ -250,6 +250,51 @@ def a1_compaction(base_dir, l, phi0):
     return out
 
 
+def pct(x):
+    """x as a percentage with one decimal and a true minus sign."""
+    return f"{100 * x:.1f}%".replace("-", "−")
+
+
+def compaction(phi0, phi):
+    """Table 1's relative compaction phi / phi0 - 1 (analysis::compaction in src/analysis/packing.hpp)."""
+    return phi / phi0 - 1.0
+
+
+def load_free_fit(lo, hi, rods, overlap, phi, n, band=FIT_BAND):
+    """The settled column's volume fraction extrapolated to zero load, from its height profile.
+
+    Slab k (h/h_max in [lo_k, hi_k)) holds n_k rod centres, so its volume fraction is
+    phi_k = phi (n_k / n) / (hi_k - lo_k), with phi = n v_p / (A h_max) the column's (the paper's
+    convention). Its mean rod-rod overlap delta_k = f_n / k_n grows with the weight above (Hookean
+    contacts). A straight line phi_k = phi_load_free + s delta_k, least squares over the slabs that
+    lie inside band weighted by n_k, gives at delta = 0 the packing the column would have with
+    rigid contacts. Returns (phi_load_free, s, slabs used), or None with fewer than 3 slabs or no
+    spread in delta."""
+    lo, hi, rods, overlap = (np.asarray(a, dtype=float) for a in (lo, hi, rods, overlap))
+    m = (lo >= band[0] - 1e-12) & (hi <= band[1] + 1e-12) & (rods > 0) & np.isfinite(overlap)
+    if m.sum() < 3 or not (n > 0 and phi > 0) or np.ptp(overlap[m]) == 0:
+        return None
+    x, w = overlap[m], rods[m]
+    y = phi * (rods[m] / n) / (hi[m] - lo[m])
+    xm, ym = np.sum(w * x) / np.sum(w), np.sum(w * y) / np.sum(w)
+    sxx = np.sum(w * (x - xm) ** 2)
+    slope = float(np.sum(w * (x - xm) * (y - ym)) / sxx)
+    return float(ym - slope * xm), slope, int(m.sum())
+
+
+def load_free_phi(pt, band=FIT_BAND):
+    """load_free_fit over a done point's settled frame (contacts_profile.csv: rods per slab by centre;
+    forces_profile.csv: mean overlap per slab; the same h/h_max slabs), or None."""
+    fr = pt.frame(name="settled")
+    cp, fp = pt.csv("settled", "contacts_profile.csv"), pt.csv("settled", "forces_profile.csv")
+    if not fr or not cp or not fp or len(cp["h_over_hmax_lo"]) != len(fp["h_over_hmax_lo"]) \
+            or not np.allclose(cp["h_over_hmax_lo"], fp["h_over_hmax_lo"]):
+        return None
+    sc = fr[2]
+    return load_free_fit(cp["h_over_hmax_lo"], cp["h_over_hmax_hi"], cp["rods"], fp["overlap_mean"],
+                         sc.get("phi", math.nan), sc.get("N", math.nan), band)
+
+
 def table1_matches(pts, l, phi0):
     """The done points of one Table 1 row (its l and phi0)."""
     return [pt for pt in pts if abs(pt.l - l) < 1e-9 and abs(pt.phi0 - phi0) < 1e-9]
@@ -296,6 +341,21 @@ def section_table1(pts, jam_dir=None):
             diffs.append(f"ℓ = {l}, φ0 = {phi0:.2f}: {100 * c:.1f}% against {100 * comp:.1f}% "
                          f"({'+' if c >= comp else '−'}{abs(100 * (c - comp)):.1f} points)")
     lines += ["Ours against the paper's compaction: " + "; ".join(diffs) + ".", ""]
+    free = []
+    for l, phi0, _, _ in PAPER_TABLE1:
+        m = table1_matches(pts, l, phi0)
+        st = m[0].stages.get("settle", {}) if m else {}
+        fit = load_free_phi(m[0]) if "compaction" in st else None
+        if fit:
+            c0 = compaction(phi0, fit[0])
+            free.append(f"ℓ = {l}, φ0 = {phi0:.2f}: φ = {fit[0]:.4f}, compaction {pct(c0)} (the overlaps "
+                        f"account for {100 * (st['compaction'] - c0):.1f} of its {100 * st['compaction']:.1f} points)")
+    if free:
+        lines += [f"At zero load (slab φ against the slab's mean overlap, a straight line over h/h_max in "
+                  f"[{FIT_BAND[0]}, {FIT_BAND[1]}) extrapolated to no overlap; scripts/paper_report.py "
+                  "load_free_fit): " + "; ".join(free) + ". The soft Hookean contacts (k_n = 1) under the "
+                  "column's weight compact each column; how much the paper's columns owe to them it does not say.",
+                  ""]
     lines += table1_reading(pts, phi_j, jam_dir)
     return lines
 
@@ -305,17 +365,17 @@ def table1_reading(pts, phi_j, jam_dir):
     the likely cause, from the numbers: the start's distance to our protocol's jamming density
     against that of the rows that agree."""
     close, off = [], []
-    for l, phi0, _, comp in PAPER_TABLE1:
+    for l, phi0, phi_f, comp in PAPER_TABLE1:
         m = table1_matches(pts, l, phi0)
         if not m or "compaction" not in m[0].stages.get("settle", {}):
             continue
         c = m[0].stages["settle"]["compaction"]
-        row = (l, phi0, c, comp, phi0 / phi_j[l] if phi_j[l] > 0 else math.nan, m[0])
+        row = (l, phi0, c, comp, phi0 / phi_j[l] if phi_j[l] > 0 else math.nan, m[0], phi_f)
         (off if abs(c - comp) > max(0.02, 0.25 * comp) else close).append(row)
     if not off:
         return ["Every done row agrees with the paper's compaction within a quarter of it (or 2 points).", ""]
     out = ["Reading:", ""]
-    for l, phi0, c, comp, rel, pt in off:
+    for l, phi0, c, comp, rel, pt, phi_f in off:
         sc = (pt.frame(name="settled") or (None, None, {}))[2]
         text = (f"* ℓ = {l}, φ0 = {phi0:.2f}: {100 * c:.1f}% against the paper's {100 * comp:.1f}%. This column "
                 f"starts at φ0/φ_J = {fmt(rel, 2)} of our compress protocol's jamming density "
@@ -337,8 +397,31 @@ def table1_reading(pts, phi_j, jam_dir):
                         f"against the paper's {100 * comp:.1f}% at a = 3. "))
         if sc.get("overlap_mean") is not None:
             text += (f"The settled column's mean rod–rod overlap is {sc['overlap_mean']:.3f} d (largest "
-                     f"{sc.get('overlap_max', math.nan):.2f} d): the soft contacts under the column's weight add "
-                     "to the compaction as well.")
+                     f"{sc.get('overlap_max', math.nan):.2f} d). ")
+        fit = load_free_phi(pt)
+        if fit:
+            c0 = compaction(phi0, fit[0])
+            text += (f"At zero load it would hold φ = {fit[0]:.4f} (compaction {pct(c0)}): the overlaps under "
+                     f"the column's weight give {100 * (c - c0):.1f} of its {100 * c:.1f} points and the packing "
+                     f"itself {100 * c0:.1f}. ")
+            if phi_j[l] > 0:
+                text += (f"That load-free φ is {fit[0] / phi_j[l]:.2f} of our φ_J, where the paper's settled "
+                         f"φ_f = {phi_f:.3f} is {phi_f / phi_j[l]:.2f} of it: "
+                         + ("a rigid column of ours would still compact more than the paper's, so the softness "
+                            "alone does not explain the difference." if c0 > comp + max(0.02, 0.25 * comp) else
+                            "without the overlaps our column would agree with the paper's. " if abs(c0 - comp) <= max(0.02, 0.25 * comp)
+                            else "without the overlaps our column would compact less than the paper's. "))
+            agree = [(r, load_free_phi(r[5])) for r in close]
+            agree = [(r, f) for r, f in agree if f]
+            if agree:
+                text += ("The rows that agree do so with their overlaps included (at zero load they would compact by "
+                         + ", ".join(f"{pct(compaction(r[1], f[0]))} against {pct(r[3])} (ℓ = {r[0]}, "
+                                     f"φ0 = {r[1]:.2f})" for r, f in agree)
+                         + "): what sets this row apart is the larger load per contact of the long rods' sparse "
+                         "packing (mean overlap " + f"{sc.get('overlap_mean', math.nan):.3f} d against "
+                         + ", ".join(f"{(r[5].frame(name='settled') or (None, None, {}))[2].get('overlap_mean', math.nan):.3f} d"
+                                     for r, _ in agree) + "). With one k_n/(m g) for every ℓ, as in our model, "
+                         "stiffer contacts would bring this row to the paper's and take the others away from it.")
         out.append(text)
     out.append("")
     return out

@@ -83,6 +83,27 @@ PY
   for l in $links; do [ -s "$tmp/docs/$l" ] || fail "docs page links a missing file: $l"; done
   grep -q "^# Second section: the quick report at reduced size" "$tmp/docs/reproduction.md" ||
     fail "docs page lacks the reduced-size section"
+  # load_free_fit: slabs built on an exact line phi_k = 0.2 + 0.5 delta_k (slab phi_k =
+  # phi n_k/(N (hi - lo)) from the centre counts) give back intercept 0.2 and slope 0.5 to 1e-12;
+  # slabs outside the band, with an absurd overlap, are left out; under 3 slabs or no spread in
+  # the overlap there is no line.
+  "$py" - "$src/scripts" <<'PY' || fail "load_free_fit does not recover an exact line"
+import sys
+sys.path.insert(0, sys.argv[1])
+import numpy as np
+import paper_report as pr
+lo = np.arange(20) * 0.05
+hi = lo + 0.05
+rods = np.array([37, 52, 61, 55, 58, 49, 60, 47, 51, 44, 48, 42, 40, 39, 41, 35, 33, 30, 31, 20], float)
+n, phi = rods.sum(), 0.25
+phik = phi * rods / n / (hi - lo)
+delta = np.where((lo >= 0.1 - 1e-12) & (hi <= 0.9 + 1e-12), (phik - 0.2) / 0.5, 99.0)
+c, s, k = pr.load_free_fit(lo, hi, rods, delta, phi, n, (0.1, 0.9))
+assert abs(c - 0.2) < 1e-12 and abs(s - 0.5) < 1e-12 and k == 16, (c, s, k)
+assert pr.load_free_fit(lo[2:4], hi[2:4], rods[2:4], delta[2:4], phi, n, (0.1, 0.9)) is None
+assert pr.load_free_fit(lo, hi, rods, np.full(20, 0.03), phi, n, (0.1, 0.9)) is None
+assert abs(pr.compaction(0.1, 0.1256) - 0.256) < 1e-12 and pr.pct(-0.0012) == "−0.1%"
+PY
 else
   echo "skip: $py lacks matplotlib or numpy"
 fi
