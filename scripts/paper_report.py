@@ -362,68 +362,92 @@ def section_table1(pts, jam_dir=None):
 
 def table1_reading(pts, phi_j, jam_dir):
     """Where our compaction is off the paper's by more than a quarter of it (at least 2 points),
-    the likely cause, from the numbers: the start's distance to our protocol's jamming density
-    against that of the rows that agree."""
+    the likely causes, from the numbers: the start's distance to our protocol's jamming density
+    against that of the rows that agree, the a = 1 value of the same column, and the split of the
+    compaction into the packing's own and the overlaps' share (load_free_phi); then, once for all
+    such rows, what the agreeing rows owe to their overlaps and how the load-free packing of one
+    l follows phi0 against the paper's phi_f."""
+    def tol(comp):
+        return max(0.02, 0.25 * comp)
     close, off = [], []
     for l, phi0, phi_f, comp in PAPER_TABLE1:
         m = table1_matches(pts, l, phi0)
         if not m or "compaction" not in m[0].stages.get("settle", {}):
             continue
         c = m[0].stages["settle"]["compaction"]
-        row = (l, phi0, c, comp, phi0 / phi_j[l] if phi_j[l] > 0 else math.nan, m[0], phi_f)
-        (off if abs(c - comp) > max(0.02, 0.25 * comp) else close).append(row)
+        row = dict(l=l, phi0=phi0, c=c, comp=comp, phi_f=phi_f, pt=m[0], fit=load_free_phi(m[0]),
+                   rel=phi0 / phi_j[l] if phi_j[l] > 0 else math.nan,
+                   ov=(m[0].frame(name="settled") or (None, None, {}))[2].get("overlap_mean"))
+        (off if abs(c - comp) > tol(comp) else close).append(row)
     if not off:
         return ["Every done row agrees with the paper's compaction within a quarter of it (or 2 points).", ""]
+
+    def name(r):
+        return f"ℓ = {r['l']}, φ0 = {r['phi0']:.2f}"
     out = ["Reading:", ""]
-    for l, phi0, c, comp, rel, pt, phi_f in off:
-        sc = (pt.frame(name="settled") or (None, None, {}))[2]
-        text = (f"* ℓ = {l}, φ0 = {phi0:.2f}: {100 * c:.1f}% against the paper's {100 * comp:.1f}%. This column "
-                f"starts at φ0/φ_J = {fmt(rel, 2)} of our compress protocol's jamming density "
-                f"(φ_J = {fmt(phi_j[l], 3)})")
+    softness = []  # off rows that would agree at zero load
+    for r in off:
+        l, phi0, c, comp = r["l"], r["phi0"], r["c"], r["comp"]
+        text = (f"* {name(r)}: {pct(c)} against the paper's {pct(comp)}. This column starts at "
+                f"φ0/φ_J = {fmt(r['rel'], 2)} of our compress protocol's jamming density (φ_J = {fmt(phi_j[l], 3)})")
         if close:
             text += (", where the rows that agree start at " +
-                     ", ".join(f"{fmt(r[4], 2)} (ℓ = {r[0]}, φ0 = {r[1]:.2f})" for r in close))
+                     ", ".join(f"{fmt(q['rel'], 2)} ({name(q)})" for q in close))
         text += (": a packing further below jamming has more room to compact, and the paper chose each φ0 close to "
                  "the jamming density of its own protocol. ")
         a1 = a1_compaction(os.path.join(os.path.dirname(jam_dir), "calibration", "baseline"), l, phi0) \
             if jam_dir else []
         if a1:
             c1 = sum(a1) / len(a1)
-            near = abs(c1 - comp) <= max(0.02, 0.25 * comp)
             text += (f"The same ℓ, φ0 and μ at a = 1 (N = 6144, the calibration's baseline, results/calibration) "
-                     f"compacts by {100 * c1:.1f}% ({len(a1)} seeds), "
+                     f"compacts by {pct(c1)} ({len(a1)} seeds), "
                      + ("close to the paper's a = 3 value: our excess comes with the threefold height and weight "
-                        "of the a = 3 column. " if near else
-                        f"against the paper's {100 * comp:.1f}% at a = 3. "))
-        if sc.get("overlap_mean") is not None:
-            text += (f"The settled column's mean rod–rod overlap is {sc['overlap_mean']:.3f} d (largest "
-                     f"{sc.get('overlap_max', math.nan):.2f} d). ")
-        fit = load_free_phi(pt)
-        if fit:
-            c0 = compaction(phi0, fit[0])
-            text += (f"At zero load it would hold φ = {fit[0]:.4f} (compaction {pct(c0)}): the overlaps under "
-                     f"the column's weight give {100 * (c - c0):.1f} of its {100 * c:.1f} points and the packing "
-                     f"itself {100 * c0:.1f}. ")
-            if phi_j[l] > 0:
-                text += (f"That load-free φ is {fit[0] / phi_j[l]:.2f} of our φ_J, where the paper's settled "
-                         f"φ_f = {phi_f:.3f} is {phi_f / phi_j[l]:.2f} of it: "
-                         + ("a rigid column of ours would still compact more than the paper's, so the softness "
-                            "alone does not explain the difference." if c0 > comp + max(0.02, 0.25 * comp) else
-                            "without the overlaps our column would agree with the paper's. " if abs(c0 - comp) <= max(0.02, 0.25 * comp)
-                            else "without the overlaps our column would compact less than the paper's. "))
-            agree = [(r, load_free_phi(r[5])) for r in close]
-            agree = [(r, f) for r, f in agree if f]
-            if agree:
-                text += ("The rows that agree do so with their overlaps included (at zero load they would compact by "
-                         + ", ".join(f"{pct(compaction(r[1], f[0]))} against {pct(r[3])} (ℓ = {r[0]}, "
-                                     f"φ0 = {r[1]:.2f})" for r, f in agree)
-                         + "): what sets this row apart is the larger load per contact of the long rods' sparse "
-                         "packing (mean overlap " + f"{sc.get('overlap_mean', math.nan):.3f} d against "
-                         + ", ".join(f"{(r[5].frame(name='settled') or (None, None, {}))[2].get('overlap_mean', math.nan):.3f} d"
-                                     for r, _ in agree) + "). With one k_n/(m g) for every ℓ, as in our model, "
-                         "stiffer contacts would bring this row to the paper's and take the others away from it.")
+                        "of the a = 3 column. " if abs(c1 - comp) <= tol(comp) else
+                        f"against the paper's {pct(comp)} at a = 3. "))
+        if r["ov"] is not None:
+            text += f"The settled column's mean rod–rod overlap is {r['ov']:.3f} d. "
+        if r["fit"]:
+            c0 = compaction(phi0, r["fit"][0])
+            text += (f"At zero load it would hold φ = {r['fit'][0]:.4f}: the overlaps give {100 * (c - c0):.1f} of "
+                     f"its {100 * c:.1f} points, the packing itself {pct(c0)}, against the paper's {pct(comp)} "
+                     f"(φ_f = {r['phi_f']:.3f}): ")
+            if abs(c0 - comp) <= tol(comp):
+                text += "without the overlaps it would agree with the paper."
+                softness.append(r)
+            elif c0 > comp:
+                text += "a rigid column of ours would still compact more than the paper's."
+            else:
+                text += "a rigid column of ours would compact less than the paper's."
         out.append(text)
     out.append("")
+    agree = [q for q in close if q["fit"]]
+    if softness and agree:
+        out += ["The rows that agree do so with their overlaps included (at zero load they would compact by "
+                + ", ".join(f"{pct(compaction(q['phi0'], q['fit'][0]))} against {pct(q['comp'])} ({name(q)})"
+                            for q in agree)
+                + f"). {'; '.join(name(r) for r in softness)} carr{'ies' if len(softness) == 1 else 'y'} the larger "
+                "load per contact of the long rods' sparse packing (mean overlap "
+                + ", ".join(f"{r['ov']:.3f} d" for r in softness) + " against "
+                + ", ".join(f"{q['ov']:.3f} d" for q in agree if q["ov"] is not None)
+                + "). With one k_n/(m g) for every ℓ, as in our model, stiffer contacts would bring "
+                + ("that row" if len(softness) == 1 else "those rows")
+                + " to the paper's and take the others away from it.", ""]
+    for l in sorted({r["l"] for r in off}):
+        rows = [r for r in close + off if r["l"] == l and r["fit"]]
+        if len(rows) < 2:
+            continue
+        rows.sort(key=lambda r: -r["phi0"])
+        ours = [r["fit"][0] for r in rows]
+        theirs = [r["phi_f"] for r in rows]
+        starts = ", ".join(f"{r['phi0']:.2f}" for r in rows)
+        ours_s, theirs_s = ", ".join(f"{v:.4f}" for v in ours), ", ".join(f"{v:.3f}" for v in theirs)
+        out += [f"ℓ = {l}, how the settled packing follows φ0 ({starts}): "
+                f"ours at zero load {ours_s} (a change of {pct(ours[-1] / ours[0] - 1)}, "
+                f"{fmt(min(ours) / phi_j[l], 2)}–{fmt(max(ours) / phi_j[l], 2)} of our φ_J), the paper's φ_f "
+                f"{theirs_s} (a change of {pct(theirs[-1] / theirs[0] - 1)}): "
+                + ("our column forgets its loose start more than the paper's does."
+                   if abs(ours[-1] / ours[0] - 1) < 0.5 * abs(theirs[-1] / theirs[0] - 1) else
+                   "ours follows the start as the paper's does."), ""]
     return out
 
 
