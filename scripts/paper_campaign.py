@@ -105,6 +105,11 @@ TABLE1_CPU_H = {("l10", "0.41"): 1.2, ("l10", "0.42"): 2.5, ("l20", "0.22"): 1.2
                 ("l20", "0.24"): 1.2, ("l40", "0.08"): 1.3, ("l40", "0.09"): 1.3, ("l40", "0.10"): 1.3}
 
 
+# Measured (2026-12-24, beside one N = 18432 run): scan_l0.1_mu0.02_seed1, settle 74 s, collapse
+# 469 s (f settled at t = 14000 after the walls went); the longer rods are estimated, not measured.
+SCAN_L01_CPU_H = 0.2
+
+
 def default_points():
     pts = []
     for l, phi in TABLE1:
@@ -128,7 +133,7 @@ def default_points():
                                       "settle.t_max=10000", "settle.plateau_window=200", "collapse.t_max=20000", "collapse.until_rest=true",
                                       f"collapse.f_window={SCAN_F_WINDOW:g}", f"collapse.f_change={SCAN_F_CHANGE:g}",
                                       "output.dump_interval=1000"],
-                                cpu_h=1.0 * 0.01 / dt))
+                                cpu_h=SCAN_L01_CPU_H if l < 1 else 1.0 * 0.01 / dt))
     for mu in (0.06, 0.07, 0.08):
         pid = f"fig11_l40_mu{mu:g}"
         pts.append(dict(id=pid, group="fig11", config="examples/fig2_l40_mu0.1.toml",
@@ -329,6 +334,9 @@ MOMENTS = {"fig10": [300.0], "fig23": [1000.0], "fig11": [1000.0]}  # [tau after
 PER_ROD = {"fig10": ("com.csv", "strain.csv"), "fig23": ("com.csv",), "fig11": ("com.csv",)}
 RENDER_AT = {"fig23": [1000.0]}  # Figs. 2 and 3 (B): the intermediate stage, beside (A) and (C)
 PER_ROD_FILES = ("com.csv", "strain.csv")
+# The scan's 74 points feed Figs. 4 and 5 through the aggregate alone (summary.json, f(t)): their
+# pictures (plots and renders, about 2 MB a point) are not kept.
+NO_PICTURES = ("scan",)
 
 
 def analysed_frames(adir):
@@ -365,6 +373,8 @@ def keep_analysis(p, run, src, dest):
         if os.path.isfile(f):
             put(f, os.path.join(dest, name))
         elif name in ("plots", "render"):
+            if p["group"] in NO_PICTURES:
+                continue
             for q in sorted(glob.glob(os.path.join(f, "*"))):
                 put(q, os.path.join(dest, name, os.path.basename(q)))
         elif name in keep:

@@ -491,8 +491,8 @@ def section_scan(points, results, rel):
     if not agg:
         return lines + ["Not available yet: no scan point is done (`scripts/paper_campaign.py run --group scan`).", ""]
     lines += ["From the done scan points by `rodpile sweep --aggregate` (results/paper/scan/). Each "
-              "collapse ran to rest, to f settled (collapse.f_window) or to t = 20000: the points "
-              "table above says which (its `stop`).", ""]
+              "collapse ran to rest, to f settled (collapse.f_window) or to t = 20000: the "
+              "[Campaign status](#campaign-status) table says which (its `stop`).", ""]
     lines += pc.csv_table(os.path.join(agg, "f_vs_mu.csv"), ["l", "mu", "n_runs", "f_mean", "f_sem"])
     lines += [""]
     if os.path.exists(os.path.join(agg, "mu_c.csv")):

@@ -46,6 +46,8 @@ PY
   [ -s "$tmp/results/tiny_fig11/analysis/final/com.csv" ] || fail "a fig11 point keeps no com.csv"
   [ ! -e "$tmp/results/tiny_table1/analysis/final/com.csv" ] || fail "a table1 point keeps per-rod files"
   [ -s "$tmp/results/tiny_fig23/analysis/render/t001000_side.png" ] || fail "no render at t = 1000 for fig23"
+  [ ! -e "$tmp/results/tiny_scan/analysis/render" ] && [ ! -e "$tmp/results/tiny_scan/analysis/plots" ] ||
+    fail "a scan point keeps its pictures"
   [ -s "$tmp/results/tiny_fig11/analysis/t001000/com.csv" ] || fail "a fig11 point keeps no com.csv at t = 1000"
   mv "$tmp/runs" "$tmp/runs.away"
   "${camp[@]}" report "${opts3[@]}" >/dev/null 2>"$tmp/report.err" || fail "report failed: $(cat "$tmp/report.err")"
