@@ -425,7 +425,7 @@ def table1_reading(pts, phi_j, jam_dir):
         out += ["The rows that agree do so with their overlaps included (at zero load they would compact by "
                 + ", ".join(f"{pct(compaction(q['phi0'], q['fit'][0]))} against {pct(q['comp'])} ({name(q)})"
                             for q in agree)
-                + f"). {'; '.join(name(r) for r in softness)} carr{'ies' if len(softness) == 1 else 'y'} the larger "
+                + f"). {' and '.join(name(r) for r in softness)} carr{'ies' if len(softness) == 1 else 'y'} the larger "
                 "load per contact of the long rods' sparse packing (mean overlap "
                 + ", ".join(f"{r['ov']:.3f} d" for r in softness) + " against "
                 + ", ".join(f"{q['ov']:.3f} d" for q in agree if q["ov"] is not None)
