@@ -300,6 +300,23 @@ def table1_matches(pts, l, phi0):
     return [pt for pt in pts if abs(pt.l - l) < 1e-9 and abs(pt.phi0 - phi0) < 1e-9]
 
 
+def table1_rows(pts, phi_j):
+    """Each row of the paper's Table 1 with what the report says of it, gathered once: its done point
+    (or None), the settle stage, our phi0/phi_J, and for a done row the zero-load fit (load_free_phi)
+    and the settled column's mean overlap."""
+    rows = []
+    for l, phi0, phi_f, comp in PAPER_TABLE1:
+        m = table1_matches(pts, l, phi0)
+        pt = m[0] if m else None
+        st = pt.stages.get("settle", {}) if pt else {}
+        done = "compaction" in st
+        rows.append(dict(l=l, phi0=phi0, phi_f=phi_f, comp=comp, pt=pt, st=st,
+                         c=st["compaction"] if done else None, fit=load_free_phi(pt) if done else None,
+                         rel=phi0 / phi_j[l] if phi_j[l] > 0 else math.nan,
+                         ov=(pt.frame(name="settled") or (None, None, {}))[2].get("overlap_mean") if done else None))
+    return rows
+
+
 def section_table1(pts, jam_dir=None):
     lines = ["## Table 1: compaction during settling (a = 3, N = 18432, μ = 0.1)", "",
              "φ_f = N v_p/(L_x L_y h_max) as in the paper (h_max: the centre of the topmost rod above the "
@@ -310,17 +327,16 @@ def section_table1(pts, jam_dir=None):
              "jamming density of the particular ℓ' of its own protocol.", "",
              "| ℓ | φ0 | φ0/φ_J (ours) | φ_f (paper) | φ_f (ours) | compaction (paper) | compaction (ours) | "
              "settle ended | largest overlap [d] |", "|---|---|---|---|---|---|---|---|---|"]
-    found = 0
     phi_j = {l: jamming_density(jam_dir, "compress", l) if jam_dir else math.nan for l, _, _, _ in PAPER_TABLE1}
-    for l, phi0, phi_f, comp in PAPER_TABLE1:
-        m = table1_matches(pts, l, phi0)
-        st = m[0].stages.get("settle", {}) if m else {}
-        found += bool(st)
-        ov = (pc.read_json(os.path.join(m[0].dir, "overlaps.json")) or {}).get("settle", math.nan) if m else math.nan
+    rows = table1_rows(pts, phi_j)
+    for r in rows:
+        st = r["st"]
+        ov = (pc.read_json(os.path.join(r["pt"].dir, "overlaps.json")) or {}).get("settle", math.nan) \
+            if r["pt"] else math.nan
         end = f"{st.get('stop', '?')} at t = {st.get('end_time', math.nan):.0f}" if st else "–"
-        lines.append(f"| {l} | {phi0:.2f} | {fmt(phi0 / phi_j[l], 2)} | {phi_f:.3f} | "
-                     f"{fmt(st.get('phi_settled', math.nan), 4)} | {100 * comp:.1f}% | "
-                     f"{(fmt(100 * st['compaction'], 1) + '%') if 'compaction' in st else '–'} | {end} | {fmt(ov, 3)} |")
+        lines.append(f"| {r['l']} | {r['phi0']:.2f} | {fmt(r['phi0'] / phi_j[r['l']], 2)} | {r['phi_f']:.3f} | "
+                     f"{fmt(st.get('phi_settled', math.nan), 4)} | {100 * r['comp']:.1f}% | "
+                     f"{(fmt(100 * r['c'], 1) + '%') if r['c'] is not None else '–'} | {end} | {fmt(ov, 3)} |")
     for pt in pts:  # done points the paper's table has no row for
         if not any(table1_matches([pt], l, phi0) for l, phi0, _, _ in PAPER_TABLE1):
             st = pt.stages.get("settle", {})
@@ -331,54 +347,39 @@ def section_table1(pts, jam_dir=None):
     if not pts:
         lines += ["Not available yet: no Table 1 point is done (`scripts/paper_campaign.py run --group table1`).", ""]
         return lines
-    if not found:
+    if not any(r["st"] for r in rows):
         return lines
-    diffs = []
-    for l, phi0, phi_f, comp in PAPER_TABLE1:
-        m = table1_matches(pts, l, phi0)
-        if m and "compaction" in m[0].stages.get("settle", {}):
-            c = m[0].stages["settle"]["compaction"]
-            diffs.append(f"ℓ = {l}, φ0 = {phi0:.2f}: {100 * c:.1f}% against {100 * comp:.1f}% "
-                         f"({'+' if c >= comp else '−'}{abs(100 * (c - comp)):.1f} points)")
+    done = [r for r in rows if r["c"] is not None]
+    diffs = [f"ℓ = {r['l']}, φ0 = {r['phi0']:.2f}: {100 * r['c']:.1f}% against {100 * r['comp']:.1f}% "
+             f"({'+' if r['c'] >= r['comp'] else '−'}{abs(100 * (r['c'] - r['comp'])):.1f} points)" for r in done]
     lines += ["Ours against the paper's compaction: " + "; ".join(diffs) + ".", ""]
     free = []
-    for l, phi0, _, _ in PAPER_TABLE1:
-        m = table1_matches(pts, l, phi0)
-        st = m[0].stages.get("settle", {}) if m else {}
-        fit = load_free_phi(m[0]) if "compaction" in st else None
-        if fit:
-            c0 = compaction(phi0, fit[0])
-            free.append(f"ℓ = {l}, φ0 = {phi0:.2f}: φ = {fit[0]:.4f}, compaction {pct(c0)} (the overlaps "
-                        f"account for {100 * (st['compaction'] - c0):.1f} of its {100 * st['compaction']:.1f} points)")
+    for r in done:
+        if r["fit"]:
+            c0 = compaction(r["phi0"], r["fit"][0])
+            free.append(f"ℓ = {r['l']}, φ0 = {r['phi0']:.2f}: φ = {r['fit'][0]:.4f}, compaction {pct(c0)} (the "
+                        f"overlaps account for {100 * (r['c'] - c0):.1f} of its {100 * r['c']:.1f} points)")
     if free:
         lines += [f"At zero load (slab φ against the slab's mean overlap, a straight line over h/h_max in "
                   f"[{FIT_BAND[0]}, {FIT_BAND[1]}) extrapolated to no overlap; scripts/paper_report.py "
                   "load_free_fit): " + "; ".join(free) + ". The soft Hookean contacts (k_n = 1) under the "
                   "column's weight compact each column; how much the paper's columns owe to them it does not say.",
                   ""]
-    lines += table1_reading(pts, phi_j, jam_dir)
+    lines += table1_reading(done, phi_j, jam_dir)
     return lines
 
 
-def table1_reading(pts, phi_j, jam_dir):
+def table1_reading(done, phi_j, jam_dir):
     """Where our compaction is off the paper's by more than a quarter of it (at least 2 points),
     the likely causes, from the numbers: the start's distance to our protocol's jamming density
     against that of the rows that agree, the a = 1 value of the same column, and the split of the
     compaction into the packing's own and the overlaps' share (load_free_phi); then, once for all
     such rows, what the agreeing rows owe to their overlaps and how the load-free packing of one
-    l follows phi0 against the paper's phi_f."""
+    l follows phi0 against the paper's phi_f. done: the done rows of table1_rows."""
     def tol(comp):
         return max(0.02, 0.25 * comp)
-    close, off = [], []
-    for l, phi0, phi_f, comp in PAPER_TABLE1:
-        m = table1_matches(pts, l, phi0)
-        if not m or "compaction" not in m[0].stages.get("settle", {}):
-            continue
-        c = m[0].stages["settle"]["compaction"]
-        row = dict(l=l, phi0=phi0, c=c, comp=comp, phi_f=phi_f, pt=m[0], fit=load_free_phi(m[0]),
-                   rel=phi0 / phi_j[l] if phi_j[l] > 0 else math.nan,
-                   ov=(m[0].frame(name="settled") or (None, None, {}))[2].get("overlap_mean"))
-        (off if abs(c - comp) > tol(comp) else close).append(row)
+    close = [r for r in done if abs(r["c"] - r["comp"]) <= tol(r["comp"])]
+    off = [r for r in done if abs(r["c"] - r["comp"]) > tol(r["comp"])]
     if not off:
         return ["Every done row agrees with the paper's compaction within a quarter of it (or 2 points).", ""]
 
