@@ -317,7 +317,9 @@ def table1_rows(pts, phi_j):
     return rows
 
 
-def section_table1(pts, jam_dir=None):
+def section_table1(pts, jam_dir=None, a1_dir=None):
+    """Table 1 and its reading. jam_dir: results/jamming (the protocol's phi_J); a1_dir: the
+    calibration's a = 1 baseline runs (results/calibration/baseline); either may be None."""
     lines = ["## Table 1: compaction during settling (a = 3, N = 18432, μ = 0.1)", "",
              "φ_f = N v_p/(L_x L_y h_max) as in the paper (h_max: the centre of the topmost rod above the "
              "floor); the settle ends at rest (the strict criterion) or, for a column that keeps creeping, at "
@@ -365,11 +367,11 @@ def section_table1(pts, jam_dir=None):
                   "load_free_fit): " + "; ".join(free) + ". The soft Hookean contacts (k_n = 1) under the "
                   "column's weight compact each column; how much the paper's columns owe to them it does not say.",
                   ""]
-    lines += table1_reading(done, phi_j, jam_dir)
+    lines += table1_reading(done, phi_j, a1_dir)
     return lines
 
 
-def table1_reading(done, phi_j, jam_dir):
+def table1_reading(done, phi_j, a1_dir):
     """Where our compaction is off the paper's by more than a quarter of it (at least 2 points),
     the likely causes, from the numbers: the start's distance to our protocol's jamming density
     against that of the rows that agree, the a = 1 value of the same column, and the split of the
@@ -396,8 +398,7 @@ def table1_reading(done, phi_j, jam_dir):
                      ", ".join(f"{fmt(q['rel'], 2)} ({name(q)})" for q in close))
         text += (": a packing further below jamming has more room to compact, and the paper chose each φ0 close to "
                  "the jamming density of its own protocol. ")
-        a1 = a1_compaction(os.path.join(os.path.dirname(jam_dir), "calibration", "baseline"), l, phi0) \
-            if jam_dir else []
+        a1 = a1_compaction(a1_dir, l, phi0) if a1_dir else []
         if a1:
             c1 = sum(a1) / len(a1)
             text += (f"The same ℓ, φ0 and μ at a = 1 (N = 6144, the calibration's baseline, results/calibration) "
@@ -630,7 +631,8 @@ def report(points, results, doc=None):
                   "engine: [Campaign status](#campaign-status) at the end of this section. Run or continue the "
                   "campaign with `scripts/paper_campaign.py run --jobs 2 --hours H --park --commit`, regenerate "
                   "this page with `scripts/paper_campaign.py report --doc` (docs/campaign.md).", ""]
-        lines += section_table1(t1, os.path.join(os.path.dirname(results), "jamming"))
+        lines += section_table1(t1, os.path.join(os.path.dirname(results), "jamming"),
+                                os.path.join(os.path.dirname(results), "calibration", "baseline"))
         lines += section_fig23(f23, fig, rel)
         lines += section_scan(points, results, rel)
         lines += section_settled(t1, fig, rel)
