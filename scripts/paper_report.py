@@ -137,7 +137,8 @@ class Figures:
         os.makedirs(self.out)
 
     def stage(self, pt):
-        """A run-like directory with pt's analysis files, gzipped ones unpacked (PNG left out)."""
+        """A run-like directory with pt's analysis files, gzipped ones unpacked (PNG left out), and
+        its collapse_nout.csv (f every nout_interval, for f(t))."""
         dst = os.path.join(self.tmp, pt.id)
         if os.path.isdir(dst):
             return dst
@@ -154,6 +155,10 @@ class Figures:
                         shutil.copyfileobj(fi, fo)
                 else:
                     shutil.copy2(f, o)
+        nout = os.path.join(pt.dir, "collapse_nout.csv")
+        if os.path.exists(nout):
+            os.makedirs(dst, exist_ok=True)
+            shutil.copy2(nout, os.path.join(dst, "collapse_nout.csv"))
         return dst
 
     def draw(self, script, pts, png, *extra):
@@ -453,10 +458,36 @@ def table1_reading(done, phi_j, a1_dir):
     return out
 
 
-def section_fig23(pts, fig, rel):
+def settled_line(pts, table1):
+    """One sentence on the settled columns of pts (phi_f, compaction, how the settle ended); where
+    Table 1 has a done row with the same l, phi0 and mu, the two settles side by side (they differ
+    in dt, so this checks the time step on the settled state)."""
+    parts = []
+    for pt in sorted(pts, key=lambda q: -q.mu):
+        st = pt.stages.get("settle", {})
+        if "phi_settled" not in st:
+            continue
+        dt = pt.summary.get("config", {}).get("integration", {}).get("dt", math.nan)
+        text = (f"μ = {pt.mu:g}: φ_f = {fmt(st['phi_settled'], 4)}, compaction {pct(st['compaction'])} "
+                f"({st.get('stop', '?')} at t = {st.get('end_time', math.nan):.0f}, dt = {dt:g})")
+        for q in table1:
+            qs = q.stages.get("settle", {})
+            if (abs(q.l - pt.l) < 1e-9 and abs(q.phi0 - pt.phi0) < 1e-9 and abs(q.mu - pt.mu) < 1e-9
+                    and "phi_settled" in qs):
+                qdt = q.summary.get("config", {}).get("integration", {}).get("dt", math.nan)
+                text += (f"; Table 1's {q.id} (dt = {qdt:g}): {fmt(qs['phi_settled'], 4)}, "
+                         f"{pct(qs['phi_settled'] / st['phi_settled'] - 1)} apart")
+        parts.append(text)
+    if not parts:
+        return []
+    return ["Settled columns (the paper's (A)): " + "; ".join(parts) + ".", ""]
+
+
+def section_fig23(pts, fig, rel, table1=()):
     lines = ["## Figs. 2 and 3: ℓ = 40 at μ = 0.1 (stands) and μ = 0.04 (collapses), a = 3, N = 18432", ""]
     if not pts:
         return lines + ["Not available yet: neither point is done (`scripts/paper_campaign.py run --group fig23`).", ""]
+    lines += settled_line(pts, table1)
     lines += [f"| μ | paper | f(t = {PAPER_T_INTERMEDIATE:g}) | f(end) | end | run-out [d] | verdict |",
               "|---|---|---|---|---|---|---|"]
     for pt in sorted(pts, key=lambda q: -q.mu):
@@ -483,7 +514,8 @@ def section_fig23(pts, fig, rel):
             cells.append(f"![{pt.id} {name}]({rel(png)})" if png and os.path.exists(png) else "–")
         lines.append(f"| {pt.mu:g} | " + " | ".join(cells) + " |")
     lines.append("")
-    lines += fig.linked(rel, "fig4_fout.py", sorted(pts, key=lambda q: -q.mu), "fig2_3_fout.png", "f(t) of Figs. 2 and 3")
+    lines += fig.linked(rel, "fig4_fout.py", sorted(pts, key=lambda q: -q.mu), "fig2_3_fout.png", "f(t) of Figs. 2 and 3",
+                        "--title", "Figs. 2 and 3 (paper): f = N_out/N of the ℓ = 40 columns, every 10 τ")
     return lines
 
 
@@ -633,7 +665,7 @@ def report(points, results, doc=None):
                   "this page with `scripts/paper_campaign.py report --doc` (docs/campaign.md).", ""]
         lines += section_table1(t1, os.path.join(os.path.dirname(results), "jamming"),
                                 os.path.join(os.path.dirname(results), "calibration", "baseline"))
-        lines += section_fig23(f23, fig, rel)
+        lines += section_fig23(f23, fig, rel, t1)
         lines += section_scan(points, results, rel)
         lines += section_settled(t1, fig, rel)
         lines += section_fig10(done(points, results, "fig10"), fig, rel)

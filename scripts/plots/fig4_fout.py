@@ -1,7 +1,9 @@
 #!/usr/bin/python3
 """Fig. 4: fraction f = N_out/N of rods that left the original box.
 
-Left panel: f(t) of every run (fout.csv, else series.csv). Right panel: final f versus mu, runs
+Left panel: f(t) of every run: the run's own collapse_nout.csv (f every collapse.nout_interval,
+so the first fast rise is resolved) where the directory holds it, else the analysed frames'
+fout.csv or series.csv. Right panel: final f versus mu, runs
 grouped by rod length l (mean and spread over runs with the same l and mu, e.g. several phi0 or
 seeds), with the stability threshold f = 0.3 dotted.
 """
@@ -14,6 +16,12 @@ from plotlib import analysis_root, labels_for, meta, parser, plt, read_csv, save
 
 
 def f_series(d):
+    """(t, f) after the walls went: collapse_nout.csv of a run dir, else the analysis tables."""
+    p = os.path.join(d, "collapse_nout.csv")
+    if os.path.isfile(p):
+        c = read_csv(p)
+        if c.get("stage_time"):
+            return c["stage_time"], c["f"]
     root = analysis_root(d)
     for name, tcol, fcol in (("fout.csv", "time", "f"), ("series.csv", "time", "f_out")):
         p = os.path.join(root, name)
@@ -26,6 +34,7 @@ def f_series(d):
 def main():
     ap = parser(__doc__, "fig4_fout.png")
     ap.add_argument("--threshold", type=float, default=0.3)
+    ap.add_argument("--title", default="Fig. 4 (paper): fraction f = N_out/N of rods outside the original box")
     args = ap.parse_args()
     labs = labels_for(args)
     fig, (ax_t, ax_mu) = plt.subplots(1, 2, figsize=(10, 4))
@@ -49,7 +58,7 @@ def main():
     ax_mu.set_title("final f versus friction μ", fontsize=9)
     if groups:
         ax_mu.legend()
-    title(fig, "Fig. 4 (paper): fraction f = N_out/N of rods outside the original box")
+    title(fig, args.title)
     save(fig, args.out, args.dpi)
 
 

@@ -56,6 +56,8 @@ PY
     grep -q "(figs/$png.png)" "$tmp/results/report.md" || fail "report.md does not show figs/$png.png"
   done
   grep -q "| 2 | 0.20 |" "$tmp/results/report.md" || fail "no row of the settled columns' table"
+  grep -q "^Settled columns (the paper's (A)): μ = .*: φ_f = 0\.[0-9]*, compaction" "$tmp/results/report.md" ||
+    fail "the Figs. 2/3 section does not give the settled columns"
   ! grep -q "Not available yet" "$tmp/results/report.md" || fail "a section is empty: $(grep "Not available" "$tmp/results/report.md")"
   grep -q "^## Figs. 4 and 5" "$tmp/results/report.md" && grep -q "(scan/sweep_fig4.png)" "$tmp/results/report.md" ||
     fail "the report has no scan section"
@@ -105,6 +107,36 @@ assert abs(c - 0.2) < 1e-12 and abs(s - 0.5) < 1e-12 and k == 16, (c, s, k)
 assert pr.load_free_fit(lo[2:4], hi[2:4], rods[2:4], delta[2:4], phi, n, (0.1, 0.9)) is None
 assert pr.load_free_fit(lo, hi, rods, np.full(20, 0.03), phi, n, (0.1, 0.9)) is None
 assert abs(pr.compaction(0.1, 0.1256) - 0.256) < 1e-12 and pr.pct(-0.0012) == "−0.1%"
+PY
+  # settled_line: a Figs. 2/3 column beside the Table 1 row of the same l, phi0 and mu gives the
+  # relative difference phi_T1/phi - 1 = 0.1428/0.1422 - 1 = +0.42 %; another mu finds no row.
+  "$py" - "$src/scripts" <<'PY' || fail "settled_line does not compare a column with its Table 1 row"
+import sys
+from types import SimpleNamespace as NS
+sys.path.insert(0, sys.argv[1])
+import paper_report as pr
+def pt(pid, mu, phi, dt):
+    st = dict(phi_settled=phi, compaction=phi / 0.1 - 1, stop="rest", end_time=6054.0)
+    return NS(id=pid, l=40.0, phi0=0.1, mu=mu, stages=dict(settle=st),
+              summary=dict(config=dict(integration=dict(dt=dt))))
+line = pr.settled_line([pt("a", 0.1, 0.1422, 0.02), pt("b", 0.04, 0.1481, 0.02)],
+                       [pt("t1", 0.1, 0.1428, 0.01)])[0]
+assert "μ = 0.1: φ_f = 0.1422, compaction 42.2% (rest at t = 6054, dt = 0.02); Table 1's t1 (dt = 0.01): " \
+       "0.1428, 0.4% apart; μ = 0.04: φ_f = 0.1481" in line, line
+assert line.count("Table 1's") == 1, line
+assert pr.settled_line([NS(id="c", mu=0.1, stages={}, summary={})], []) == []
+PY
+  # fig4_fout.f_series: a run's collapse_nout.csv (f every nout_interval) before the analysed
+  # frames' coarser fout.csv; an analysis dir alone falls back to fout.csv.
+  mkdir -p "$tmp/fser/analysis"
+  printf 'step,time,stage_time,n_out,f\n0,100,0,0,0\n5,110,10,3,0.3\n' >"$tmp/fser/collapse_nout.csv"
+  printf 'time,n,n_out,f\n0,10,0,0\n500,10,5,0.5\n' >"$tmp/fser/analysis/fout.csv"
+  "$py" - "$src/scripts/plots" "$tmp/fser" <<'PY' || fail "fig4_fout.f_series does not prefer collapse_nout.csv"
+import os, sys
+sys.path.insert(0, sys.argv[1])
+import fig4_fout
+assert fig4_fout.f_series(sys.argv[2]) == ([0.0, 10.0], [0.0, 0.3])
+assert fig4_fout.f_series(os.path.join(sys.argv[2], "analysis")) == ([0.0, 500.0], [0.0, 0.5])
 PY
 else
   echo "skip: $py lacks matplotlib or numpy"
