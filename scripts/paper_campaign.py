@@ -115,9 +115,11 @@ def default_points():
     for l, phi in TABLE1:
         pts.append(dict(id=f"table1_{l}_phi{phi}", group="table1", config=f"examples/table1_{l}_phi{phi}.toml",
                         sets=[], cpu_h=TABLE1_CPU_H[(l, phi)]))
-    pts.append(dict(id="fig2_l40_mu0.1", group="fig23", config="examples/fig2_l40_mu0.1.toml", sets=[], cpu_h=5.0))
+    # Measured (2026-12-24, two at a time on the two cores): fig2 1.14 h, fig3 1.12 h (settle 15-17 min
+    # to t = 4800-6054, collapse 51-52 min to t = 20000 at dt = 0.02, about 330 steps/s).
+    pts.append(dict(id="fig2_l40_mu0.1", group="fig23", config="examples/fig2_l40_mu0.1.toml", sets=[], cpu_h=1.2))
     pts.append(dict(id="fig3_l40_mu0.04", group="fig23", config="examples/fig3_l40_mu0.04.toml", sets=[],
-                    cpu_h=5.0))
+                    cpu_h=1.2))
     # Fig. 10 (l = 10, mu = 0.1: local strain of a sphere-like failure at the base, over by t ~ 1000):
     # to rest, at most t = 20000, at dt = 0.01 (docs/timestep.md: dt = 0.02 lengthens its run-out by 3 %).
     pts.append(dict(id="fig10_l10_mu0.1", group="fig10", config="examples/fig10_l10_mu0.1.toml",
@@ -137,7 +139,7 @@ def default_points():
     for mu in (0.06, 0.07, 0.08):
         pid = f"fig11_l40_mu{mu:g}"
         pts.append(dict(id=pid, group="fig11", config="examples/fig2_l40_mu0.1.toml",
-                        sets=[f"run.name=\"{pid}\"", f"contact.mu={mu:g}"], cpu_h=5.0))
+                        sets=[f"run.name=\"{pid}\"", f"contact.mu={mu:g}"], cpu_h=1.2))  # as fig2's
     return pts
 
 
