@@ -31,9 +31,10 @@ import paper_campaign as pc  # noqa: E402
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "plots"))
 import plotlib  # noqa: E402  (the figure scripts' helpers: the frames of an analysis dir)
 from run_layer import f_at, stages  # noqa: E402  (summary.json by the code base's one rule, src/run)
-from paper_numbers import (PAPER_END_PER_ROD, PAPER_FIG11_MU, PAPER_L40_COLLAPSES_MU,  # noqa: E402
-                           PAPER_L40_STANDS_MU, PAPER_ORDER_L40, PAPER_SIDE_TOP, PAPER_T_INTERMEDIATE,
-                           PAPER_T_LATE, PAPER_TABLE1, PAPER_THRESHOLD)
+from paper_numbers import (PAPER_END_PER_ROD, PAPER_FIG11_MU, PAPER_L20_COLLAPSES_MU,  # noqa: E402
+                           PAPER_L20_STANDS_MU, PAPER_L40_COLLAPSES_MU, PAPER_L40_STANDS_MU, PAPER_ORDER_L40,
+                           PAPER_SIDE_TOP, PAPER_T_INTERMEDIATE, PAPER_T_LATE, PAPER_TABLE1, PAPER_THRESHOLD)
+from reproduction import mu_c_reading  # noqa: E402  (the reduced report's reading of mu_c, shared)
 
 PY = "/usr/bin/python3"  # Debian's, with matplotlib and numpy (the figure scripts need them)
 PLOTS = os.path.join(pc.REPO, "scripts", "plots")
@@ -519,6 +520,34 @@ def section_fig23(pts, fig, rel, table1=()):
     return lines
 
 
+def scan_reading(rows):
+    """The paper's statements on stability beside the scan's mu_c.csv rows: those of the reduced
+    report (reproduction.mu_c_reading: the order in l, l = 40's bracket), then l = 0.1, which the
+    paper's near-spheres collapse at every mu, and l = 20 (0.1 < mu_c <= 0.4, from its a = 3 columns)."""
+    rows = sorted(rows, key=lambda r: plotlib.num(r["l"]))
+    lines = ["The paper says, and what we find:", ""] + [
+        x for x in mu_c_reading(rows) if not x.startswith("* ℓ = 20 (paper:")]
+    for r in rows:
+        l, m, flag = plotlib.num(r["l"]), plotlib.num(r["mu_c"]), r.get("flag", "")
+        mx = plotlib.num(r.get("mu_max", "nan"))
+        if abs(l - 0.1) < 1e-9:
+            ok = flag == "always_collapses"
+            lines.append("* ℓ = 0.1: the paper's near-spheres collapse at every μ. Here: "
+                         + (f"every μ up to {mx:g} collapses (f ≥ {PAPER_THRESHOLD:g}) — agrees." if ok else
+                            f"μ_c = {fmt(m, 3)} ({flag or 'crossing'}) — **does not agree**."))
+        elif abs(l - 20) < 1e-9:
+            head = (f"* ℓ = 20: the paper's a = 3 column collapses at μ = {PAPER_L20_COLLAPSES_MU:g} and stands at "
+                    f"{PAPER_L20_STANDS_MU:g}, so {PAPER_L20_COLLAPSES_MU:g} < μ_c ≤ {PAPER_L20_STANDS_MU:g} there. "
+                    "Here (a = 1): ")
+            if math.isfinite(m):
+                inside = PAPER_L20_COLLAPSES_MU < m <= PAPER_L20_STANDS_MU
+                lines.append(head + f"μ_c = {fmt(m, 3)} — " + ("inside that bracket." if inside else
+                                                             "**outside that bracket** (the paper's is at a = 3)."))
+            else:
+                lines.append(head + f"no crossing (`{flag}`).")
+    return lines
+
+
 def section_scan(points, results, rel):
     agg = pc.scan_aggregate(points, results)
     lines = ["## Figs. 4 and 5: f(μ) and μ_c(ℓ) (a = 1, N = 6144)", ""]
@@ -532,7 +561,7 @@ def section_scan(points, results, rel):
     if os.path.exists(os.path.join(agg, "mu_c.csv")):
         lines += pc.csv_table(os.path.join(agg, "mu_c.csv"), ["l", "mu_c", "mu_c_lo", "mu_c_hi", "mu_left",
                                                              "mu_right", "flag"])
-        lines += [""]
+        lines += [""] + scan_reading(plotlib.read_csv_rows(os.path.join(agg, "mu_c.csv"))) + [""]
     for png in ("sweep_fig4.png", "sweep_fig5.png"):
         if os.path.exists(os.path.join(agg, png)):
             lines.append(f"![{png}]({rel(os.path.join(agg, png))})")

@@ -733,7 +733,7 @@ def section_table1(ctx, sweep, central):
     L += ["", "Here, from each run's summary.json (settle stage): φ_f = N v_p/(L_x L_y h_max) as in the paper "
           "(h_max = centre of the topmost rod above the floor), and the bulk φ of the slab "
           "0.25 h_max ≤ h < 0.75 h_max, which the free top surface of a small column does not bias:", "",
-          f"| source | ℓ | φ0 | runs | φ_f | compaction | bulk φ | bulk compaction | at rest (strict) | "
+          "| source | ℓ | φ0 | runs | φ_f | compaction | bulk φ | bulk compaction | at rest (strict) | "
           "floor force / weight |", "|---|---|---|---|---|---|---|---|---|---|"]
     groups = []
     if sweep:
@@ -953,6 +953,17 @@ def section_fig5(ctx, sweep, agg):
     L += ["", "μ_c is the first falling crossing of f = 0.3, interpolated in ln μ (docs/sweep.md); the interval "
           "comes from f ± sem and is statistical only; the bracket shows the grid points around the crossing.", "",
           "The paper says, and what we find:", ""]
+    L += mu_c_reading(rows)
+    L.append("")
+    return L
+
+
+
+def mu_c_reading(rows):
+    """The paper's statements on mu_c beside ours, one bullet each (markdown lines): mu_c falls with
+    l, l = 40's bracket, and l = 20 when it was not run. rows: the rows of a sweep's mu_c.csv (text
+    cells, docs/sweep.md), sorted by l. Shared with scripts/paper_report.py (the paper-size scan)."""
+    L = []
     # ordering: l -> lower bound / value of mu_c
     est = []
     for r in rows:
@@ -1015,9 +1026,7 @@ def section_fig5(ctx, sweep, agg):
             L.append(head + f"the crossing is flagged `{r['flag']}`.")
     if not any(same(num(r["l"]), 20) for r in rows):
         L.append(f"* ℓ = 20 (paper: {PAPER_L20_COLLAPSES_MU:g} < μ_c ≤ {PAPER_L20_STANDS_MU:g}) was not run.")
-    L.append("")
     return L
-
 
 def profile_available(prof):
     return {l: p for l, p in prof.items() if p.get("dir")}
@@ -1237,8 +1246,8 @@ def section_fig9(ctx, prof, sweep):
                  fontsize=11)
     name = save(fig, ctx, "fig9_forces.png")
     L += [f"![Fig. 9]({ctx.img_link(name)})", ""]
-    L += [f"| ℓ | h_max [d] | ⟨f_n⟩ at mid-height (0.4–0.6) | slope of ⟨f_n⟩ vs 1 − h/h_max | slope of ⟨f_t⟩/μ | "
-          f"⟨f_t⟩/μ over ⟨f_n⟩ | mobilised ⟨f_t/(μ f_n)⟩ | sliding fraction | σ_zz / p_v (fit) |",
+    L += ["| ℓ | h_max [d] | ⟨f_n⟩ at mid-height (0.4–0.6) | slope of ⟨f_n⟩ vs 1 − h/h_max | slope of ⟨f_t⟩/μ | "
+          "⟨f_t⟩/μ over ⟨f_n⟩ | mobilised ⟨f_t/(μ f_n)⟩ | sliding fraction | σ_zz / p_v (fit) |",
           "|---|---|---|---|---|---|---|---|---|"]
     for l, r in sorted(res.items()):
         L.append(f"| {lstr(l)} | {fmt(r['hmax'], 1)} | {fmt_g(r['fn_mid'], 3)} | {fmt_g(r['sl_fn'], 3)} | "

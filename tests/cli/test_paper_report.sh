@@ -126,6 +126,24 @@ assert "μ = 0.1: φ_f = 0.1422, compaction 42.2% (rest at t = 6054, dt = 0.02);
 assert line.count("Table 1's") == 1, line
 assert pr.settled_line([NS(id="c", mu=0.1, stages={}, summary={})], []) == []
 PY
+  # scan_reading: the paper's stability statements beside mu_c.csv rows. l = 0.1 collapsing at
+  # every mu agrees; l = 20 at mu_c = 0.25 lies in the paper's (0.1, 0.4], at 0.5 outside it; the
+  # order in l (mu_c(10) > mu_c(20) > mu_c(40)) and l = 40's bracket come from reproduction.py.
+  "$py" - "$src/scripts" <<'PY' || fail "scan_reading misreads the scan"
+import sys
+sys.path.insert(0, sys.argv[1])
+import paper_report as pr
+def row(l, mu_c, flag="", mu_max="1"):
+    return dict(l=str(l), mu_c=str(mu_c), mu_c_lo="nan", mu_c_hi="nan", mu_left="nan", mu_right="nan",
+                mu_min="0.02", mu_max=mu_max, flag=flag, err_method="")
+text = "\n".join(pr.scan_reading([row(40, 0.05), row(0.1, "nan", "always_collapses"), row(20, 0.25)]))
+assert "ℓ = 0.1: the paper's near-spheres collapse at every μ. Here: every μ up to 1 collapses" in text, text
+assert "— agrees." in text and "ℓ = 20: " in text and "μ_c = 0.250 — inside that bracket." in text, text
+assert "μ_c(20) = 0.25 lies above μ_c(40) = 0.05" in text and "μ_c decreases with ℓ" in text, text
+assert "ℓ = 40: the paper's μ_c lies between 0.04" in text and "was not run" not in text, text
+text = "\n".join(pr.scan_reading([row(20, 0.5), row(0.1, 0.2)]))
+assert "**outside that bracket**" in text and "**does not agree**" in text, text
+PY
   # fig4_fout.f_series: a run's collapse_nout.csv (f every nout_interval) before the analysed
   # frames' coarser fout.csv; an analysis dir alone falls back to fout.csv.
   mkdir -p "$tmp/fser/analysis"
