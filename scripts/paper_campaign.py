@@ -106,8 +106,11 @@ TABLE1_CPU_H = {("l10", "0.41"): 1.2, ("l10", "0.42"): 2.5, ("l20", "0.22"): 1.2
 
 
 # Measured (2026-12-24, beside one N = 18432 run): scan_l0.1_mu0.02_seed1, settle 74 s, collapse
-# 469 s (f settled at t = 14000 after the walls went); the longer rods are estimated, not measured.
+# 469 s (f settled at t = 14000 after the walls went); the 16 l = 0.1 points took 4-10 min each.
+# l = 40 at dt = 0.02 (mu = 0.05, both seeds): 8-8.5 min (settle 2-3 min, collapse 6 min to f
+# settled at t = 8000). l = 10 and 20 are not measured yet: 0.2 h at dt = 0.02, twice at 0.01.
 SCAN_L01_CPU_H = 0.2
+SCAN_CPU_H_DT002 = 0.2
 
 
 def default_points():
@@ -135,7 +138,7 @@ def default_points():
                                       "settle.t_max=10000", "settle.plateau_window=200", "collapse.t_max=20000", "collapse.until_rest=true",
                                       f"collapse.f_window={SCAN_F_WINDOW:g}", f"collapse.f_change={SCAN_F_CHANGE:g}",
                                       "output.dump_interval=1000"],
-                                cpu_h=SCAN_L01_CPU_H if l < 1 else 1.0 * 0.01 / dt))
+                                cpu_h=SCAN_L01_CPU_H if l < 1 else SCAN_CPU_H_DT002 * 0.02 / dt))
     for mu in (0.06, 0.07, 0.08):
         pid = f"fig11_l40_mu{mu:g}"
         pts.append(dict(id=pid, group="fig11", config="examples/fig2_l40_mu0.1.toml",
