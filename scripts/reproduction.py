@@ -958,7 +958,6 @@ def section_fig5(ctx, sweep, agg):
     return L
 
 
-
 def mu_c_reading(rows):
     """The paper's statements on mu_c beside ours, one bullet each (markdown lines): mu_c falls with
     l, l = 40's bracket, and l = 20 when it was not run. rows: the rows of a sweep's mu_c.csv (text
@@ -1027,6 +1026,7 @@ def mu_c_reading(rows):
     if not any(same(num(r["l"]), 20) for r in rows):
         L.append(f"* ℓ = 20 (paper: {PAPER_L20_COLLAPSES_MU:g} < μ_c ≤ {PAPER_L20_STANDS_MU:g}) was not run.")
     return L
+
 
 def profile_available(prof):
     return {l: p for l, p in prof.items() if p.get("dir")}
