@@ -111,7 +111,8 @@ endif()
 # 2-thread test shares its 2 cores; libgomp's spinning threads then wait a whole time slice at
 # each barrier (Runner.WholeProtocolIsThreadAndRestartInvariant: 1 s alone, 35 s beside two niced
 # busy loops, past 60 s in one CI run; 0.5 s passive). No test measures speed.
-set(RODPILE_TEST_ENV "OMP_NUM_THREADS=2" "OMP_WAIT_POLICY=passive"
+set(RODPILE_OMP_WAIT "OMP_WAIT_POLICY=passive")
+set(RODPILE_TEST_ENV "OMP_NUM_THREADS=2" "${RODPILE_OMP_WAIT}"
                      "RODPILE_SOURCE_DIR=${CMAKE_SOURCE_DIR}" "RODPILE_BINARY_DIR=${CMAKE_BINARY_DIR}")
 file(GLOB RODPILE_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/test_*.cpp)
 foreach(t ${RODPILE_TESTS})
@@ -136,7 +137,7 @@ file(GLOB RODPILE_SCRIPT_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/cli/t
 foreach(t ${RODPILE_SCRIPT_TESTS})
   get_filename_component(name ${t} NAME_WE)
   add_test(NAME cli.${name} COMMAND bash ${t} ${CMAKE_BINARY_DIR}/rodpile ${CMAKE_SOURCE_DIR})
-  set_tests_properties(cli.${name} PROPERTIES TIMEOUT ${RODPILE_TEST_TIMEOUT} ENVIRONMENT "OMP_WAIT_POLICY=passive")
+  set_tests_properties(cli.${name} PROPERTIES TIMEOUT ${RODPILE_TEST_TIMEOUT} ENVIRONMENT "${RODPILE_OMP_WAIT}")
 endforeach()
 # A real single-node Slurm runs the exported job array: the Release pass only (the daemons and
 # the children are not instrumented, so the sanitizer pass would test nothing more).

@@ -58,6 +58,7 @@ class Point:
         self.l = cfg.get("system", {}).get("length", math.nan)
         self.phi0 = cfg.get("system", {}).get("phi0", math.nan)
         self.mu = cfg.get("contact", {}).get("mu", math.nan)
+        self.dt = cfg.get("integration", {}).get("dt", math.nan)
         self.stages = stages(self.summary)
 
     def frame(self, t=None, name=None):
@@ -468,15 +469,12 @@ def settled_line(pts, table1):
         st = pt.stages.get("settle", {})
         if "phi_settled" not in st:
             continue
-        dt = pt.summary.get("config", {}).get("integration", {}).get("dt", math.nan)
         text = (f"μ = {pt.mu:g}: φ_f = {fmt(st['phi_settled'], 4)}, compaction {pct(st['compaction'])} "
-                f"({st.get('stop', '?')} at t = {st.get('end_time', math.nan):.0f}, dt = {dt:g})")
-        for q in table1:
+                f"({st.get('stop', '?')} at t = {st.get('end_time', math.nan):.0f}, dt = {pt.dt:g})")
+        for q in table1_matches(table1, pt.l, pt.phi0):
             qs = q.stages.get("settle", {})
-            if (abs(q.l - pt.l) < 1e-9 and abs(q.phi0 - pt.phi0) < 1e-9 and abs(q.mu - pt.mu) < 1e-9
-                    and "phi_settled" in qs):
-                qdt = q.summary.get("config", {}).get("integration", {}).get("dt", math.nan)
-                text += (f"; Table 1's {q.id} (dt = {qdt:g}): {fmt(qs['phi_settled'], 4)}, "
+            if abs(q.mu - pt.mu) < 1e-9 and "phi_settled" in qs:
+                text += (f"; Table 1's {q.id} (dt = {q.dt:g}): {fmt(qs['phi_settled'], 4)}, "
                          f"{pct(qs['phi_settled'] / st['phi_settled'] - 1)} apart")
         parts.append(text)
     if not parts:
@@ -525,8 +523,7 @@ def scan_reading(rows):
     report (reproduction.mu_c_reading: the order in l, l = 40's bracket), then l = 0.1, which the
     paper's near-spheres collapse at every mu, and l = 20 (0.1 < mu_c <= 0.4, from its a = 3 columns)."""
     rows = sorted(rows, key=lambda r: plotlib.num(r["l"]))
-    lines = ["The paper says, and what we find:", ""] + [
-        x for x in mu_c_reading(rows) if not x.startswith("* ℓ = 20 (paper:")]
+    lines = ["The paper says, and what we find:", ""] + mu_c_reading(rows)
     for r in rows:
         l, m, flag = plotlib.num(r["l"]), plotlib.num(r["mu_c"]), r.get("flag", "")
         mx = plotlib.num(r.get("mu_max", "nan"))

@@ -954,13 +954,15 @@ def section_fig5(ctx, sweep, agg):
           "comes from f ± sem and is statistical only; the bracket shows the grid points around the crossing.", "",
           "The paper says, and what we find:", ""]
     L += mu_c_reading(rows)
+    if not any(same(num(r["l"]), 20) for r in rows):
+        L.append(f"* ℓ = 20 (paper: {PAPER_L20_COLLAPSES_MU:g} < μ_c ≤ {PAPER_L20_STANDS_MU:g}) was not run.")
     L.append("")
     return L
 
 
 def mu_c_reading(rows):
     """The paper's statements on mu_c beside ours, one bullet each (markdown lines): mu_c falls with
-    l, l = 40's bracket, and l = 20 when it was not run. rows: the rows of a sweep's mu_c.csv (text
+    l, and l = 40's bracket. rows: the rows of a sweep's mu_c.csv (text
     cells, docs/sweep.md), sorted by l. Shared with scripts/paper_report.py (the paper-size scan)."""
     L = []
     # ordering: l -> lower bound / value of mu_c
@@ -1023,8 +1025,6 @@ def mu_c_reading(rows):
                       "no contradiction: μ_c < " + fmt_g(mn) + "."))
         else:
             L.append(head + f"the crossing is flagged `{r['flag']}`.")
-    if not any(same(num(r["l"]), 20) for r in rows):
-        L.append(f"* ℓ = 20 (paper: {PAPER_L20_COLLAPSES_MU:g} < μ_c ≤ {PAPER_L20_STANDS_MU:g}) was not run.")
     return L
 
 

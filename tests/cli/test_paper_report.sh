@@ -117,14 +117,13 @@ sys.path.insert(0, sys.argv[1])
 import paper_report as pr
 def pt(pid, mu, phi, dt):
     st = dict(phi_settled=phi, compaction=phi / 0.1 - 1, stop="rest", end_time=6054.0)
-    return NS(id=pid, l=40.0, phi0=0.1, mu=mu, stages=dict(settle=st),
-              summary=dict(config=dict(integration=dict(dt=dt))))
+    return NS(id=pid, l=40.0, phi0=0.1, mu=mu, dt=dt, stages=dict(settle=st))
 line = pr.settled_line([pt("a", 0.1, 0.1422, 0.02), pt("b", 0.04, 0.1481, 0.02)],
                        [pt("t1", 0.1, 0.1428, 0.01)])[0]
 assert "μ = 0.1: φ_f = 0.1422, compaction 42.2% (rest at t = 6054, dt = 0.02); Table 1's t1 (dt = 0.01): " \
        "0.1428, 0.4% apart; μ = 0.04: φ_f = 0.1481" in line, line
 assert line.count("Table 1's") == 1, line
-assert pr.settled_line([NS(id="c", mu=0.1, stages={}, summary={})], []) == []
+assert pr.settled_line([NS(id="c", mu=0.1, stages={})], []) == []
 PY
   # scan_reading: the paper's stability statements beside mu_c.csv rows. l = 0.1 collapsing at
   # every mu agrees; l = 20 at mu_c = 0.25 lies in the paper's (0.1, 0.4], at 0.5 outside it; the
