@@ -39,8 +39,9 @@ results/paper/<point>/ (--results) holds only what the report needs, small enoug
         the done scan points, in results/paper/scan/); --doc also writes docs/reproduction.md,
         followed by the quick reduced-size report of docs/reproduction-reduced.md
 
---points FILE replaces POINTS by a JSON list of {"id", "group", "config", "sets", "cpu_h"} (the
-tests use a tiny one); --stop-at-rows N stops each run once its thermo.csv has N rows, as the
+--points FILE replaces POINTS by a JSON list of {"id", "group", "config", "sets", "cpu_h"} and
+optionally "start_from" (another point's id: start from the end of its finished run directory,
+branch_start below; docs/campaign.md) (the tests use a tiny one); --stop-at-rows N stops each run once its thermo.csv has N rows, as the
 deadline would (for tests). RODPILE (environment) is the binary, default build/rodpile.
 """
 import argparse
@@ -125,8 +126,12 @@ def default_points():
                     cpu_h=1.2))
     # Fig. 10 (l = 10, mu = 0.1: local strain of a sphere-like failure at the base, over by t ~ 1000):
     # to rest, at most t = 20000, at dt = 0.01 (docs/timestep.md: dt = 0.02 lengthens its run-out by 3 %).
+    # Its prepare and settle are table1_l10_phi0.42's (the same keys and seed): where that run's
+    # directory is here, the point branches from its end (start_from, branch_start below), and only
+    # the collapse is left (estimated 0.6 h; 3 h from scratch: that point took 2.4 h).
     pts.append(dict(id="fig10_l10_mu0.1", group="fig10", config="examples/fig10_l10_mu0.1.toml",
-                    sets=["collapse.until_rest=true", "output.dump_interval=100"], cpu_h=3.0))
+                    sets=["collapse.until_rest=true", "output.dump_interval=100"], cpu_h=0.6,
+                    start_from="table1_l10_phi0.42"))
     for l, mus in SCAN_MU.items():
         for mu in mus:
             dt = scan_dt(l, mu)
@@ -270,6 +275,119 @@ def cpu_seconds(summary):
     if not summary:
         return 0.0
     return float(summary.get("wall_s") or sum(st.get("wall_s", 0.0) for st in summary.get("stages", [])))
+
+
+# ------------------------------------------------------------------------------------------------
+# Starting a point from the end of another (start_from): a point whose stages up to the parent's
+# last are the parent's, with the same keys, computes the same states as the parent did, so it can
+# go on from the parent's final checkpoint (`rodpile run --branch`: bitwise the run from scratch,
+# tests/cli/test_paper_campaign.sh). Only keys that cannot act before the parent's end may differ.
+
+BRANCH_FREE = ("run.name", "output.", "collapse.")  # keys (prefixes) a branch may change
+
+
+def resolved_config(p):
+    """A point's config with every default filled in (`rodpile check`), as a flat {key: value}."""
+    cmd = [RODPILE, "check", os.path.join(REPO, p["config"])]
+    for kv in p["sets"]:
+        cmd += ["--set", kv]
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    if out.returncode != 0:
+        raise RuntimeError(f"rodpile check {p['config']}: {out.stderr.strip()}")
+    return flat_toml(out.stdout)
+
+
+def flat_toml(text):
+    import tomllib
+    flat = {}
+
+    def walk(prefix, d):
+        for k, v in d.items():
+            if isinstance(v, dict):
+                walk(prefix + k + ".", v)
+            else:
+                flat[prefix + k] = v
+    walk("", tomllib.loads(text))
+    return flat
+
+
+def toml_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+def branch_overrides(child, parent_cfg, parent_stages):
+    """The --set overrides that turn the parent's resolved config into the child's, or (None, why)
+    when the child cannot start from the parent's end: another key differs, or its stages do not
+    begin with the parent's."""
+    st = child.get("run.stages", [])
+    if st[:len(parent_stages)] != parent_stages or len(st) <= len(parent_stages):
+        return None, f"run.stages {st} does not extend the parent's {parent_stages}"
+    sets = []
+    for k in sorted(set(child) | set(parent_cfg)):
+        if child.get(k) == parent_cfg.get(k):
+            continue
+        if k not in child or k not in parent_cfg or not (k == "run.stages" or k.startswith(BRANCH_FREE)):
+            return None, f"{k} differs ({parent_cfg.get(k)!r} in the parent, {child.get(k)!r} here)"
+        sets.append(f"{k}={toml_value(child[k])}")
+    return sets, ""
+
+
+# Stage dumps of the parent that the child's analysis reads (its settled frame) and its park carries.
+PARENT_DUMPS = ("prepare.dump", "settle.dump", "settle.contacts.dump", "minimize.dump")
+
+
+def branch_start(p, points, runs, results):
+    """(command, record) that starts p from its start_from parent's final checkpoint, or None (with
+    the reason printed) when the parent's finished run directory is not here or does not fit."""
+    parent = next((q for q in points if q["id"] == p.get("start_from")), None)
+    if parent is None:
+        parent = next((q for q in default_points() if q["id"] == p.get("start_from")), None)
+    if parent is None:
+        return None
+    prun = os.path.join(runs, parent["id"])
+    s = read_json(os.path.join(prun, "summary.json")) or {}
+    why = ""
+    if s.get("status") != "done" or not os.path.exists(os.path.join(prun, "checkpoint.bin")):
+        why = "its run directory holds no finished run"
+    elif recorded_fingerprint(prun, os.path.join(results, parent["id"])) != fingerprint(parent):
+        why = "its run directory was made under another definition"
+    else:
+        with open(os.path.join(prun, "config.toml")) as fh:
+            pcfg = flat_toml(fh.read())
+        sets, why = branch_overrides(resolved_config(p), pcfg, pcfg.get("run.stages", []))
+    if why:
+        print(f"== {p['id']}: from scratch, not from {parent['id']}'s end: {why}", flush=True)
+        return None
+    run = os.path.join(runs, p["id"])
+    os.makedirs(run, exist_ok=True)
+    for name in PARENT_DUMPS:
+        if os.path.exists(os.path.join(prun, name)):
+            shutil.copy2(os.path.join(prun, name), os.path.join(run, name))
+    cmd = [RODPILE, "run", "--branch", os.path.join(prun, "checkpoint.bin"), "--out", run]
+    for kv in sets:
+        cmd += ["--set", kv]
+    return cmd, dict(point=parent["id"], fingerprint=fingerprint(parent), engines=s.get("engines", [s.get("git")]),
+                     sets=sets)
+
+
+def branch_config_ok(p, run, timeout=60.0):
+    """Whether the branch's own config.toml (written before its first step) is the point's
+    resolved config, key for key; waits for it up to timeout seconds."""
+    path = os.path.join(run, "config.toml")
+    t0 = time.time()
+    while not os.path.exists(path) and time.time() - t0 < timeout:
+        time.sleep(0.2)
+    try:
+        with open(path) as fh:
+            return flat_toml(fh.read()) == resolved_config(p)
+    except (OSError, ValueError):
+        return False
 
 
 # ------------------------------------------------------------------------------------------------
@@ -489,22 +607,37 @@ def cmd_run(points, a):
         if st == "parked":
             unpark(p, a.runs, a.results)
             st = "local"
+        os.makedirs(a.runs, exist_ok=True)
+        branch = branch_start(p, points, a.runs, a.results) if st == "pending" and p.get("start_from") else None
         if st == "local":
             cmd = [RODPILE, "run", "--resume", run]
+        elif branch:
+            cmd = branch[0]
         else:
             cmd = [RODPILE, "run", os.path.join(REPO, p["config"]), "--out", run]
             for kv in p["sets"]:
                 cmd += ["--set", kv]
         cmd += ["--threads", "1", "--progress", "off"]
-        os.makedirs(a.runs, exist_ok=True)
         if st != "local":
             os.makedirs(run, exist_ok=True)
+            rec = dict(point_record(p), **({"branched_from": branch[1]} if branch else {}))
             with open(os.path.join(run, POINT_FILE), "w") as fh:
-                json.dump(point_record(p), fh, indent=1)
+                json.dump(rec, fh, indent=1)
         log = open(os.path.join(a.runs, p["id"] + ".out"), "a")
-        print(f"== {p['id']}: {'resume' if st == 'local' else 'start'}", flush=True)
-        running[p["id"]] = (p, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
-                                                env=dict(os.environ, OMP_WAIT_POLICY="passive")))
+        how = "resume" if st == "local" else (f"start from {p['start_from']}'s end" if branch else "start")
+        print(f"== {p['id']}: {how}", flush=True)
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                env=dict(os.environ, OMP_WAIT_POLICY="passive"))
+        if branch and not branch_config_ok(p, run):
+            # Not the point's config after all: stop it, set its directory aside, start afresh.
+            proc.send_signal(signal.SIGTERM)
+            proc.wait()
+            print(f"== {p['id']}: the branch's config is not the point's; from scratch", flush=True)
+            set_aside(p, a.runs, a.results)
+            p = dict(p, start_from=None)
+            start(p)
+            return
+        running[p["id"]] = (p, proc)
 
     def rows(p):
         try:

@@ -211,9 +211,12 @@ def section_status(points, results):
             st = "blew up"
         es = s or (parked_summary(res) if st == "parked" else None)  # a parked run's engines so far
         eng = es.get("engines", [es.get("git", "?")]) if es else []
+        rec = pc.read_json(os.path.join(res, pc.POINT_FILE))
+        parent = (rec or {}).get("branched_from")  # started from another point's end: its engines too
+        if parent:
+            eng = [e for e in parent.get("engines", []) if e not in eng] + eng
         flag = " †" if pc.distinct_engines(eng, classes) > 1 else ""
         sep = " ≡ " if len(eng) > 1 and not flag else ", "
-        rec = pc.read_json(os.path.join(res, pc.POINT_FILE))
         if st == "done" and rec and rec.get("fingerprint") != pc.fingerprint(p):
             flag += " ‡"
         result = ""
@@ -228,7 +231,7 @@ def section_status(points, results):
                 t_c = c.get("end_time", math.nan) - sts.get("settle", {}).get("end_time", 0.0)
                 parts.append(f"f = {c.get('f', math.nan):.4f} at t = {t_c:.0f} after the walls went "
                              f"({c.get('stop', '?')})")
-            result = "; ".join(parts)
+            result = "; ".join(parts) + (f" (from {parent['point']}'s end)" if parent else "")
         lines.append(f"| {p['id']} | {st} | {used:.2f} | {sep.join(eng)}{flag} | {result} |")
     lines += ["", f"CPU-hours spent on committed points: {done_h:.1f}; estimated left: {left_h:.1f} "
               "(one core of the 2-core development machine).", ""]
@@ -611,6 +614,11 @@ def section_fig10(pts, fig, rel):
     pt = pts[0]
     fr = pt.frame(T_FIG10)
     c = pt.stages.get("collapse", {})
+    parent = (pc.read_json(os.path.join(pt.dir, pc.POINT_FILE)) or {}).get("branched_from")
+    if parent:
+        lines += [f"Its prepare and settle are {parent['point']}'s (Table 1: the same keys and seed); the collapse "
+                  f"went on from that run's final checkpoint (`rodpile run --branch`, which computes what a run "
+                  f"from scratch does, byte for byte: tests/cli/test_paper_campaign.sh).", ""]
     lines += [f"The frame nearest the paper's t = {T_FIG10:g}: {fr[0]} (t = {fr[1]:.0f}); the collapse ended at "
               f"t = {pt.collapse_time():.0f} ({c.get('stop', '?')}) with f = {fmt(c.get('f', math.nan), 4)} "
               f"and a run-out of {fmt(c.get('runout', math.nan), 1)} d. The paper: the column fails at its base like "

@@ -85,6 +85,34 @@ grep -q "tiny2: its run directory was made under another definition" "$tmp/run5.
   fail "the stale point was not restarted afresh: $(cat "$tmp/run5.out")"
 [ -d "$tmp/runs/tiny2.stale-1" ] || fail "the stale run directory was not kept aside"
 grep -q '"collapse.t_max=90"' "$tmp/results/tiny2/campaign_point.json" || fail "the harvest lacks the point record"
+# start_from: a point whose prepare and settle are another point's goes on from that point's end
+# (rodpile run --branch) when its finished run directory is here, and computes what a run from
+# scratch does, byte for byte; a child that differs in a key acting before the parent's end (here
+# contact.mu) starts from scratch.
+"$exe" run "$src/tests/data/tiny.toml" --out "$tmp/straight3" --set settle.t_max=200 --set collapse.t_max=100 \
+  --set collapse.until_rest=true --set output.dump_interval=10 --threads 1 --progress off >/dev/null 2>&1
+cat >"$tmp/points3.json" <<JSON
+[{"id": "par", "group": "table1", "config": "$src/tests/data/tiny.toml",
+  "sets": ["run.stages=[\"prepare\", \"settle\"]", "settle.t_max=200"], "cpu_h": 0.01},
+ {"id": "kid", "group": "fig10", "config": "$src/tests/data/tiny.toml", "start_from": "par",
+  "sets": ["settle.t_max=200", "collapse.t_max=100", "collapse.until_rest=true", "output.dump_interval=10"],
+  "cpu_h": 0.01},
+ {"id": "kidmu", "group": "fig10", "config": "$src/tests/data/tiny.toml", "start_from": "par",
+  "sets": ["settle.t_max=200", "collapse.t_max=100", "contact.mu=0.2"], "cpu_h": 0.01}]
+JSON
+opts3=(--points "$tmp/points3.json" --runs "$tmp/runs3" --results "$tmp/results3" --jobs 1)
+"${camp[@]}" run "${opts3[@]}" >"$tmp/run6.out" 2>&1
+grep -q "kid: start from par's end" "$tmp/run6.out" || fail "kid did not start from par's end: $(cat "$tmp/run6.out")"
+grep -q "kid: done, harvested" "$tmp/run6.out" || fail "kid was not harvested: $(cat "$tmp/run6.out")"
+cmp -s "$tmp/straight3/final.dump" "$tmp/runs3/kid/final.dump" || fail "the branched point's final state differs"
+cmp -s "$tmp/straight3/collapse_nout.csv" "$tmp/results3/kid/collapse_nout.csv" || fail "the branched N_out(t) differs"
+cmp -s "$tmp/straight3/config.toml" "$tmp/runs3/kid/config.toml" || fail "the branched config differs"
+cmp -s "$tmp/straight3/settle.dump" "$tmp/runs3/kid/settle.dump" || fail "the branch lacks the parent's settled state"
+$py -c "import json,sys; r=json.load(open('$tmp/results3/kid/campaign_point.json')); sys.exit(0 if r['branched_from']['point']=='par' else 1)" ||
+  fail "the harvested point record does not say where it branched from"
+grep -q "kidmu: from scratch, not from par's end: contact.mu differs" "$tmp/run6.out" &&
+  grep -q "kidmu: start$" "$tmp/run6.out" && grep -q "kidmu: done, harvested" "$tmp/run6.out" ||
+  fail "kidmu did not start from scratch: $(cat "$tmp/run6.out")"
 # Every point of the real campaign is a valid config (rodpile check: keys, ranges, string quoting).
 (cd "$src" && $py - "$exe" <<'PY') || fail "a campaign point does not pass rodpile check"
 import subprocess, sys

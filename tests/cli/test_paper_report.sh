@@ -77,6 +77,19 @@ PY
   "${camp[@]}" report "${opts3[@]}" >/dev/null 2>"$tmp/report.err" || fail "report failed: $(cat "$tmp/report.err")"
   grep -q "^| tiny_table1 | done | .* ≡ fffffff |" "$tmp/results/report.md" ||
     fail "declared-equivalent engines are still flagged: $(grep '^| tiny_table1 ' "$tmp/results/report.md")"
+  # A point started from another's end (campaign_point.json's branched_from) names it, counts the
+  # parent's engine among its own (here an undeclared one: †) and says so in its figure's section.
+  "$py" - "$tmp/results/tiny_fig10/campaign_point.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+r["branched_from"] = {"point": "tiny_table1", "engines": ["eeeeeee"], "sets": []}
+json.dump(r, open(sys.argv[1], "w"))
+PY
+  "${camp[@]}" report "${opts3[@]}" >/dev/null 2>"$tmp/report.err" || fail "report failed: $(cat "$tmp/report.err")"
+  grep -q "^| tiny_fig10 | done | .*eeeeeee, .* † | .* (from tiny_table1's end) |" "$tmp/results/report.md" ||
+    fail "a branched point's row lacks its parent: $(grep '^| tiny_fig10 ' "$tmp/results/report.md")"
+  grep -q "^Its prepare and settle are tiny_table1's" "$tmp/results/report.md" ||
+    fail "the Fig. 10 section does not say where the point branched from"
   # --doc PATH: the page with links relative to its own folder, each resolving, then the quick
   # reduced-size report as its second section.
   mkdir -p "$tmp/docs"
