@@ -50,6 +50,7 @@ import glob
 import gzip
 import hashlib
 import json
+import math
 import os
 import shutil
 import signal
@@ -128,9 +129,10 @@ def default_points():
     # to rest, at most t = 20000, at dt = 0.01 (docs/timestep.md: dt = 0.02 lengthens its run-out by 3 %).
     # Its prepare and settle are table1_l10_phi0.42's (the same keys and seed): where that run's
     # directory is here, the point branches from its end (start_from, branch_start below), and only
-    # the collapse is left (estimated 0.6 h; 3 h from scratch: that point took 2.4 h).
+    # the collapse is left (3.5 h from scratch: that point took 2.4 h). Measured (2026-12-24, beside
+    # the scan): 1.1 h to t = 5460 after the walls went, f = 0.845 since t = 2900, one rod creeping.
     pts.append(dict(id="fig10_l10_mu0.1", group="fig10", config="examples/fig10_l10_mu0.1.toml",
-                    sets=["collapse.until_rest=true", "output.dump_interval=100"], cpu_h=0.6,
+                    sets=["collapse.until_rest=true", "output.dump_interval=100"], cpu_h=1.5,
                     start_from="table1_l10_phi0.42"))
     for l, mus in SCAN_MU.items():
         for mu in mus:
@@ -274,7 +276,10 @@ def cpu_seconds(summary):
     """Wall seconds of the run over every process (summary's run wall time; one thread each)."""
     if not summary:
         return 0.0
-    return float(summary.get("wall_s") or sum(st.get("wall_s", 0.0) for st in summary.get("stages", [])))
+    # A branch's summary lists its parent's finished stages too: their time is the parent's.
+    t0 = (summary.get("branch") or {}).get("time", -math.inf)
+    return float(summary.get("wall_s") or sum(st.get("wall_s", 0.0) for st in summary.get("stages", [])
+                                              if st.get("end_time", math.inf) > t0))
 
 
 # ------------------------------------------------------------------------------------------------

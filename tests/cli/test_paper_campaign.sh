@@ -113,6 +113,18 @@ $py -c "import json,sys; r=json.load(open('$tmp/results3/kid/campaign_point.json
 grep -q "kidmu: from scratch, not from par's end: contact.mu differs" "$tmp/run6.out" &&
   grep -q "kidmu: start$" "$tmp/run6.out" && grep -q "kidmu: done, harvested" "$tmp/run6.out" ||
   fail "kidmu did not start from scratch: $(cat "$tmp/run6.out")"
+# A branch's CPU time is its own: an unfinished branch's summary (no wall_s yet) lists the
+# parent's finished stages, which cpu_seconds leaves out.
+"$py" - "$src/scripts" "$tmp/runs3/kid/summary.json" <<'PY' || fail "a branch counts its parent's CPU time"
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import paper_campaign as pc
+s = json.load(open(sys.argv[2]))
+own = [st for st in s["stages"] if st["end_time"] > s["branch"]["time"]]
+assert [st["name"] for st in own] == ["collapse"], own
+s.pop("wall_s")
+assert abs(pc.cpu_seconds(s) - own[0]["wall_s"]) < 1e-12, (pc.cpu_seconds(s), own)
+PY
 # Every point of the real campaign is a valid config (rodpile check: keys, ranges, string quoting).
 (cd "$src" && $py - "$exe" <<'PY') || fail "a campaign point does not pass rodpile check"
 import subprocess, sys
