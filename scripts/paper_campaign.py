@@ -58,6 +58,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tomllib
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from run_layer import sweep_aggregate, write_overlaps  # noqa: E402
@@ -291,11 +292,19 @@ def cpu_seconds(summary):
 BRANCH_FREE = ("run.name", "output.", "collapse.")  # keys (prefixes) a branch may change
 
 
+def set_args(sets):
+    """--set options for rodpile, one per key=value override."""
+    return [x for kv in sets for x in ("--set", kv)]
+
+
+def engines_of(summary, missing="?"):
+    """The builds that ran a run (summary.json's "engines"; older summaries name only "git")."""
+    return summary.get("engines", [summary.get("git", missing)])
+
+
 def resolved_config(p):
     """A point's config with every default filled in (`rodpile check`), as a flat {key: value}."""
-    cmd = [RODPILE, "check", os.path.join(REPO, p["config"])]
-    for kv in p["sets"]:
-        cmd += ["--set", kv]
+    cmd = [RODPILE, "check", os.path.join(REPO, p["config"])] + set_args(p["sets"])
     out = subprocess.run(cmd, capture_output=True, text=True)
     if out.returncode != 0:
         raise RuntimeError(f"rodpile check {p['config']}: {out.stderr.strip()}")
@@ -303,7 +312,6 @@ def resolved_config(p):
 
 
 def flat_toml(text):
-    import tomllib
     flat = {}
 
     def walk(prefix, d):
@@ -348,8 +356,9 @@ PARENT_DUMPS = ("prepare.dump", "settle.dump", "settle.contacts.dump", "minimize
 
 
 def branch_start(p, points, runs, results):
-    """(command, record) that starts p from its start_from parent's final checkpoint, or None (with
-    the reason printed) when the parent's finished run directory is not here or does not fit."""
+    """(command, record, the point's resolved config) that starts p from its start_from parent's
+    final checkpoint, or None (with the reason printed) when the parent's finished run directory is
+    not here or does not fit."""
     parent = next((q for q in points if q["id"] == p.get("start_from")), None)
     if parent is None:
         parent = next((q for q in default_points() if q["id"] == p.get("start_from")), None)
@@ -357,7 +366,7 @@ def branch_start(p, points, runs, results):
         return None
     prun = os.path.join(runs, parent["id"])
     s = read_json(os.path.join(prun, "summary.json")) or {}
-    why = ""
+    why, child = "", None
     if s.get("status") != "done" or not os.path.exists(os.path.join(prun, "checkpoint.bin")):
         why = "its run directory holds no finished run"
     elif recorded_fingerprint(prun, os.path.join(results, parent["id"])) != fingerprint(parent):
@@ -365,7 +374,8 @@ def branch_start(p, points, runs, results):
     else:
         with open(os.path.join(prun, "config.toml")) as fh:
             pcfg = flat_toml(fh.read())
-        sets, why = branch_overrides(resolved_config(p), pcfg, pcfg.get("run.stages", []))
+        child = resolved_config(p)
+        sets, why = branch_overrides(child, pcfg, pcfg.get("run.stages", []))
     if why:
         print(f"== {p['id']}: from scratch, not from {parent['id']}'s end: {why}", flush=True)
         return None
@@ -374,23 +384,21 @@ def branch_start(p, points, runs, results):
     for name in PARENT_DUMPS:
         if os.path.exists(os.path.join(prun, name)):
             shutil.copy2(os.path.join(prun, name), os.path.join(run, name))
-    cmd = [RODPILE, "run", "--branch", os.path.join(prun, "checkpoint.bin"), "--out", run]
-    for kv in sets:
-        cmd += ["--set", kv]
-    return cmd, dict(point=parent["id"], fingerprint=fingerprint(parent), engines=s.get("engines", [s.get("git")]),
-                     sets=sets)
+    cmd = [RODPILE, "run", "--branch", os.path.join(prun, "checkpoint.bin"), "--out", run] + set_args(sets)
+    return cmd, dict(point=parent["id"], fingerprint=fingerprint(parent), engines=engines_of(s, None),
+                     sets=sets), child
 
 
-def branch_config_ok(p, run, timeout=60.0):
+def branch_config_ok(child, run, timeout=60.0):
     """Whether the branch's own config.toml (written before its first step) is the point's
-    resolved config, key for key; waits for it up to timeout seconds."""
+    resolved config `child`, key for key; waits for it up to timeout seconds."""
     path = os.path.join(run, "config.toml")
     t0 = time.time()
     while not os.path.exists(path) and time.time() - t0 < timeout:
         time.sleep(0.2)
     try:
         with open(path) as fh:
-            return flat_toml(fh.read()) == resolved_config(p)
+            return flat_toml(fh.read()) == child
     except (OSError, ValueError):
         return False
 
@@ -577,7 +585,7 @@ def cmd_plan(points, a):
         used, left = hours(p, st, s, a.runs, a.results)
         done_h += used
         left_h += left
-        eng = ",".join((s or {}).get("engines", [(s or {}).get("git", "")])) if s else ""
+        eng = ",".join(engines_of(s, "")) if s else ""
         print(f"{p['id']:34s} {p['group']:7s} {st:9s} {used:6.2f}  {eng}")
     print(f"\nCPU-hours: {done_h:.1f} spent, about {left_h:.1f} left (estimates: POINTS' cpu_h)")
 
@@ -619,9 +627,7 @@ def cmd_run(points, a):
         elif branch:
             cmd = branch[0]
         else:
-            cmd = [RODPILE, "run", os.path.join(REPO, p["config"]), "--out", run]
-            for kv in p["sets"]:
-                cmd += ["--set", kv]
+            cmd = [RODPILE, "run", os.path.join(REPO, p["config"]), "--out", run] + set_args(p["sets"])
         cmd += ["--threads", "1", "--progress", "off"]
         if st != "local":
             os.makedirs(run, exist_ok=True)
@@ -633,7 +639,7 @@ def cmd_run(points, a):
         print(f"== {p['id']}: {how}", flush=True)
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
                                 env=dict(os.environ, OMP_WAIT_POLICY="passive"))
-        if branch and not branch_config_ok(p, run):
+        if branch and not branch_config_ok(branch[2], run):
             # Not the point's config after all: stop it, set its directory aside, start afresh.
             proc.send_signal(signal.SIGTERM)
             proc.wait()

@@ -210,7 +210,7 @@ def section_status(points, results):
         if st == "failed":
             st = "blew up"
         es = s or (parked_summary(res) if st == "parked" else None)  # a parked run's engines so far
-        eng = es.get("engines", [es.get("git", "?")]) if es else []
+        eng = pc.engines_of(es) if es else []
         rec = pc.read_json(os.path.join(res, pc.POINT_FILE))
         parent = (rec or {}).get("branched_from")  # started from another point's end: its engines too
         if parent:
