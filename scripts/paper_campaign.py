@@ -421,6 +421,40 @@ def gz_copy(src, dst):
 UNPARKED_DUMPS = ("prepare.contacts.dump", "minimize.contacts.dump")
 
 
+def dump_time(path):
+    """The time [tau] in a dump's header (its first item is TIME), or None."""
+    try:
+        with open(path) as fh:
+            if fh.readline().strip() != "ITEM: TIME":
+                return None
+            return float(fh.readline())
+    except (OSError, ValueError):
+        return None
+
+
+def moment_frames(p, run):
+    """The traj/ files (frame and its contacts) nearest each of the point's figure moments
+    (MOMENTS, tau after the walls go: the settle's end time) that the run has already passed:
+    frames written after a resume cannot replace them, so a park carries them."""
+    moments = MOMENTS.get(p["group"], [])
+    settle = [st for st in (read_json(os.path.join(run, "summary.json")) or {}).get("stages", [])
+              if st.get("name") == "settle" and st.get("status") == "done"]
+    frames = sorted(glob.glob(os.path.join(run, "traj", "frame.*.dump")))
+    if not moments or not settle or not frames:
+        return []
+    t0 = float(settle[-1]["end_time"])
+    times = {f: dump_time(f) for f in frames}
+    times = {f: t - t0 for f, t in times.items() if t is not None}
+    keep = []
+    for t in moments:
+        if not times or max(times.values()) < t:
+            continue  # not reached yet: the resumed run writes it
+        f = min(times, key=lambda g: (abs(times[g] - t), g))
+        c = os.path.join(run, "traj", "contacts." + os.path.basename(f)[len("frame."):])
+        keep += [g for g in (f, c) if os.path.exists(g) and g not in keep]
+    return keep
+
+
 def park(p, runs, results):
     """results/<id>/resume/ from the run directory: replaced whole (written beside, then renamed)."""
     run, res = os.path.join(runs, p["id"]), os.path.join(results, p["id"])
@@ -434,6 +468,11 @@ def park(p, runs, results):
     for name in names:
         if os.path.exists(os.path.join(run, name)):
             gz_copy(os.path.join(run, name), os.path.join(tmp, name + ".gz"))
+    frames = moment_frames(p, run)
+    if frames:
+        os.makedirs(os.path.join(tmp, "traj"))
+    for f in frames:
+        gz_copy(f, os.path.join(tmp, "traj", os.path.basename(f) + ".gz"))
     shutil.rmtree(dest, ignore_errors=True)
     os.rename(tmp, dest)
     return True
@@ -457,9 +496,10 @@ def unpark(p, runs, results):
     """The run directory again from results/<id>/resume/ (on this or another machine)."""
     run, src = os.path.join(runs, p["id"]), os.path.join(results, p["id"], "resume")
     os.makedirs(os.path.join(run, "traj"), exist_ok=True)
-    for f in sorted(glob.glob(os.path.join(src, "*.gz"))):
-        with gzip.open(f, "rb") as fi, open(os.path.join(run, os.path.basename(f)[:-3]), "wb") as fo:
-            shutil.copyfileobj(fi, fo)
+    for sub in ("", "traj"):  # traj/: the frames at the figure's moments (moment_frames)
+        for f in sorted(glob.glob(os.path.join(src, sub, "*.gz"))):
+            with gzip.open(f, "rb") as fi, open(os.path.join(run, sub, os.path.basename(f)[:-3]), "wb") as fo:
+                shutil.copyfileobj(fi, fo)
 
 
 # What a point keeps of `rodpile analyze`'s output (small enough to commit): the run's series and
