@@ -42,6 +42,12 @@ TOP_BAND = (0.7, 0.9)  # h/h_max band "towards the upper end" of the paper's sid
 FIT_BAND = (0.1, 0.9)  # h/h_max range of the force and pressure comparison of Fig. 9
 SMALL_SLIDING = 0.2    # f_sl below this counts as the paper's "very small fraction" (Fig. 12)
 T_FIG10 = 300.0        # Fig. 10 caption: the l = 10 column at t = 300
+# Fig. 10's zones, as fractions of the settled column's height H: the upper and lower thirds of
+# the column (by each rod's height before the collapse) and the base (its height now) below
+# BASE_H H, in the middle half of the old box (the paper's stagnant zone) or outside the box;
+# a median strain ratio below ZONE_RATIO counts as the paper's "nearly undeformed" / "stagnant".
+BASE_H = 0.1
+ZONE_RATIO = 0.5
 
 
 # ------------------------------------------------------------------------------------------------
@@ -607,6 +613,24 @@ def section_settled(pts, fig, rel):
     return lines
 
 
+def strain_zones(c, z0, ly):
+    """Median local shear strain (strain.csv's `shear`, valid rods only) and rod count in Fig. 10's
+    zones: {zone: (median, n)}. c: strain.csv's columns (arrays); z0: the floor [d]; ly: the settled
+    box's y extent [d] (the box is [0, ly])."""
+    ok = c["valid"] > 0
+    h, h_ref = c["z"] - z0, c["z_ref"] - z0
+    top = np.nanmax(h_ref[ok]) if ok.any() else math.nan
+    base = h < BASE_H * top
+    zones = {"upper third": h_ref >= 2.0 * top / 3.0, "lower third": h_ref < top / 3.0,
+             "base, centre": base & (c["y"] > 0.25 * ly) & (c["y"] < 0.75 * ly),
+             "base, outside the box": base & ((c["y"] < 0.0) | (c["y"] > ly))}
+    out = {}
+    for name, sel in zones.items():
+        v = c["shear"][ok & sel]
+        out[name] = (float(np.median(v)) if v.size else math.nan, int(v.size))
+    return out
+
+
 def section_fig10(pts, fig, rel):
     lines = ["## Fig. 10: local strain, ℓ = 10, μ = 0.1 (a = 3, N = 18432)", ""]
     if not pts:
@@ -624,6 +648,21 @@ def section_fig10(pts, fig, rel):
               f"and a run-out of {fmt(c.get('runout', math.nan), 1)} d. The paper: the column fails at its base like "
               "a column of spheres, the strain concentrated in the lower part, the upper part nearly undeformed in "
               "free fall, a stagnant zone in the centre above the floor.", ""]
+    c10 = pt.csv(fr[0], "strain.csv") if fr else None
+    meta = pc.read_json(os.path.join(pt.dir, "analysis", "meta.json")) or {}
+    if c10 and "shear" in c10 and "Ly" in meta:
+        z = strain_zones(c10, plotlib.floor_z(os.path.join(pt.dir, "analysis")), meta["Ly"])
+        lines += ["| zone | rods | median shear strain |", "|---|---|---|"]
+        lines += [f"| {k} | {n} | {fmt(m, 3)} |" for k, (m, n) in z.items()]
+        ratio = lambda a, b: a / b if b > 0 else math.nan  # noqa: E731
+        up = ratio(z["upper third"][0], z["lower third"][0])
+        st = ratio(z["base, centre"][0], z["base, outside the box"][0])
+        word = lambda r: "no reading" if r != r else ("agrees" if r < ZONE_RATIO else "disagrees")  # noqa: E731
+        lines += ["", f"Zones by height before the collapse (thirds of the settled column) and, for the base, "
+                  f"by height now (below {BASE_H:g} of the column, in the middle half of the old box or outside "
+                  f"it). Upper third over lower third: {fmt(up, 2)} — the paper's upper part nearly undeformed "
+                  f"(a ratio below {ZONE_RATIO:g}): {word(up)}. Base centre over the base outside the box: "
+                  f"{fmt(st, 2)} — the paper's stagnant zone (below {ZONE_RATIO:g}): {word(st)}.", ""]
     lines += fig.linked(rel, "fig10_strain.py", [pt], "fig10.png", "Fig. 10", "--time", f"{T_FIG10:g}")
     return lines
 

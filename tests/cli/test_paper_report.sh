@@ -121,6 +121,32 @@ assert pr.load_free_fit(lo[2:4], hi[2:4], rods[2:4], delta[2:4], phi, n, (0.1, 0
 assert pr.load_free_fit(lo, hi, rods, np.full(20, 0.03), phi, n, (0.1, 0.9)) is None
 assert abs(pr.compaction(0.1, 0.1256) - 0.256) < 1e-12 and pr.pct(-0.0012) == "−0.1%"
 PY
+  # strain_zones (Fig. 10): rods laid out by hand in each zone with known strains. The settled
+  # column reaches h = 90 above the floor z0 = -5 (upper third h_ref >= 60, lower third < 30),
+  # the box is y in [0, 40], the base h < 9: the median of each zone is its own rods' (invalid
+  # rods and rods in no zone left out), and an empty zone has no median.
+  "$py" - "$src/scripts" <<'PY' || fail "strain_zones does not give each zone's median"
+import math, sys
+sys.path.insert(0, sys.argv[1])
+import numpy as np
+import paper_report as pr
+z0, ly = -5.0, 40.0
+rows = [  # (y, h now, h_ref, shear, valid)
+    (20, 80, 90, 0.1, 1), (20, 70, 70, 0.2, 1), (20, 60, 60, 0.3, 1), (20, 70, 80, 9.0, 0),  # upper
+    (20, 20, 29, 1.0, 1), (20, 15, 10, 2.0, 1),                                            # lower
+    (15, 5, 40, 0.4, 1), (25, 8, 45, 0.6, 1),                                              # base, centre
+    (-3, 2, 50, 3.0, 1), (45, 1, 50, 5.0, 1), (50, 3, 45, 4.0, 1),                         # base, outside
+    (5, 5, 40, 7.0, 1), (20, 40, 45, 8.0, 1)]                                              # in no zone
+a = np.array(rows, float)
+c = {"y": a[:, 0], "z": a[:, 1] + z0, "z_ref": a[:, 2] + z0, "shear": a[:, 3], "valid": a[:, 4]}
+z = pr.strain_zones(c, z0, ly)
+want = {"upper third": (0.2, 3), "lower third": (1.5, 2), "base, centre": (0.5, 2),
+        "base, outside the box": (4.0, 3)}
+for k, (m, n) in want.items():
+    assert abs(z[k][0] - m) < 1e-12 and z[k][1] == n, (k, z[k], m, n)
+c["valid"][:] = 0
+assert all(math.isnan(m) and n == 0 for m, n in pr.strain_zones(c, z0, ly).values())
+PY
   # settled_line: a Figs. 2/3 column beside the Table 1 row of the same l, phi0 and mu gives the
   # relative difference phi_T1/phi - 1 = 0.1428/0.1422 - 1 = +0.42 %; another mu finds no row.
   "$py" - "$src/scripts" <<'PY' || fail "settled_line does not compare a column with its Table 1 row"
