@@ -447,7 +447,7 @@ def moment_frames(p, run):
     times = {f: t - t0 for f, t in times.items() if t is not None}
     keep = []
     for t in moments:
-        if not times or max(times.values()) < t:
+        if not times or max(times.values()) < t - 1e-6 * max(1.0, t):  # (round-off in the frames' clock)
             continue  # not reached yet: the resumed run writes it
         f = min(times, key=lambda g: (abs(times[g] - t), g))
         c = os.path.join(run, "traj", "contacts." + os.path.basename(f)[len("frame."):])

@@ -654,10 +654,13 @@ def section_fig10(pts, fig, rel):
         z = strain_zones(c10, plotlib.floor_z(os.path.join(pt.dir, "analysis")), meta["Ly"])
         lines += ["| zone | rods | median shear strain |", "|---|---|---|"]
         lines += [f"| {k} | {n} | {fmt(m, 3)} |" for k, (m, n) in z.items()]
-        ratio = lambda a, b: a / b if b > 0 else math.nan  # noqa: E731
+        def ratio(a, b):
+            return a / b if b > 0 else math.nan
+
+        def word(r):
+            return "no reading" if math.isnan(r) else ("agrees" if r < ZONE_RATIO else "disagrees")
         up = ratio(z["upper third"][0], z["lower third"][0])
         st = ratio(z["base, centre"][0], z["base, outside the box"][0])
-        word = lambda r: "no reading" if r != r else ("agrees" if r < ZONE_RATIO else "disagrees")  # noqa: E731
         lines += ["", f"Zones by height before the collapse (thirds of the settled column) and, for the base, "
                   f"by height now (below {BASE_H:g} of the column, in the middle half of the old box or outside "
                   f"it). Upper third over lower third: {fmt(up, 2)} — the paper's upper part nearly undeformed "

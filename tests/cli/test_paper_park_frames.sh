@@ -55,6 +55,11 @@ for name in ("checkpoint.bin", "summary.json", "traj/frame.000000130000.dump", "
           f"unpark did not give {name} back byte for byte")
 check(sorted(os.listdir(os.path.join(runs2, "f10", "traj"))) == [w[:-3] for w in want],
       "unpark laid out other frames")
+# The moment's frame a hair before t = 300 by round-off, and the last one: still carried.
+run = lay_out(runs, "hair", [0.0, 100.0, 200.0, 299.9999999])
+pc.park({"id": "hair", "group": "fig10"}, runs, results)
+check(sorted(os.listdir(os.path.join(results, "hair", "resume", "traj"))) == [
+    "contacts.000000130000.dump.gz", "frame.000000130000.dump.gz"], "a frame a hair before the moment was not carried")
 # Not at the moment yet (last frame at t = 250): nothing to carry, the resumed run writes it.
 lay_out(runs, "early", [0.0, 100.0, 250.0])
 pc.park({"id": "early", "group": "fig10"}, runs, results)
