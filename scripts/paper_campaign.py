@@ -635,6 +635,7 @@ def cmd_run(points, a):
             and state(p, a.runs, a.results) in ("pending", "local", "parked", "finished", "stale")]
     deadline = time.time() + a.hours * 3600.0 if a.hours else float("inf")
     running = {}  # id -> (point, Popen)
+    ran = set()  # the points this run started or resumed: the only ones its --park may park
 
     def finish(p, rc):
         if rc == 0 and harvest(p, a.runs, a.results):
@@ -689,6 +690,7 @@ def cmd_run(points, a):
             start(p)
             return
         running[p["id"]] = (p, proc)
+        ran.add(p["id"])
 
     def rows(p):
         try:
@@ -717,8 +719,8 @@ def cmd_run(points, a):
         if a.stop_at_rows and not running and not todo:
             break
         time.sleep(0.2)
-    if a.park:
-        cmd_park(points, a)
+    if a.park:  # (not the list's other local points: another process may be running them)
+        cmd_park([p for p in points if p["id"] in ran], a)
 
 
 def cmd_park(points, a):
