@@ -61,7 +61,7 @@ import time
 import tomllib
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from run_layer import sweep_aggregate, write_overlaps  # noqa: E402
+from run_layer import stages, sweep_aggregate, write_overlaps  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RODPILE = os.environ.get("RODPILE", os.path.join(REPO, "build", "rodpile"))
@@ -437,12 +437,11 @@ def moment_frames(p, run):
     (MOMENTS, tau after the walls go: the settle's end time) that the run has already passed:
     frames written after a resume cannot replace them, so a park carries them."""
     moments = MOMENTS.get(p["group"], [])
-    settle = [st for st in (read_json(os.path.join(run, "summary.json")) or {}).get("stages", [])
-              if st.get("name") == "settle" and st.get("status") == "done"]
+    settle = stages(read_json(os.path.join(run, "summary.json"))).get("settle")
     frames = sorted(glob.glob(os.path.join(run, "traj", "frame.*.dump")))
     if not moments or not settle or not frames:
         return []
-    t0 = float(settle[-1]["end_time"])
+    t0 = float(settle["end_time"])
     times = {f: dump_time(f) for f in frames}
     times = {f: t - t0 for f, t in times.items() if t is not None}
     keep = []
