@@ -48,6 +48,13 @@ T_FIG10 = 300.0        # Fig. 10 caption: the l = 10 column at t = 300
 # a median strain ratio below ZONE_RATIO counts as the paper's "nearly undeformed" / "stagnant".
 BASE_H = 0.1
 ZONE_RATIO = 0.5
+# Fig. 11's reading of the centres of mass between t = 1000 and t = 20000: a rod that moved less
+# than STILL_D "hardly moves"; the column's lower part is "solid" when at least SOLID_FRAC of its
+# rods (inside the old box, lower third by height at t = 1000) hardly move; rods "fall mainly from
+# the top" when at least TOP_SHARE of the rods that moved started in the column's upper third.
+STILL_D = 1.0     # [d]
+SOLID_FRAC = 0.9
+TOP_SHARE = 0.5
 
 
 # ------------------------------------------------------------------------------------------------
@@ -670,7 +677,80 @@ def section_fig10(pts, fig, rel):
     return lines
 
 
-def section_fig11(pts, fig, rel):
+def com_motion(a, b, z0, lx, ly):
+    """How the rods inside the old box at t = 1000 moved by t = 20000 (Fig. 11): a and b are the
+    two frames' com.csv columns (arrays, x periodic with period lx [d]; the box is y in [0, ly]),
+    z0 the floor [d]. Thirds by height at t = 1000 of the column then (its highest rod in the box).
+    Returns {zone: (rods, fraction moved less than STILL_D)} for the three thirds, and
+    (movers, fraction of them from the upper third) under "moved"."""
+    order_a, order_b = np.argsort(a["id"]), np.argsort(b["id"])
+    if not np.array_equal(a["id"][order_a], b["id"][order_b]):
+        raise ValueError("com_motion: the two frames hold different rods")
+    pa = {k: a[k][order_a] for k in ("x", "y", "z")}
+    pb = {k: b[k][order_b] for k in ("x", "y", "z")}
+    dx = pb["x"] - pa["x"]
+    dx -= lx * np.round(dx / lx)  # nearest image: x stays periodic through the collapse
+    disp = np.sqrt(dx ** 2 + (pb["y"] - pa["y"]) ** 2 + (pb["z"] - pa["z"]) ** 2)
+    h = pa["z"] - z0
+    box = (pa["y"] >= 0.0) & (pa["y"] <= ly)
+    top = float(np.max(h[box])) if box.any() else math.nan
+    zones = {"lower third": box & (h < top / 3.0), "middle third": box & (h >= top / 3.0) & (h < 2.0 * top / 3.0),
+             "upper third": box & (h >= 2.0 * top / 3.0)}
+    out = {}
+    for name, sel in zones.items():
+        n = int(sel.sum())
+        out[name] = (n, float(np.mean(disp[sel] < STILL_D)) if n else math.nan)
+    moved = box & (disp >= STILL_D)
+    n = int(moved.sum())
+    out["moved"] = (n, float(np.mean(zones["upper third"][moved])) if n else math.nan)
+    return out
+
+
+def fig11_motion_lines(pts, refs):
+    """The table and reading of com_motion for the Fig. 11 points, with the Figs. 2/3 runs (refs,
+    mu = 0.1 and 0.04) beside them as the stable and collapsing ends."""
+    rows = []
+    for pt in sorted(pts + refs, key=lambda q: -q.mu):
+        fa, fb = pt.frame(PAPER_T_INTERMEDIATE), pt.frame(PAPER_T_LATE)
+        meta = pc.read_json(os.path.join(pt.dir, "analysis", "meta.json")) or {}
+        ca, cb = (pt.csv(f[0], "com.csv") if f else None for f in (fa, fb))
+        if not (ca and cb and fa[0] != fb[0] and "Lx" in meta and "Ly" in meta):
+            continue
+        m = com_motion(ca, cb, plotlib.floor_z(os.path.join(pt.dir, "analysis")), meta["Lx"], meta["Ly"])
+        rows.append((pt, m, pt in refs))
+    if not rows:
+        return []
+    lines = [f"How the rods inside the old box at t = {PAPER_T_INTERMEDIATE:g} moved by t = {PAPER_T_LATE:g} "
+             f"(centres of mass; thirds by height at t = {PAPER_T_INTERMEDIATE:g}; \"still\": moved less than "
+             f"{STILL_D:g} d):", "",
+             "| μ | run | still, lower third | still, middle third | still, upper third | rods that moved | "
+             "of them from the upper third |", "|---|---|---|---|---|---|---|"]
+    for pt, m, ref in rows:
+        lines.append(f"| {pt.mu:g} | {pt.id}{' (Figs. 2/3)' if ref else ''} | " +
+                     " | ".join(fmt(m[z][1], 3) for z in ("lower third", "middle third", "upper third")) +
+                     f" | {m['moved'][0]} | {fmt(m['moved'][1], 3)} |")
+    own = [(pt, m) for pt, m, ref in rows if not ref]
+
+    def word(ok):
+        return "no reading" if ok is None else ("agrees" if ok else "disagrees")
+    solid = [m["lower third"][1] for _, m in own if not math.isnan(m["lower third"][1])]
+    top = [m["moved"][1] for _, m in own if not math.isnan(m["moved"][1])]
+    low = min(own, key=lambda r: r[0].mu) if own else None
+    eroded = None
+    if low and len(own) == len(PAPER_FIG11_MU) and abs(low[0].mu - min(PAPER_FIG11_MU)) < 1e-9:
+        eroded = all(low[1]["moved"][0] > m["moved"][0] for pt, m in own if pt is not low[0])
+    lines += ["", f"The paper's reading of its three panels, checked on the runs above (the Figs. 2/3 runs "
+              f"left out): the lower part is solid, its rods hardly move (at least "
+              f"{SOLID_FRAC:g} of the lower third still): {word(all(v >= SOLID_FRAC for v in solid) if solid else None)}"
+              f" (lowest {fmt(min(solid), 3) if solid else '–'}). Rods fall mainly from the top (at least "
+              f"{TOP_SHARE:g} of the rods that moved started in the upper third): "
+              f"{word(all(v >= TOP_SHARE for v in top) if top else None)} (lowest {fmt(min(top), 3) if top else '–'}). At the lowest μ = "
+              f"{min(PAPER_FIG11_MU):g} avalanches erode the column further after t = {PAPER_T_INTERMEDIATE:g} "
+              f"(more rods moved than at the two higher μ): {word(eroded)}.", ""]
+    return lines
+
+
+def section_fig11(pts, fig, rel, refs=()):
     lines = ["## Fig. 11: ℓ = 40 near μ_c, centres of mass at t = 1000 and t = 20000 (a = 3, N = 18432)", ""]
     if not pts:
         return lines + ["Not available yet (`scripts/paper_campaign.py run --group fig11`).", ""]
@@ -683,6 +763,7 @@ def section_fig11(pts, fig, rel):
     missing = [m for m in PAPER_FIG11_MU if not any(abs(pt.mu - m) < 1e-9 for pt in pts)]
     lines += ["", "The paper's panels: μ = " + ", ".join(f"{m:g}" for m in PAPER_FIG11_MU) +
               (f" (not done yet: μ = {', '.join(f'{m:g}' for m in missing)})" if missing else "") + ".", ""]
+    lines += fig11_motion_lines(pts, [r for r in refs if r.frame(PAPER_T_INTERMEDIATE)])
     lines += fig.linked(rel, "fig11_com.py", pts, "fig11.png", "Fig. 11", "--times", f"{PAPER_T_INTERMEDIATE:g}",
                         f"{PAPER_T_LATE:g}")
     return lines
@@ -745,7 +826,7 @@ def report(points, results, doc=None):
         lines += section_scan(points, results, rel)
         lines += section_settled(t1, fig, rel)
         lines += section_fig10(done(points, results, "fig10"), fig, rel)
-        lines += section_fig11(f11, fig, rel)
+        lines += section_fig11(f11, fig, rel, f23)
         lines += section_fig12(f23 + f11, fig, rel)
         lines += ["## Campaign status", ""] + status
         os.makedirs(results, exist_ok=True)

@@ -59,6 +59,9 @@ PY
   grep -q "^Settled columns (the paper's (A)): μ = .*: φ_f = 0\.[0-9]*, compaction" "$tmp/results/report.md" ||
     fail "the Figs. 2/3 section does not give the settled columns"
   ! grep -q "Not available yet" "$tmp/results/report.md" || fail "a section is empty: $(grep "Not available" "$tmp/results/report.md")"
+  grep -q "^| [0-9.]* | tiny_fig11 | [0-9.]* | " "$tmp/results/report.md" &&
+    grep -q "^| [0-9.]* | tiny_fig23 (Figs. 2/3) | " "$tmp/results/report.md" ||
+    fail "the Fig. 11 section has no table of how the rods moved (com_motion)"
   grep -q "^## Figs. 4 and 5" "$tmp/results/report.md" && grep -q "(scan/sweep_fig4.png)" "$tmp/results/report.md" ||
     fail "the report has no scan section"
   # A point resumed under a second build is flagged (†) in the status table, unless
@@ -146,6 +149,40 @@ for k, (m, n) in want.items():
     assert abs(z[k][0] - m) < 1e-12 and z[k][1] == n, (k, z[k], m, n)
 c["valid"][:] = 0
 assert all(math.isnan(m) and n == 0 for m, n in pr.strain_zones(c, z0, ly).values())
+PY
+  # com_motion (Fig. 11): rods laid out by hand between two frames (ids in another order in the
+  # second). The column in the box (y in [0, 40]) reaches h = 90 above the floor z0 = -5 at
+  # t = 1000 (thirds at h = 30 and 60); a rod outside the box is left out; a rod that crosses
+  # x's period (lx = 50) moved 0.5 d, not 49.5 d; "still" is a move below STILL_D = 1 d.
+  "$py" - "$src/scripts" <<'PY' || fail "com_motion does not count the still rods per third"
+import math, sys
+sys.path.insert(0, sys.argv[1])
+import numpy as np
+import paper_report as pr
+assert pr.STILL_D == 1.0
+z0, lx, ly = -5.0, 50.0, 40.0
+rows = [  # (id, x, y, h at t = 1000, x, y, h at t = 20000)
+    (0, 10, 20, 5, 10, 20, 5.2),       # lower, still
+    (1, 49.8, 20, 10, 0.3, 20, 10),    # lower, still across the period (0.5 d)
+    (2, 10, 20, 20, 10, 22, 20),       # lower, moved 2 d
+    (3, 10, 20, 40, 10, 20.9, 40),     # middle, still (0.9 d)
+    (4, 10, 20, 70, 10, 60, 3),        # upper, moved
+    (5, 10, 20, 90, 10, 70, 2),        # upper (the top), moved
+    (6, 10, 20, 80, 10, 20, 80),       # upper, still
+    (7, 10, 45, 1, 10, 80, 1)]         # outside the box at t = 1000: left out
+r = np.array(rows, float)
+a = {"id": r[:, 0], "x": r[:, 1], "y": r[:, 2], "z": r[:, 3] + z0}
+perm = [3, 7, 0, 5, 1, 6, 2, 4]
+b = {"id": r[perm, 0], "x": r[perm, 4], "y": r[perm, 5], "z": r[perm, 6] + z0}
+m = pr.com_motion(a, b, z0, lx, ly)
+assert m["lower third"] == (3, 2 / 3) and m["middle third"] == (1, 1.0), m
+assert m["upper third"] == (3, 1 / 3) and m["moved"] == (3, 2 / 3), m
+b["id"] = b["id"] + 1
+try:
+    pr.com_motion(a, b, z0, lx, ly)
+    raise SystemExit("frames with different rods were compared")
+except ValueError:
+    pass
 PY
   # settled_line: a Figs. 2/3 column beside the Table 1 row of the same l, phi0 and mu gives the
   # relative difference phi_T1/phi - 1 = 0.1428/0.1422 - 1 = +0.42 %; another mu finds no row.
