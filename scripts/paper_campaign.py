@@ -79,10 +79,11 @@ TABLE1 = [("l10", "0.41"), ("l10", "0.42"), ("l20", "0.22"), ("l20", "0.23"), ("
           ("l40", "0.08"), ("l40", "0.09"), ("l40", "0.10")]
 # The scan: one phi0 per l (Table 1's densest settled states; l = 0.1 below sphere jamming), the
 # paper's mu range with extra points around each crossing of f = 0.3 found so far (l = 40:
-# mu_c in (0.04, 0.06], docs/validation.md section 6; l = 20: in (0.1, 0.4)).
+# mu_c in (0.04, 0.06], docs/validation.md section 6; l = 20: in (0.1, 0.4); l = 10: 0.7 and 0.8
+# added once the scan put its crossing between 0.6 (f = 0.33) and 1 (f = 0.07)).
 SCAN_PHI0 = {0.1: 0.55, 10: 0.42, 20: 0.24, 40: 0.10}
 SCAN_MU = {0.1: [0.02, 0.04, 0.06, 0.1, 0.2, 0.4, 0.6, 1.0],
-           10: [0.02, 0.04, 0.06, 0.1, 0.2, 0.4, 0.6, 1.0],
+           10: [0.02, 0.04, 0.06, 0.1, 0.2, 0.4, 0.6, 0.7, 0.8, 1.0],
            20: [0.02, 0.04, 0.06, 0.1, 0.15, 0.2, 0.3, 0.4, 0.6, 1.0],
            40: [0.02, 0.04, 0.05, 0.06, 0.07, 0.08, 0.1, 0.2, 0.4, 0.6, 1.0]}
 
