@@ -744,7 +744,8 @@ def fig11_motion_lines(pts, refs):
               f"{SOLID_FRAC:g} of the lower third still): {word(all(v >= SOLID_FRAC for v in solid) if solid else None)}"
               f" (lowest {fmt(min(solid), 3) if solid else '–'}). Rods fall mainly from the top (at least "
               f"{TOP_SHARE:g} of the rods that moved started in the upper third): "
-              f"{word(all(v >= TOP_SHARE for v in top) if top else None)} (lowest {fmt(min(top), 3) if top else '–'}). At the lowest μ = "
+              f"{word(all(v >= TOP_SHARE for v in top) if top else None)} "
+              f"(lowest {fmt(min(top), 3) if top else '–'}). At the lowest μ = "
               f"{min(PAPER_FIG11_MU):g} avalanches erode the column further after t = {PAPER_T_INTERMEDIATE:g} "
               f"(more rods moved than at the two higher μ): {word(eroded)}.", ""]
     return lines
