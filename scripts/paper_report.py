@@ -665,7 +665,7 @@ def section_fig10(pts, fig, rel):
             return a / b if b > 0 else math.nan
 
         def word(r):
-            return "no reading" if math.isnan(r) else ("agrees" if r < ZONE_RATIO else "disagrees")
+            return verdict(None if math.isnan(r) else r < ZONE_RATIO)
         up = ratio(z["upper third"][0], z["lower third"][0])
         st = ratio(z["base, centre"][0], z["base, outside the box"][0])
         lines += ["", f"Zones by height before the collapse (thirds of the settled column) and, for the base, "
@@ -675,6 +675,11 @@ def section_fig10(pts, fig, rel):
                   f"{fmt(st, 2)} — the paper's stagnant zone (below {ZONE_RATIO:g}): {word(st)}.", ""]
     lines += fig.linked(rel, "fig10_strain.py", [pt], "fig10.png", "Fig. 10", "--time", f"{T_FIG10:g}")
     return lines
+
+
+def verdict(ok):
+    """A reading beside the paper's statement: ok True, False, or None (nothing to read)."""
+    return "no reading" if ok is None else ("agrees" if ok else "disagrees")
 
 
 def com_motion(a, b, z0, lx, ly):
@@ -730,9 +735,6 @@ def fig11_motion_lines(pts, refs):
                      " | ".join(fmt(m[z][1], 3) for z in ("lower third", "middle third", "upper third")) +
                      f" | {m['moved'][0]} | {fmt(m['moved'][1], 3)} |")
     own = [(pt, m) for pt, m, ref in rows if not ref]
-
-    def word(ok):
-        return "no reading" if ok is None else ("agrees" if ok else "disagrees")
     solid = [m["lower third"][1] for _, m in own if not math.isnan(m["lower third"][1])]
     top = [m["moved"][1] for _, m in own if not math.isnan(m["moved"][1])]
     low = min(own, key=lambda r: r[0].mu) if own else None
@@ -741,13 +743,13 @@ def fig11_motion_lines(pts, refs):
         eroded = all(low[1]["moved"][0] > m["moved"][0] for pt, m in own if pt is not low[0])
     lines += ["", f"The paper's reading of its three panels, checked on the runs above (the Figs. 2/3 runs "
               f"left out): the lower part is solid, its rods hardly move (at least "
-              f"{SOLID_FRAC:g} of the lower third still): {word(all(v >= SOLID_FRAC for v in solid) if solid else None)}"
+              f"{SOLID_FRAC:g} of the lower third still): {verdict(all(v >= SOLID_FRAC for v in solid) if solid else None)}"
               f" (lowest {fmt(min(solid), 3) if solid else '–'}). Rods fall mainly from the top (at least "
               f"{TOP_SHARE:g} of the rods that moved started in the upper third): "
-              f"{word(all(v >= TOP_SHARE for v in top) if top else None)} "
+              f"{verdict(all(v >= TOP_SHARE for v in top) if top else None)} "
               f"(lowest {fmt(min(top), 3) if top else '–'}). At the lowest μ = "
               f"{min(PAPER_FIG11_MU):g} avalanches erode the column further after t = {PAPER_T_INTERMEDIATE:g} "
-              f"(more rods moved than at the two higher μ): {word(eroded)}.", ""]
+              f"(more rods moved than at the two higher μ): {verdict(eroded)}.", ""]
     return lines
 
 
@@ -764,7 +766,7 @@ def section_fig11(pts, fig, rel, refs=()):
     missing = [m for m in PAPER_FIG11_MU if not any(abs(pt.mu - m) < 1e-9 for pt in pts)]
     lines += ["", "The paper's panels: μ = " + ", ".join(f"{m:g}" for m in PAPER_FIG11_MU) +
               (f" (not done yet: μ = {', '.join(f'{m:g}' for m in missing)})" if missing else "") + ".", ""]
-    lines += fig11_motion_lines(pts, [r for r in refs if r.frame(PAPER_T_INTERMEDIATE)])
+    lines += fig11_motion_lines(pts, list(refs))
     lines += fig.linked(rel, "fig11_com.py", pts, "fig11.png", "Fig. 11", "--times", f"{PAPER_T_INTERMEDIATE:g}",
                         f"{PAPER_T_LATE:g}")
     return lines
