@@ -35,9 +35,10 @@ results/paper/<point>/ (--results) holds only what the report needs, small enoug
   scripts/paper_campaign.py harvest [POINT...]          harvest finished run directories again
   scripts/paper_campaign.py report [--doc]              results/paper/report.md from results/ alone
         (scripts/paper_report.py: every table and figure of the paper beside ours, the figures in
-        results/paper/figs/; the scan's f(mu) and mu_c(l) from rodpile's own sweep aggregation of
-        the done scan points, in results/paper/scan/); --doc also writes docs/reproduction.md,
-        followed by the quick reduced-size report of docs/reproduction-reduced.md
+        results/paper/figs/, each redrawn only when its inputs changed; the scan's f(mu) and
+        mu_c(l) from rodpile's own sweep aggregation of the done scan points, in
+        results/paper/scan/); --doc also writes docs/reproduction.md, followed by the quick
+        reduced-size report of docs/reproduction-reduced.md
 
 --points FILE replaces POINTS by a JSON list of {"id", "group", "config", "sets", "cpu_h"} and
 optionally "start_from" (another point's id: start from the end of its finished run directory,

@@ -16,6 +16,7 @@ section.
 import csv
 import glob
 import gzip
+import hashlib
 import json
 import math
 import os
@@ -145,11 +146,20 @@ def fmt(x, nd=3):
 # Figures: the figure scripts over a staged copy of the points' analysis files.
 
 class Figures:
+    """Draws each figure only when its inputs changed: figs/inputs.json keeps, per PNG, a SHA-256
+    over what the figure script reads (the script and the other figure scripts' sources, its
+    arguments, and each point's id, analysis files and collapse_nout.csv, in order). A figure whose
+    key matches is kept as it is; at the end of a report the figures it did not name are removed,
+    so figs/ holds exactly this report's figures."""
+    KEYS = "inputs.json"
+
     def __init__(self, results):
         self.out = os.path.join(results, "figs")
         self.tmp = tempfile.mkdtemp(prefix="rodpile_paper_report_")
-        shutil.rmtree(self.out, ignore_errors=True)
-        os.makedirs(self.out)
+        os.makedirs(self.out, exist_ok=True)
+        self.old = pc.read_json(os.path.join(self.out, self.KEYS)) or {}
+        self.keys = {}  # png -> key of the figures this report shows
+        self.drawn = []  # the PNGs drawn anew (the others were kept)
 
     def stage(self, pt):
         """A run-like directory with pt's analysis files, gzipped ones unpacked (PNG left out), and
@@ -181,11 +191,17 @@ class Figures:
         if not pts:
             return None
         out = os.path.join(self.out, png)
+        key = figure_key(script, pts, extra)
+        if self.old.get(png) == key and os.path.exists(out):
+            self.keys[png] = key
+            return png
         cmd = [PY, os.path.join(PLOTS, script)] + [self.stage(pt) for pt in pts] + ["-o", out] + list(extra)
         r = subprocess.run(cmd, capture_output=True, text=True)
         if r.returncode != 0 or not os.path.exists(out):
             print(f"report: {script} failed: {(r.stderr or r.stdout).strip()[-400:]}", file=sys.stderr)
             return None
+        self.keys[png] = key
+        self.drawn.append(png)
         return png
 
     def linked(self, rel, script, pts, png, caption, *extra):
@@ -193,8 +209,47 @@ class Figures:
         name = self.draw(script, pts, png, *extra)
         return [f"![{caption}]({rel(os.path.join(self.out, name))})", ""] if name else []
 
+    def finish(self):
+        """After a complete report: figures it did not show are removed, the keys written."""
+        for name in os.listdir(self.out):
+            if name != self.KEYS and name not in self.keys:
+                os.remove(os.path.join(self.out, name))
+        path = os.path.join(self.out, self.KEYS)
+        with open(path + ".tmp", "w") as fh:
+            json.dump(dict(sorted(self.keys.items())), fh, indent=1)
+            fh.write("\n")
+        os.replace(path + ".tmp", path)
+
     def close(self):
         shutil.rmtree(self.tmp, ignore_errors=True)
+
+
+def figure_key(script, pts, extra):
+    """SHA-256 (hex) over everything a figure script reads: the sources of scripts/plots/*.py
+    (the script and the helpers it imports), the script's name and arguments, and per point its
+    id and the names and bytes of its analysis files (PNGs left out, as stage() leaves them out)
+    and of its collapse_nout.csv."""
+    h = hashlib.sha256()
+
+    def add(tag, data):
+        h.update(tag.encode() + b"\0" + str(len(data)).encode() + b"\0")
+        h.update(data)
+    for f in sorted(glob.glob(os.path.join(PLOTS, "*.py"))):
+        with open(f, "rb") as fh:
+            add("source " + os.path.basename(f), fh.read())
+    add("script", script.encode())
+    add("args", "\0".join(map(str, extra)).encode())
+    for pt in pts:
+        add("point", pt.id.encode())
+        files = []
+        for root, _, names in os.walk(os.path.join(pt.dir, "analysis")):
+            files += [os.path.join(root, n) for n in names if not n.endswith(".png")]
+        nout = os.path.join(pt.dir, "collapse_nout.csv")
+        files += [nout] if os.path.exists(nout) else []
+        for f in sorted(files):
+            with open(f, "rb") as fh:
+                add("file " + os.path.relpath(f, pt.dir), fh.read())
+    return h.hexdigest()
 
 
 # ------------------------------------------------------------------------------------------------
@@ -839,6 +894,7 @@ def report(points, results, doc=None):
         if doc:
             doc = os.path.abspath(doc)
             write_doc(doc, text.replace(MARK, os.path.relpath(results, os.path.dirname(doc)) + "/").splitlines())
+        fig.finish()
         return text.replace(MARK, "").splitlines()
     finally:
         fig.close()

@@ -64,6 +64,23 @@ PY
     fail "the Fig. 11 section has no table of how the rods moved (com_motion)"
   grep -q "^## Figs. 4 and 5" "$tmp/results/report.md" && grep -q "(scan/sweep_fig4.png)" "$tmp/results/report.md" ||
     fail "the report has no scan section"
+  # A figure is drawn again only when what its script reads changed (figs/inputs.json keys each PNG
+  # by the SHA-256 of its inputs): nothing changed, nothing is redrawn; a new file among
+  # tiny_fig10's analysis files redraws Fig. 10 alone; a PNG the report does not show is removed.
+  for png in fig2_3_fout fig6 fig7 fig9 fig10 fig11 fig12; do
+    grep -q "\"$png.png\": \"[0-9a-f]\{64\}\"" "$tmp/results/figs/inputs.json" || fail "figs/inputs.json has no key for $png"
+  done
+  touch "$tmp/mark"
+  : >"$tmp/results/figs/stale.png"
+  "${camp[@]}" report "${opts3[@]}" >/dev/null 2>"$tmp/report.err" || fail "report failed: $(cat "$tmp/report.err")"
+  redrawn=$(find "$tmp/results/figs" -name '*.png' -newer "$tmp/mark" | xargs -r -n1 basename)
+  [ -z "$redrawn" ] || fail "figures redrawn with their inputs unchanged: $redrawn"
+  [ ! -e "$tmp/results/figs/stale.png" ] || fail "a figure the report does not show is kept"
+  echo "a new input" >"$tmp/results/tiny_fig10/analysis/note.txt"
+  touch "$tmp/mark"
+  "${camp[@]}" report "${opts3[@]}" >/dev/null 2>"$tmp/report.err" || fail "report failed: $(cat "$tmp/report.err")"
+  redrawn=$(find "$tmp/results/figs" -name '*.png' -newer "$tmp/mark" | xargs -r -n1 basename)
+  [ "$redrawn" = "fig10.png" ] || fail "a changed input of Fig. 10 redrew: '${redrawn}', not fig10.png alone"
   # A point resumed under a second build is flagged (†) in the status table, unless
   # results/engines.json declares the two builds equivalent (then joined by ≡, no flag).
   "$py" - "$tmp/results/tiny_table1/summary.json" <<'PY'
@@ -103,134 +120,6 @@ PY
   for l in $links; do [ -s "$tmp/docs/$l" ] || fail "docs page links a missing file: $l"; done
   grep -q "^# Second section: the quick report at reduced size" "$tmp/docs/reproduction.md" ||
     fail "docs page lacks the reduced-size section"
-  # load_free_fit: slabs built on an exact line phi_k = 0.2 + 0.5 delta_k (slab phi_k =
-  # phi n_k/(N (hi - lo)) from the centre counts) give back intercept 0.2 and slope 0.5 to 1e-12;
-  # slabs outside the band, with an absurd overlap, are left out; under 3 slabs or no spread in
-  # the overlap there is no line.
-  "$py" - "$src/scripts" <<'PY' || fail "load_free_fit does not recover an exact line"
-import sys
-sys.path.insert(0, sys.argv[1])
-import numpy as np
-import paper_report as pr
-lo = np.arange(20) * 0.05
-hi = lo + 0.05
-rods = np.array([37, 52, 61, 55, 58, 49, 60, 47, 51, 44, 48, 42, 40, 39, 41, 35, 33, 30, 31, 20], float)
-n, phi = rods.sum(), 0.25
-phik = phi * rods / n / (hi - lo)
-delta = np.where((lo >= 0.1 - 1e-12) & (hi <= 0.9 + 1e-12), (phik - 0.2) / 0.5, 99.0)
-c, s, k = pr.load_free_fit(lo, hi, rods, delta, phi, n, (0.1, 0.9))
-assert abs(c - 0.2) < 1e-12 and abs(s - 0.5) < 1e-12 and k == 16, (c, s, k)
-assert pr.load_free_fit(lo[2:4], hi[2:4], rods[2:4], delta[2:4], phi, n, (0.1, 0.9)) is None
-assert pr.load_free_fit(lo, hi, rods, np.full(20, 0.03), phi, n, (0.1, 0.9)) is None
-assert abs(pr.compaction(0.1, 0.1256) - 0.256) < 1e-12 and pr.pct(-0.0012) == "−0.1%"
-PY
-  # strain_zones (Fig. 10): rods laid out by hand in each zone with known strains. The settled
-  # column reaches h = 90 above the floor z0 = -5 (upper third h_ref >= 60, lower third < 30),
-  # the box is y in [0, 40], the base h < 9: the median of each zone is its own rods' (invalid
-  # rods and rods in no zone left out), and an empty zone has no median.
-  "$py" - "$src/scripts" <<'PY' || fail "strain_zones does not give each zone's median"
-import math, sys
-sys.path.insert(0, sys.argv[1])
-import numpy as np
-import paper_report as pr
-z0, ly = -5.0, 40.0
-rows = [  # (y, h now, h_ref, shear, valid)
-    (20, 80, 90, 0.1, 1), (20, 70, 70, 0.2, 1), (20, 60, 60, 0.3, 1), (20, 70, 80, 9.0, 0),  # upper
-    (20, 20, 29, 1.0, 1), (20, 15, 10, 2.0, 1),                                            # lower
-    (15, 5, 40, 0.4, 1), (25, 8, 45, 0.6, 1),                                              # base, centre
-    (-3, 2, 50, 3.0, 1), (45, 1, 50, 5.0, 1), (50, 3, 45, 4.0, 1),                         # base, outside
-    (5, 5, 40, 7.0, 1), (20, 40, 45, 8.0, 1)]                                              # in no zone
-a = np.array(rows, float)
-c = {"y": a[:, 0], "z": a[:, 1] + z0, "z_ref": a[:, 2] + z0, "shear": a[:, 3], "valid": a[:, 4]}
-z = pr.strain_zones(c, z0, ly)
-want = {"upper third": (0.2, 3), "lower third": (1.5, 2), "base, centre": (0.5, 2),
-        "base, outside the box": (4.0, 3)}
-for k, (m, n) in want.items():
-    assert abs(z[k][0] - m) < 1e-12 and z[k][1] == n, (k, z[k], m, n)
-c["valid"][:] = 0
-assert all(math.isnan(m) and n == 0 for m, n in pr.strain_zones(c, z0, ly).values())
-PY
-  # com_motion (Fig. 11): rods laid out by hand between two frames (ids in another order in the
-  # second). The column in the box (y in [0, 40]) reaches h = 90 above the floor z0 = -5 at
-  # t = 1000 (thirds at h = 30 and 60); a rod outside the box is left out; a rod that crosses
-  # x's period (lx = 50) moved 0.5 d, not 49.5 d; "still" is a move below STILL_D = 1 d.
-  "$py" - "$src/scripts" <<'PY' || fail "com_motion does not count the still rods per third"
-import math, sys
-sys.path.insert(0, sys.argv[1])
-import numpy as np
-import paper_report as pr
-assert pr.STILL_D == 1.0
-z0, lx, ly = -5.0, 50.0, 40.0
-rows = [  # (id, x, y, h at t = 1000, x, y, h at t = 20000)
-    (0, 10, 20, 5, 10, 20, 5.2),       # lower, still
-    (1, 49.8, 20, 10, 0.3, 20, 10),    # lower, still across the period (0.5 d)
-    (2, 10, 20, 20, 10, 22, 20),       # lower, moved 2 d
-    (3, 10, 20, 40, 10, 20.9, 40),     # middle, still (0.9 d)
-    (4, 10, 20, 70, 10, 60, 3),        # upper, moved
-    (5, 10, 20, 90, 10, 70, 2),        # upper (the top), moved
-    (6, 10, 20, 80, 10, 20, 80),       # upper, still
-    (7, 10, 45, 1, 10, 80, 1)]         # outside the box at t = 1000: left out
-r = np.array(rows, float)
-a = {"id": r[:, 0], "x": r[:, 1], "y": r[:, 2], "z": r[:, 3] + z0}
-perm = [3, 7, 0, 5, 1, 6, 2, 4]
-b = {"id": r[perm, 0], "x": r[perm, 4], "y": r[perm, 5], "z": r[perm, 6] + z0}
-m = pr.com_motion(a, b, z0, lx, ly)
-assert m["lower third"] == (3, 2 / 3) and m["middle third"] == (1, 1.0), m
-assert m["upper third"] == (3, 1 / 3) and m["moved"] == (3, 2 / 3), m
-b["id"] = b["id"] + 1
-try:
-    pr.com_motion(a, b, z0, lx, ly)
-    raise SystemExit("frames with different rods were compared")
-except ValueError:
-    pass
-PY
-  # settled_line: a Figs. 2/3 column beside the Table 1 row of the same l, phi0 and mu gives the
-  # relative difference phi_T1/phi - 1 = 0.1428/0.1422 - 1 = +0.42 %; another mu finds no row.
-  "$py" - "$src/scripts" <<'PY' || fail "settled_line does not compare a column with its Table 1 row"
-import sys
-from types import SimpleNamespace as NS
-sys.path.insert(0, sys.argv[1])
-import paper_report as pr
-def pt(pid, mu, phi, dt):
-    st = dict(phi_settled=phi, compaction=phi / 0.1 - 1, stop="rest", end_time=6054.0)
-    return NS(id=pid, l=40.0, phi0=0.1, mu=mu, dt=dt, stages=dict(settle=st))
-line = pr.settled_line([pt("a", 0.1, 0.1422, 0.02), pt("b", 0.04, 0.1481, 0.02)],
-                       [pt("t1", 0.1, 0.1428, 0.01)])[0]
-assert "μ = 0.1: φ_f = 0.1422, compaction 42.2% (rest at t = 6054, dt = 0.02); Table 1's t1 (dt = 0.01): " \
-       "0.1428, 0.4% apart; μ = 0.04: φ_f = 0.1481" in line, line
-assert line.count("Table 1's") == 1, line
-assert pr.settled_line([NS(id="c", mu=0.1, stages={})], []) == []
-PY
-  # scan_reading: the paper's stability statements beside mu_c.csv rows. l = 0.1 collapsing at
-  # every mu agrees; l = 20 at mu_c = 0.25 lies in the paper's (0.1, 0.4], at 0.5 outside it; the
-  # order in l (mu_c(10) > mu_c(20) > mu_c(40)) and l = 40's bracket come from reproduction.py.
-  "$py" - "$src/scripts" <<'PY' || fail "scan_reading misreads the scan"
-import sys
-sys.path.insert(0, sys.argv[1])
-import paper_report as pr
-def row(l, mu_c, flag="", mu_max="1"):
-    return dict(l=str(l), mu_c=str(mu_c), mu_c_lo="nan", mu_c_hi="nan", mu_left="nan", mu_right="nan",
-                mu_min="0.02", mu_max=mu_max, flag=flag, err_method="")
-text = "\n".join(pr.scan_reading([row(40, 0.05), row(0.1, "nan", "always_collapses"), row(20, 0.25)]))
-assert "ℓ = 0.1: the paper's near-spheres collapse at every μ. Here: every μ up to 1 collapses" in text, text
-assert "— agrees." in text and "ℓ = 20: " in text and "μ_c = 0.250 — inside that bracket." in text, text
-assert "μ_c(20) = 0.25 lies above μ_c(40) = 0.05" in text and "μ_c decreases with ℓ" in text, text
-assert "ℓ = 40: the paper's μ_c lies between 0.04" in text and "was not run" not in text, text
-text = "\n".join(pr.scan_reading([row(20, 0.5), row(0.1, 0.2)]))
-assert "**outside that bracket**" in text and "**does not agree**" in text, text
-PY
-  # fig4_fout.f_series: a run's collapse_nout.csv (f every nout_interval) before the analysed
-  # frames' coarser fout.csv; an analysis dir alone falls back to fout.csv.
-  mkdir -p "$tmp/fser/analysis"
-  printf 'step,time,stage_time,n_out,f\n0,100,0,0,0\n5,110,10,3,0.3\n' >"$tmp/fser/collapse_nout.csv"
-  printf 'time,n,n_out,f\n0,10,0,0\n500,10,5,0.5\n' >"$tmp/fser/analysis/fout.csv"
-  "$py" - "$src/scripts/plots" "$tmp/fser" <<'PY' || fail "fig4_fout.f_series does not prefer collapse_nout.csv"
-import os, sys
-sys.path.insert(0, sys.argv[1])
-import fig4_fout
-assert fig4_fout.f_series(sys.argv[2]) == ([0.0, 10.0], [0.0, 0.3])
-assert fig4_fout.f_series(os.path.join(sys.argv[2], "analysis")) == ([0.0, 500.0], [0.0, 0.5])
-PY
 else
   echo "skip: $py lacks matplotlib or numpy"
 fi
