@@ -789,23 +789,39 @@ def fig11_motion_lines(pts, refs):
         lines.append(f"| {pt.mu:g} | {pt.id}{' (Figs. 2/3)' if ref else ''} | " +
                      " | ".join(fmt(m[z][1], 3) for z in ("lower third", "middle third", "upper third")) +
                      f" | {m['moved'][0]} | {fmt(m['moved'][1], 3)} |")
-    own = [(pt, m) for pt, m, ref in rows if not ref]
-    solid = [m["lower third"][1] for _, m in own if not math.isnan(m["lower third"][1])]
-    top = [m["moved"][1] for _, m in own if not math.isnan(m["moved"][1])]
-    low = min(own, key=lambda r: r[0].mu) if own else None
-    eroded = None
-    if low and len(own) == len(PAPER_FIG11_MU) and abs(low[0].mu - min(PAPER_FIG11_MU)) < 1e-9:
-        eroded = all(low[1]["moved"][0] > m["moved"][0] for pt, m in own if pt is not low[0])
-    lines += ["", f"The paper's reading of its three panels, checked on the runs above (the Figs. 2/3 runs "
-              f"left out): the lower part is solid, its rods hardly move (at least "
-              f"{SOLID_FRAC:g} of the lower third still): {verdict(all(v >= SOLID_FRAC for v in solid) if solid else None)}"
-              f" (lowest {fmt(min(solid), 3) if solid else '–'}). Rods fall mainly from the top (at least "
-              f"{TOP_SHARE:g} of the rods that moved started in the upper third): "
-              f"{verdict(all(v >= TOP_SHARE for v in top) if top else None)} "
-              f"(lowest {fmt(min(top), 3) if top else '–'}). At the lowest μ = "
-              f"{min(PAPER_FIG11_MU):g} avalanches erode the column further after t = {PAPER_T_INTERMEDIATE:g} "
-              f"(more rods moved than at the two higher μ): {verdict(eroded)}.", ""]
+    lines += ["", fig11_reading([(pt.mu, m) for pt, m, ref in rows if not ref]), ""]
     return lines
+
+
+def fig11_reading(own):
+    """The paper's three statements on its Fig. 11 panels, read on [(mu, com_motion dict)] of the
+    Fig. 11 runs: (1) the lower part is solid, at least SOLID_FRAC of the lower third still, which
+    the paper states for panels A and B (mu = 0.08 and 0.07; its lowest mu = 0.06 is the eroding
+    one), so it is read on the runs above the lowest paper mu; (2) rods fall mainly from the top,
+    at least TOP_SHARE of the movers from the upper third, stated for the columns near mu_c and read
+    on every run; (3) at the lowest mu the column erodes further, read once all three panels are
+    in: more rods moved there than at each higher mu."""
+    lowest = min(PAPER_FIG11_MU)
+    solid = [(mu, m["lower third"][1]) for mu, m in own
+             if mu > lowest + 1e-9 and not math.isnan(m["lower third"][1])]
+    top = [(mu, m["moved"][1]) for mu, m in own if not math.isnan(m["moved"][1])]
+    low = [m for mu, m in own if abs(mu - lowest) < 1e-9]
+    eroded = None
+    if low and all(any(abs(mu - q) < 1e-9 for mu, _ in own) for q in PAPER_FIG11_MU):
+        eroded = all(low[0]["moved"][0] > m["moved"][0] for mu, m in own if mu > lowest + 1e-9)
+
+    def least(vals):
+        return f"lowest {fmt(min(v for _, v in vals), 3)}, at μ = {min(vals, key=lambda r: r[1])[0]:g}" \
+            if vals else "–"
+    moved = ", ".join(f"{m['moved'][0]} at μ = {mu:g}" for mu, m in sorted(own, key=lambda r: -r[0]))
+    return (f"The paper's reading of its three panels, checked on the runs above (the Figs. 2/3 runs left out): "
+            f"in panels A and B (μ above {lowest:g}) the lower part is solid, its rods hardly move (at least "
+            f"{SOLID_FRAC:g} of the lower third still): "
+            f"{verdict(all(v >= SOLID_FRAC for _, v in solid) if solid else None)} ({least(solid)}). "
+            f"Rods fall mainly from the top (at least {TOP_SHARE:g} of the rods that moved started in the upper "
+            f"third): {verdict(all(v >= TOP_SHARE for _, v in top) if top else None)} ({least(top)}). At the "
+            f"lowest μ = {lowest:g} avalanches erode the column further after t = {PAPER_T_INTERMEDIATE:g} (more "
+            f"rods moved than at each higher μ; moved: {moved or '–'}): {verdict(eroded)}.")
 
 
 def section_fig11(pts, fig, rel, refs=()):

@@ -93,6 +93,28 @@ try:
 except ValueError:
     pass
 PY
+  # fig11_reading: the paper states the solid lower part for panels A and B (mu = 0.08, 0.07)
+  # only, so an eroded lower third at mu = 0.06 does not count against it; "from the top" is read
+  # on every run; "erodes further at 0.06" needs all three panels and more movers at 0.06 than
+  # at each higher mu.
+  "$py" - "$src/scripts" <<'PY' || fail "fig11_reading misreads the Fig. 11 runs"
+import sys
+sys.path.insert(0, sys.argv[1])
+import paper_report as pr
+def m(lower, moved, top):
+    return {"lower third": (100, lower), "moved": (moved, top)}
+own = [(0.08, m(0.999, 251, 0.92)), (0.07, m(0.95, 1024, 0.98)), (0.06, m(0.30, 3000, 0.60))]
+t = pr.fig11_reading(own)
+assert "of the lower third still): agrees (lowest 0.950, at μ = 0.07)" in t, t
+assert "started in the upper third): agrees (lowest 0.600, at μ = 0.06)" in t, t
+assert "moved: 251 at μ = 0.08, 1024 at μ = 0.07, 3000 at μ = 0.06): agrees." in t, t
+t = pr.fig11_reading([own[0], (0.07, m(0.85, 1024, 0.98)), (0.06, m(0.30, 900, 0.40))])
+assert "still): disagrees (lowest 0.850" in t and "third): disagrees (lowest 0.400" in t, t
+assert t.endswith("900 at μ = 0.06): disagrees."), t
+t = pr.fig11_reading(own[:2])
+assert t.endswith("): no reading.") and "still): agrees" in t, t
+assert pr.fig11_reading([]).count("no reading") == 3
+PY
   # settled_line: a Figs. 2/3 column beside the Table 1 row of the same l, phi0 and mu gives the
   # relative difference phi_T1/phi - 1 = 0.1428/0.1422 - 1 = +0.42 %; another mu finds no row.
   "$py" - "$src/scripts" <<'PY' || fail "settled_line does not compare a column with its Table 1 row"
