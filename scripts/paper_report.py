@@ -53,9 +53,14 @@ ZONE_RATIO = 0.5
 # than STILL_D "hardly moves"; the column's lower part is "solid" when at least SOLID_FRAC of its
 # rods (inside the old box, lower third by height at t = 1000) hardly move; rods "fall mainly from
 # the top" when at least TOP_SHARE of the rods that moved started in the column's upper third.
+# At the lowest mu the paper's "core part of the remaining column" stands when the middle half of
+# the old box keeps at least CORE_FRAC of its settled height at t = 20000 (core_height, by the
+# CORE_Q quantile of the centres' heights, so that a few rods on top do not count).
 STILL_D = 1.0     # [d]
 SOLID_FRAC = 0.9
 TOP_SHARE = 0.5
+CORE_FRAC = 0.5
+CORE_Q = 0.95
 
 
 # ------------------------------------------------------------------------------------------------
@@ -737,6 +742,14 @@ def verdict(ok):
     return "no reading" if ok is None else ("agrees" if ok else "disagrees")
 
 
+def core_height(c, z0, ly):
+    """How high the column stands in the middle of the old box (Fig. 11's core): the CORE_Q quantile
+    of the centres' heights h = z - z0 [d] of the rods with y in the middle half of the box
+    [ly/4, 3 ly/4] (c: a frame's com.csv columns; the box is y in [0, ly]); nan if none."""
+    sel = (c["y"] >= 0.25 * ly) & (c["y"] <= 0.75 * ly)
+    return float(np.quantile(c["z"][sel] - z0, CORE_Q)) if sel.any() else math.nan
+
+
 def com_motion(a, b, z0, lx, ly):
     """How the rods inside the old box at t = 1000 moved by t = 20000 (Fig. 11): a and b are the
     two frames' com.csv columns (arrays, x periodic with period lx [d]; the box is y in [0, ly]),
@@ -776,52 +789,65 @@ def fig11_motion_lines(pts, refs):
         ca, cb = (pt.csv(f[0], "com.csv") if f else None for f in (fa, fb))
         if not (ca and cb and fa[0] != fb[0] and "Lx" in meta and "Ly" in meta):
             continue
-        m = com_motion(ca, cb, plotlib.floor_z(os.path.join(pt.dir, "analysis")), meta["Lx"], meta["Ly"])
-        rows.append((pt, m, pt in refs))
+        z0 = plotlib.floor_z(os.path.join(pt.dir, "analysis"))
+        m = com_motion(ca, cb, z0, meta["Lx"], meta["Ly"])
+        cs = pt.csv("settled", "com.csv")
+        core = core_height(cb, z0, meta["Ly"]) / core_height(cs, z0, meta["Ly"]) if cs else math.nan
+        rows.append((pt, m, core, pt in refs))
     if not rows:
         return []
     lines = [f"How the rods inside the old box at t = {PAPER_T_INTERMEDIATE:g} moved by t = {PAPER_T_LATE:g} "
              f"(centres of mass; thirds by height at t = {PAPER_T_INTERMEDIATE:g}; \"still\": moved less than "
              f"{STILL_D:g} d):", "",
              "| μ | run | still, lower third | still, middle third | still, upper third | rods that moved | "
-             "of them from the upper third |", "|---|---|---|---|---|---|---|"]
-    for pt, m, ref in rows:
+             f"of them from the upper third | core height, t = {PAPER_T_LATE:g} / settled |",
+             "|---|---|---|---|---|---|---|---|"]
+    for pt, m, core, ref in rows:
         lines.append(f"| {pt.mu:g} | {pt.id}{' (Figs. 2/3)' if ref else ''} | " +
                      " | ".join(fmt(m[z][1], 3) for z in ("lower third", "middle third", "upper third")) +
-                     f" | {m['moved'][0]} | {fmt(m['moved'][1], 3)} |")
-    lines += ["", fig11_reading([(pt.mu, m) for pt, m, ref in rows if not ref]), ""]
+                     f" | {m['moved'][0]} | {fmt(m['moved'][1], 3)} | {fmt(core, 3)} |")
+    lines += ["", "Core height: the 95th percentile of the centres' heights in the middle half of the old box "
+              f"(core_height), at t = {PAPER_T_LATE:g} over the settled column's."]
+    own = [(pt.mu, m, core) for pt, m, core, ref in rows if not ref]
+    lines += ["", fig11_reading(own), ""]
     return lines
 
 
 def fig11_reading(own):
-    """The paper's three statements on its Fig. 11 panels, read on [(mu, com_motion dict)] of the
-    Fig. 11 runs: (1) the lower part is solid, at least SOLID_FRAC of the lower third still, which
-    the paper states for panels A and B (mu = 0.08 and 0.07; its lowest mu = 0.06 is the eroding
-    one), so it is read on the runs above the lowest paper mu; (2) rods fall mainly from the top,
-    at least TOP_SHARE of the movers from the upper third, stated for the columns near mu_c and read
-    on every run; (3) at the lowest mu the column erodes further, read once all three panels are
-    in: more rods moved there than at each higher mu."""
+    """The paper's four statements on its Fig. 11 panels, read on [(mu, com_motion dict, core
+    height ratio)] of the Fig. 11 runs. For its panels A and B (mu = 0.08 and 0.07: the runs above
+    its lowest mu) it states (1) the lower part is solid, read as at least SOLID_FRAC of the lower
+    third still, and (2) rods fall mainly from the top, at least TOP_SHARE of the movers from the
+    upper third; then, for its lowest mu = 0.06 (panel C), that (3) avalanches erode the column
+    further, read once all three panels are in as more rods moved there than at each higher mu,
+    and (4) in the final state the core of the column remains, stabilised by the deposit of the
+    eroded rods: its core height (core_height) at the end at least CORE_FRAC of the settled one."""
     lowest = min(PAPER_FIG11_MU)
-    solid = [(mu, m["lower third"][1]) for mu, m in own
+    solid = [(mu, m["lower third"][1]) for mu, m, _ in own
              if mu > lowest + 1e-9 and not math.isnan(m["lower third"][1])]
-    top = [(mu, m["moved"][1]) for mu, m in own if not math.isnan(m["moved"][1])]
-    low = [m for mu, m in own if abs(mu - lowest) < 1e-9]
-    eroded = None
-    if low and all(any(abs(mu - q) < 1e-9 for mu, _ in own) for q in PAPER_FIG11_MU):
-        eroded = all(low[0]["moved"][0] > m["moved"][0] for mu, m in own if mu > lowest + 1e-9)
+    top = [(mu, m["moved"][1]) for mu, m, _ in own if mu > lowest + 1e-9 and not math.isnan(m["moved"][1])]
+    low = [(m, f) for mu, m, f in own if abs(mu - lowest) < 1e-9]
+    eroded = core = None
+    if low and all(any(abs(mu - q) < 1e-9 for mu, _, _ in own) for q in PAPER_FIG11_MU):
+        eroded = all(low[0][0]["moved"][0] > m["moved"][0] for mu, m, _ in own if mu > lowest + 1e-9)
+    if low and not math.isnan(low[0][1]):
+        core = low[0][1] >= CORE_FRAC
 
     def least(vals):
         return f"lowest {fmt(min(v for _, v in vals), 3)}, at μ = {min(vals, key=lambda r: r[1])[0]:g}" \
             if vals else "–"
-    moved = ", ".join(f"{m['moved'][0]} at μ = {mu:g}" for mu, m in sorted(own, key=lambda r: -r[0]))
-    return (f"The paper's reading of its three panels, checked on the runs above (the Figs. 2/3 runs left out): "
-            f"in panels A and B (μ above {lowest:g}) the lower part is solid, its rods hardly move (at least "
+    moved = ", ".join(f"{m['moved'][0]} at μ = {mu:g}" for mu, m, _ in sorted(own, key=lambda r: -r[0]))
+    core_at = fmt(low[0][1], 3) if low else "–"
+    return (f"The paper's reading of its three panels, checked on the runs above (the Figs. 2/3 runs left out). "
+            f"In panels A and B (μ above {lowest:g}) the lower part is solid, its rods hardly move (at least "
             f"{SOLID_FRAC:g} of the lower third still): "
-            f"{verdict(all(v >= SOLID_FRAC for _, v in solid) if solid else None)} ({least(solid)}). "
-            f"Rods fall mainly from the top (at least {TOP_SHARE:g} of the rods that moved started in the upper "
+            f"{verdict(all(v >= SOLID_FRAC for _, v in solid) if solid else None)} ({least(solid)}), and "
+            f"rods fall mainly from the top (at least {TOP_SHARE:g} of the rods that moved started in the upper "
             f"third): {verdict(all(v >= TOP_SHARE for _, v in top) if top else None)} ({least(top)}). At the "
-            f"lowest μ = {lowest:g} avalanches erode the column further after t = {PAPER_T_INTERMEDIATE:g} (more "
-            f"rods moved than at each higher μ; moved: {moved or '–'}): {verdict(eroded)}.")
+            f"lowest μ = {lowest:g} (panel C) avalanches erode the column further after t = {PAPER_T_INTERMEDIATE:g} (more "
+            f"rods moved than at each higher μ; moved: {moved or '–'}): {verdict(eroded)}. In its final state "
+            f"the core of the column remains, stabilised by the deposit of the eroded rods (a core height at "
+            f"t = {PAPER_T_LATE:g} of at least {CORE_FRAC:g} of the settled one): {verdict(core)} ({core_at}).")
 
 
 def section_fig11(pts, fig, rel, refs=()):
@@ -838,6 +864,12 @@ def section_fig11(pts, fig, rel, refs=()):
     lines += ["", "The paper's panels: μ = " + ", ".join(f"{m:g}" for m in PAPER_FIG11_MU) +
               (f" (not done yet: μ = {', '.join(f'{m:g}' for m in missing)})" if missing else "") + ".", ""]
     lines += fig11_motion_lines(pts, list(refs))
+    low = [pt for pt in pts if abs(pt.mu - min(PAPER_FIG11_MU)) < 1e-9]
+    f_low = low[0].stages.get("collapse", {}).get("f", math.nan) if low else math.nan
+    if f_low >= PAPER_THRESHOLD:
+        lines += [f"μ = {low[0].mu:g} ends at f = {fmt(f_low, 3)}, above the f = {PAPER_THRESHOLD:g} line of Figs. 4 "
+                  f"and 5: by that count it has collapsed, its eroded rods having left the old box, whatever its "
+                  f"core does; the paper gives no f for its panel C.", ""]
     lines += fig.linked(rel, "fig11_com.py", pts, "fig11.png", "Fig. 11", "--times", f"{PAPER_T_INTERMEDIATE:g}",
                         f"{PAPER_T_LATE:g}")
     return lines

@@ -93,27 +93,44 @@ try:
 except ValueError:
     pass
 PY
-  # fig11_reading: the paper states the solid lower part for panels A and B (mu = 0.08, 0.07)
-  # only, so an eroded lower third at mu = 0.06 does not count against it; "from the top" is read
-  # on every run; "erodes further at 0.06" needs all three panels and more movers at 0.06 than
-  # at each higher mu.
+  # fig11_reading: the paper states the solid lower part and "from the top" for panels A and B
+  # (mu = 0.08, 0.07), so mu = 0.06's numbers do not count there; "erodes further at 0.06" needs
+  # all three panels and more movers at 0.06 than at each higher mu; "its core remains" is 0.06's
+  # core height ratio at least 0.5.
   "$py" - "$src/scripts" <<'PY' || fail "fig11_reading misreads the Fig. 11 runs"
 import sys
 sys.path.insert(0, sys.argv[1])
 import paper_report as pr
+assert pr.CORE_FRAC == 0.5
 def m(lower, moved, top):
     return {"lower third": (100, lower), "moved": (moved, top)}
-own = [(0.08, m(0.999, 251, 0.92)), (0.07, m(0.95, 1024, 0.98)), (0.06, m(0.30, 3000, 0.60))]
+own = [(0.08, m(0.999, 251, 0.92), 0.9), (0.07, m(0.95, 1024, 0.98), 0.85), (0.06, m(0.30, 3000, 0.30), 0.56)]
 t = pr.fig11_reading(own)
 assert "of the lower third still): agrees (lowest 0.950, at μ = 0.07)" in t, t
-assert "started in the upper third): agrees (lowest 0.600, at μ = 0.06)" in t, t
+assert "started in the upper third): agrees (lowest 0.920, at μ = 0.08)" in t, t
 assert "moved: 251 at μ = 0.08, 1024 at μ = 0.07, 3000 at μ = 0.06): agrees." in t, t
-t = pr.fig11_reading([own[0], (0.07, m(0.85, 1024, 0.98)), (0.06, m(0.30, 900, 0.40))])
-assert "still): disagrees (lowest 0.850" in t and "third): disagrees (lowest 0.400" in t, t
-assert t.endswith("900 at μ = 0.06): disagrees."), t
+assert t.endswith("of the settled one): agrees (0.560)."), t
+t = pr.fig11_reading([own[0], (0.07, m(0.85, 1024, 0.40), 0.85), (0.06, m(0.30, 900, 0.40), 0.34)])
+assert "still): disagrees (lowest 0.850" in t and "third): disagrees (lowest 0.400, at μ = 0.07)" in t, t
+assert "900 at μ = 0.06): disagrees." in t and t.endswith("settled one): disagrees (0.340)."), t
 t = pr.fig11_reading(own[:2])
-assert t.endswith("): no reading.") and "still): agrees" in t, t
-assert pr.fig11_reading([]).count("no reading") == 3
+assert t.endswith("settled one): no reading (–).") and "1024 at μ = 0.07): no reading." in t, t
+assert "still): agrees" in t, t
+assert pr.fig11_reading([]).count("no reading") == 4
+PY
+  # core_height: the 95th percentile of h = z - z0 over the rods in the middle half of the box
+  # (y in [ly/4, 3 ly/4]): 101 rods at h = 0..100 in the middle give 95, the rods outside none.
+  "$py" - "$src/scripts" <<'PY' || fail "core_height does not take the middle half of the box"
+import math, sys
+sys.path.insert(0, sys.argv[1])
+import numpy as np
+import paper_report as pr
+z0, ly = -5.0, 40.0
+h = np.arange(101.0)
+c = {"y": np.concatenate([np.full(101, 20.0), [5.0, 35.0, -10.0]]),
+     "z": np.concatenate([h, [500.0, 600.0, 700.0]]) + z0}
+assert abs(pr.core_height(c, z0, ly) - 95.0) < 1e-9, pr.core_height(c, z0, ly)
+assert math.isnan(pr.core_height({"y": np.array([1.0]), "z": np.array([3.0])}, z0, ly))
 PY
   # settled_line: a Figs. 2/3 column beside the Table 1 row of the same l, phi0 and mu gives the
   # relative difference phi_T1/phi - 1 = 0.1428/0.1422 - 1 = +0.42 %; another mu finds no row.
