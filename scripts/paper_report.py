@@ -42,6 +42,7 @@ PLOTS = os.path.join(pc.REPO, "scripts", "plots")
 TOP_BAND = (0.7, 0.9)  # h/h_max band "towards the upper end" of the paper's side contacts (Fig. 7)
 FIT_BAND = (0.1, 0.9)  # h/h_max range of the force and pressure comparison of Fig. 9
 SMALL_SLIDING = 0.2    # f_sl below this counts as the paper's "very small fraction" (Fig. 12)
+TOP_PART = 0.8         # Fig. 12's "upper part": contacts at z - z0 >= TOP_PART of the highest contact bin
 T_FIG10 = 300.0        # Fig. 10 caption: the l = 10 column at t = 300
 # Fig. 10's zones, as fractions of the settled column's height H: the upper and lower thirds of
 # the column (by each rod's height before the collapse) and the base (its height now) below
@@ -875,23 +876,81 @@ def section_fig11(pts, fig, rel, refs=()):
     return lines
 
 
+def sliding_parts(c, key):
+    """Fig. 12's fraction `key` (sliding_fraction: at the cap; slipping_fraction) of a frame's
+    sliding_z.csv columns c, contact-weighted over the whole column, its upper part (bins whose
+    centre z - z0 is at least TOP_PART of the highest bin with contacts) and the part below:
+    {"all", "upper", "below"}, nan where a part has no contacts."""
+    n = np.nan_to_num(c["contacts"])
+    v = np.nan_to_num(c[key])
+    top = float(np.max(c["z"][n > 0])) if (n > 0).any() else math.nan
+    up = c["z"] >= TOP_PART * top
+
+    def mean(sel):
+        return float(np.sum(v[sel] * n[sel]) / np.sum(n[sel])) if np.sum(n[sel]) > 0 else math.nan
+    return {"all": mean(np.ones_like(up)), "upper": mean(up), "below": mean(~up)}
+
+
+def fig12_reading(rows):
+    """The paper's three statements on Fig. 12, read on [(mu, f at the end, sliding_parts of the
+    at-cap flag, sliding_parts of the slipping fraction)] of its columns: (1) the stable columns (f < PAPER_THRESHOLD) have a very small
+    fraction of sliding contacts, read below their upper part (the paper names the upper part
+    apart) as under SMALL_SLIDING; (2) the fraction increases with decreasing mu (whole columns,
+    strictly); (3) in the upper part of every column many contacts slide, read as more than below.
+    Where (1) fails, the stable columns it fails on are named with their f and slipping fraction."""
+    rows = sorted(rows, key=lambda r: -r[0])
+    stable = [(mu, p["below"]) for mu, f, p, _ in rows if f < PAPER_THRESHOLD and not math.isnan(p["below"])]
+    small = all(v < SMALL_SLIDING for _, v in stable) if stable else None
+    whole = [p["all"] for _, _, p, _ in rows]
+    rises = all(b > a for a, b in zip(whole, whole[1:])) if len(whole) >= 2 else None
+    parts = [(mu, p) for mu, _, p, _ in rows if not (math.isnan(p["upper"]) or math.isnan(p["below"]))]
+    upper = all(p["upper"] > p["below"] for _, p in parts) if parts else None
+
+    def listed(vals):
+        return ", ".join(f"{fmt(v)} at μ = {mu:g}" for mu, v in vals) or "–"
+    fails = [(mu, f, sl["below"]) for mu, f, p, sl in rows
+             if f < PAPER_THRESHOLD and not math.isnan(p["below"]) and p["below"] >= SMALL_SLIDING]
+    why = ("It fails at " + ", ".join(f"μ = {mu:g} (f = {fmt(f)} at the end, slipping fraction {fmt(sl)} "
+                                          f"below its upper part)" for mu, f, sl in fails) +
+           "; the stable columns nearest μ_c carry more sliding contacts, and the flag also counts stuck "
+           "contacts left at the cap by the spring rule, which the slipping fraction does not "
+           "(docs/analysis.md).") if fails else ""
+    ups = ", ".join(f"{fmt(p['upper'])} against {fmt(p['below'])} at μ = {mu:g}" for mu, p in parts) or "–"
+    return (f"The paper's reading of Fig. 12, checked on the at-cap flag (the paper's \"maximum reached\"). "
+            f"The stable columns have a very small fraction of sliding contacts (below {SMALL_SLIDING:g} under "
+            f"their upper part, the top {100 * (1 - TOP_PART):.0f}% of their height, which the paper names apart): "
+            f"{verdict(small)} ({listed(stable)}).{(' ' + why) if why else ''} The fraction increases with decreasing μ: {verdict(rises)} "
+            f"({listed([(mu, p['all']) for mu, _, p, _ in rows])}). In the upper part of all columns many contacts "
+            f"slide (more than below it): {verdict(upper)} ({ups}).")
+
+
 def section_fig12(pts, fig, rel):
     lines = ["## Fig. 12: sliding contacts versus height at t = 1000 (ℓ = 40, a = 3)", ""]
     if not pts:
         return lines + ["Not available yet: drawn from the done Figs. 2, 3 and 11 points.", ""]
     pts = sorted(pts, key=lambda q: -q.mu)
-    lines += ["| point | μ | frame | at-cap (sliding) fraction | slipping fraction | f(end) | paper |",
-              "|---|---|---|---|---|---|---|"]
+    lines += ["| point | μ | frame | at-cap (sliding) fraction | below the upper part | upper part | "
+              "slipping fraction | below the upper part | upper part | f(end) | paper |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
+    rows = []
     for pt in pts:
         fr = pt.frame(PAPER_T_INTERMEDIATE)
-        sc = fr[2] if fr else {}
+        c = pt.csv(fr[0], "sliding_z.csv") if fr else None
+        nan3 = {"all": math.nan, "upper": math.nan, "below": math.nan}
+        cap, slip = ((sliding_parts(c, k) if c and k in c else nan3) for k in ("sliding_fraction", "slipping_fraction"))
         f_end = pt.stages.get("collapse", {}).get("f", math.nan)
         paper = "stable: a very small fraction" if f_end < PAPER_THRESHOLD else "collapsing: a large fraction"
-        lines.append(f"| {pt.id} | {pt.mu:g} | {fr[0] if fr else '–'} | {fmt(sc.get('sliding_fraction', math.nan))} | "
-                     f"{fmt(sc.get('slipping_fraction', math.nan))} | {fmt(f_end, 4)} | {paper} |")
+        lines.append(f"| {pt.id} | {pt.mu:g} | {fr[0] if fr else '–'} | " +
+                     " | ".join(fmt(d[k]) for d in (cap, slip) for k in ("all", "below", "upper")) +
+                     f" | {fmt(f_end, 4)} | {paper} |")
+        if c:
+            rows.append((pt.mu, f_end, cap, slip))
     lines += ["", f"At-cap: |f_t| at μ|f_n| (today's flag); slipping: a slip above the analysis threshold over the "
-              f"run's slip window (docs/analysis.md says which one the paper's Fig. 12 most likely counts). The "
-              f"report counts a fraction below {SMALL_SLIDING} as the paper's \"very small\".", ""]
+              f"run's slip window (docs/analysis.md says which one the paper's Fig. 12 most likely counts). Both "
+              f"contact-weighted from the frame's sliding_z.csv; the upper part is the contacts at z − z0 of at "
+              f"least {TOP_PART:g} of the highest contact bin. The report counts a fraction below {SMALL_SLIDING} as "
+              f"the paper's \"very small\".", ""]
+    lines += [fig12_reading(rows), ""] if rows else []
     lines += fig.linked(rel, "fig12_sliding.py", pts, "fig12.png", "Fig. 12", "--time", f"{PAPER_T_INTERMEDIATE:g}")
     return lines
 

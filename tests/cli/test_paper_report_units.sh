@@ -132,6 +132,38 @@ c = {"y": np.concatenate([np.full(101, 20.0), [5.0, 35.0, -10.0]]),
 assert abs(pr.core_height(c, z0, ly) - 95.0) < 1e-9, pr.core_height(c, z0, ly)
 assert math.isnan(pr.core_height({"y": np.array([1.0]), "z": np.array([3.0])}, z0, ly))
 PY
+  # sliding_parts (Fig. 12): bins at z = 10, 50, 90, 100 with 10, 30, 20, 40 contacts and
+  # fractions 0.1, 0.2, 0.5, 0.9; the highest bin with contacts is 100, so the upper part is
+  # z >= 80: upper (20*0.5 + 40*0.9)/60 = 46/60, below (10*0.1 + 30*0.2)/40 = 7/40, all 53/100;
+  # a bin with no contacts higher up (z = 120, fraction nan) moves nothing.
+  "$py" - "$src/scripts" <<'PY' || fail "sliding_parts does not weight by contacts"
+import math, sys
+sys.path.insert(0, sys.argv[1])
+import numpy as np
+import paper_report as pr
+assert pr.TOP_PART == 0.8
+c = {"z": np.array([10.0, 50, 90, 100, 120]), "contacts": np.array([10.0, 30, 20, 40, 0]),
+     "sliding_fraction": np.array([0.1, 0.2, 0.5, 0.9, math.nan])}
+p = pr.sliding_parts(c, "sliding_fraction")
+assert abs(p["upper"] - 46 / 60) < 1e-12 and abs(p["below"] - 7 / 40) < 1e-12 and abs(p["all"] - 0.53) < 1e-12, p
+# fig12_reading: stable columns (f < 0.3) read below their upper part against 0.2; the whole
+# column's fraction rising strictly as mu falls; upper part above the part below in every column.
+def parts(a, u, b):
+    return {"all": a, "upper": u, "below": b}
+rows = [(0.1, 0.09, parts(0.13, 0.44, 0.085), parts(0.05, 0.2, 0.03)),
+        (0.04, 0.73, parts(0.89, 0.99, 0.88), parts(0.9, 0.98, 0.9)),
+        (0.07, 0.22, parts(0.35, 0.87, 0.15), parts(0.29, 0.89, 0.1))]
+t = pr.fig12_reading(rows)
+assert "apart): agrees (0.085 at μ = 0.1, 0.150 at μ = 0.07)." in t and "It fails" not in t, t
+assert "decreasing μ: agrees (0.130 at μ = 0.1, 0.350 at μ = 0.07, 0.890 at μ = 0.04)" in t, t
+assert "below it): agrees (0.440 against 0.085 at μ = 0.1" in t, t
+rows[2] = (0.07, 0.22, parts(0.35, 0.10, 0.283), parts(0.29, 0.89, 0.21))
+rows.append((0.06, 0.5, parts(0.30, 0.9, 0.6), parts(0.3, 0.9, 0.6)))
+t = pr.fig12_reading(rows)
+assert "apart): disagrees (0.085 at μ = 0.1, 0.283 at μ = 0.07). It fails at μ = 0.07 (f = 0.220 at the end, " \
+       "slipping fraction 0.210 below its upper part)" in t, t
+assert "decreasing μ: disagrees" in t and "below it): disagrees" in t, t
+PY
   # settled_line: a Figs. 2/3 column beside the Table 1 row of the same l, phi0 and mu gives the
   # relative difference phi_T1/phi - 1 = 0.1428/0.1422 - 1 = +0.42 %; another mu finds no row.
   "$py" - "$src/scripts" <<'PY' || fail "settled_line does not compare a column with its Table 1 row"
