@@ -42,6 +42,14 @@ PLOTS = os.path.join(pc.REPO, "scripts", "plots")
 TOP_BAND = (0.7, 0.9)  # h/h_max band "towards the upper end" of the paper's side contacts (Fig. 7)
 FIT_BAND = (0.1, 0.9)  # h/h_max range of the force and pressure comparison of Fig. 9
 SMALL_SLIDING = 0.2    # f_sl below this counts as the paper's "very small fraction" (Fig. 12)
+# The settled columns' readings (Figs. 6, 7, 9): the paper's numbers are approximate ("approx.",
+# read off its figures), so each is read within a tolerance: the order parameter OP_TOL absolute,
+# the side contacts SIDE_TOL beyond the ends of their range, the end contacts END_TOL relative,
+# the pressure ratio P_TOL from 1.
+OP_TOL = 0.05
+SIDE_TOL = 0.25
+END_TOL = 0.2
+P_TOL = 0.1
 TOP_PART = 0.8         # Fig. 12's "upper part": contacts at z - z0 >= TOP_PART of the highest contact bin
 T_FIG10 = 300.0        # Fig. 10 caption: the l = 10 column at t = 300
 # Fig. 10's zones, as fractions of the settled column's height H: the upper and lower thirds of
@@ -654,6 +662,7 @@ def section_settled(pts, fig, rel):
               "the force balance); docs/analysis.md defines both.", "",
               "| ℓ | φ0 | order parameter 1 − 3⟨cos²θ⟩ | side contacts per rod, h/h_max in [0.7, 0.9) | "
               "end contacts per rod | σ_zz / ρ_m g (h_max − h) | σ_zz / weight above |", "|---|---|---|---|---|---|---|"]
+    rows = []
     for pt in pts:
         _, _, sc = pt.frame(name="settled") or (None, None, {})
         cp = pt.csv("settled", "contacts_profile.csv")
@@ -666,19 +675,78 @@ def section_settled(pts, fig, rel):
                 with np.errstate(divide="ignore", invalid="ignore"):
                     q = pp["sigma_zz"] / pp[ref]
                 r = band_mean(pp["h_over_hmax"], q, np.ones_like(q), FIT_BAND)
-            ratios.append(fmt(r, 3))
-        lines.append(f"| {pt.l:g} | {pt.phi0:.2f} | {fmt(sc.get('order_parameter', math.nan))} | {fmt(top, 2)} | "
-                     f"{fmt(sc.get('end_per_rod', math.nan), 2)} | {ratios[0]} | {ratios[1]} |")
+            ratios.append(r)
+        op, end = sc.get("order_parameter", math.nan), sc.get("end_per_rod", math.nan)
+        lines.append(f"| {pt.l:g} | {pt.phi0:.2f} | {fmt(op)} | {fmt(top, 2)} | {fmt(end, 2)} | "
+                     f"{fmt(ratios[0], 3)} | {fmt(ratios[1], 3)} |")
+        rows.append(dict(l=pt.l, phi0=pt.phi0, op=op, side=top, end=end, hydro=ratios[0], weight=ratios[1],
+                         compaction=pt.stages.get("settle", {}).get("compaction", math.nan)))
     lines += ["", f"The paper: order parameter {PAPER_ORDER_L40} for the ℓ = 40 column of Fig. 2A and smaller for "
               f"shorter rods; {PAPER_SIDE_TOP[0]:g}–{PAPER_SIDE_TOP[1]:g} side contacts per rod towards the upper end "
               "for every ℓ; on average " + " and ".join(f"{v:g} end contact(s) per rod at ℓ = {k}" for k, v in
                                                          sorted(PAPER_END_PER_ROD.items())) +
-              "; the vertical pressure follows p_v = ρ_m g (h_max − h), independent of ℓ (a ratio of 1).", ""]
+              "; the vertical pressure follows p_v = ρ_m g (h_max − h), independent of ℓ (a ratio of 1).", "",
+              settled_reading(rows), ""]
     for script, png, cap in (("fig6_orientation.py", "fig6.png", "Fig. 6: P(cos θ) of the settled columns"),
                              ("fig7_contacts.py", "fig7.png", "Fig. 7: side and end contacts per rod versus h/h_max"),
                              ("fig9_forces.py", "fig9.png", "Fig. 9: contact forces and σ_zz versus depth")):
         lines += fig.linked(rel, script, pts, png, cap)
     return lines
+
+
+def settled_reading(rows):
+    """The paper's statements on the settled columns (Figs. 6, 7, 9), read on rows of dicts
+    {l, phi0, op (order parameter), side (side contacts per rod in TOP_BAND), end (end contacts per
+    rod), hydro (sigma_zz / rho_m g (h_max - h)), weight (sigma_zz / weight above), compaction}:
+    the Fig. 2A column's (l = 40, phi0 = 0.1) order parameter PAPER_ORDER_L40 within OP_TOL; every
+    other column below it; PAPER_SIDE_TOP side contacts within SIDE_TOL of the range's ends; the
+    end contacts of PAPER_END_PER_ROD within END_TOL relative; the pressure ratio 1 within P_TOL.
+    The tolerances stand for the paper's "approx." and numbers read off its figures."""
+    def at(l, phi0):
+        return [r for r in rows if abs(r["l"] - l) < 1e-9 and abs(r["phi0"] - phi0) < 1e-9]
+    out = []
+    a = at(40, 0.1)
+    if a and not math.isnan(a[0]["op"]):
+        ok = abs(a[0]["op"] - PAPER_ORDER_L40) <= OP_TOL
+        out.append(f"Fig. 2A's column (ℓ = 40, φ0 = 0.10) has order parameter {PAPER_ORDER_L40:g} (within "
+                   f"{OP_TOL:g}): {verdict(ok)} ({fmt(a[0]['op'])}).")
+        others = [r for r in rows if r is not a[0] and not math.isnan(r["op"])]
+        above = [r for r in others if r["op"] >= a[0]["op"]]
+        out.append("Every other column's is smaller: " + verdict(not above if others else None) +
+                   (" (" + ", ".join(f"ℓ = {r['l']:g}, φ0 = {r['phi0']:.2f}: {fmt(r['op'])}" for r in above) +
+                    " lie above it)" if above else "") + ".")
+        l40 = sorted((r for r in rows if abs(r["l"] - 40) < 1e-9 and not math.isnan(r["compaction"])),
+                     key=lambda r: r["compaction"])
+        if (not ok or above) and len(l40) >= 2 and all(q["op"] > p["op"] for p, q in zip(l40, l40[1:])):
+            out.append("Likely cause: the ℓ = 40 columns' excess compaction (Table 1): their order parameter "
+                       "rises with it (" + ", ".join(f"{fmt(r['op'])} at {100 * r['compaction']:.1f}%" for r in l40) +
+                       "), rods tipping towards the horizontal as the loose packing settles.")
+    sides = [r["side"] for r in rows if not math.isnan(r["side"])]
+    if sides:
+        lo, hi = PAPER_SIDE_TOP
+        ok = all(lo - SIDE_TOL <= v <= hi + SIDE_TOL for v in sides)
+        out.append(f"About {lo:g}–{hi:g} side contacts per rod towards the upper end for every ℓ (within {SIDE_TOL:g}): "
+                   f"{verdict(ok)} ({fmt(min(sides), 2)}–{fmt(max(sides), 2)}).")
+    ends = []
+    for l, want in sorted(PAPER_END_PER_ROD.items()):
+        vals = [r["end"] for r in rows if abs(r["l"] - l) < 1e-9 and not math.isnan(r["end"])]
+        if vals:
+            ends.append((l, want, vals))
+    if ends:
+        ok = all(abs(v / want - 1) <= END_TOL for _, want, vals in ends for v in vals)
+        out.append(f"End contacts per rod (within {100 * END_TOL:.0f}%): {verdict(ok)} (" +
+                   "; ".join(f"ℓ = {l}: {fmt(min(v), 2)}–{fmt(max(v), 2)} against {want:g}" for l, want, v in ends) +
+                   ").")
+    hyd = [r["hydro"] for r in rows if not math.isnan(r["hydro"])]
+    wt = [r["weight"] for r in rows if not math.isnan(r["weight"])]
+    if hyd:
+        ok = all(abs(v - 1) <= P_TOL for v in hyd)
+        out.append(f"σ_zz follows ρ_m g (h_max − h) for every ℓ (a ratio of 1 within {P_TOL:g}): {verdict(ok)} "
+                   f"({fmt(min(hyd), 3)}–{fmt(max(hyd), 3)}" +
+                   (f"; against the weight of the rods above, the exact force balance, {fmt(min(wt), 3)}–"
+                    f"{fmt(max(wt), 3)}: the formula's uniform density ρ_m is what departs from 1)" if wt else ")") +
+                   ".")
+    return " ".join(out)
 
 
 def strain_zones(c, z0, ly):

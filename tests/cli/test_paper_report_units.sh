@@ -164,6 +164,32 @@ assert "apart): disagrees (0.085 at μ = 0.1, 0.283 at μ = 0.07). It fails at �
        "slipping fraction 0.210 below its upper part)" in t, t
 assert "decreasing μ: disagrees" in t and "below it): disagrees" in t, t
 PY
+  # settled_reading (Figs. 6, 7, 9): Fig. 2A's column (l = 40, phi0 = 0.1) against order
+  # parameter 0.2 within 0.05, the others below it, side contacts within 0.25 of 7-7.5, end
+  # contacts within 20% of 1 (l = 20) and 0.5 (l = 40), the pressure ratio within 0.1 of 1; the
+  # cause named when l = 40's order parameter rises with its compaction.
+  "$py" - "$src/scripts" <<'PY' || fail "settled_reading misreads the settled columns"
+import sys
+sys.path.insert(0, sys.argv[1])
+import paper_report as pr
+assert (pr.OP_TOL, pr.SIDE_TOL, pr.END_TOL, pr.P_TOL) == (0.05, 0.25, 0.2, 0.1)
+def r(l, phi0, op, side, end, hydro, comp):
+    return dict(l=l, phi0=phi0, op=op, side=side, end=end, hydro=hydro, weight=1.0, compaction=comp)
+rows = [r(10, 0.42, 0.05, 7.3, 2.0, 0.98, 0.04), r(20, 0.24, 0.1, 7.6, 1.15, 0.96, 0.1),
+        r(40, 0.1, 0.24, 7.7, 0.59, 0.93, 0.3), r(40, 0.09, 0.2, 7.5, 0.55, 0.94, 0.35)]
+t = pr.settled_reading(rows)
+assert "(within 0.05): agrees (0.240)." in t and "Every other column's is smaller: agrees." in t, t
+assert "Likely cause" not in t and "(within 0.25): agrees (7.30–7.70)" in t, t
+assert "(within 20%): agrees (ℓ = 20: 1.15–1.15 against 1; ℓ = 40: 0.55–0.59 against 0.5)" in t, t
+assert "(a ratio of 1 within 0.1): agrees (0.930–0.980;" in t, t
+rows[3] = r(40, 0.09, 0.33, 7.9, 0.61, 0.85, 0.5)
+t = pr.settled_reading(rows)
+assert "Every other column's is smaller: disagrees (ℓ = 40, φ0 = 0.09: 0.330 lie above it)." in t, t
+assert "Likely cause: the ℓ = 40 columns' excess compaction (Table 1): their order parameter rises with it " \
+       "(0.240 at 30.0%, 0.330 at 50.0%)" in t, t
+assert "(within 0.25): disagrees" in t and "(within 20%): disagrees" in t and "within 0.1): disagrees" in t, t
+assert pr.settled_reading([]) == ""
+PY
   # settled_line: a Figs. 2/3 column beside the Table 1 row of the same l, phi0 and mu gives the
   # relative difference phi_T1/phi - 1 = 0.1428/0.1422 - 1 = +0.42 %; another mu finds no row.
   "$py" - "$src/scripts" <<'PY' || fail "settled_line does not compare a column with its Table 1 row"
