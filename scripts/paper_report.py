@@ -173,31 +173,20 @@ class Figures:
         os.makedirs(self.out, exist_ok=True)
         self.old = pc.read_json(os.path.join(self.out, self.KEYS)) or {}
         self.keys = {}  # png -> key of the figures this report shows
-        self.drawn = []  # the PNGs drawn anew (the others were kept)
 
     def stage(self, pt):
-        """A run-like directory with pt's analysis files, gzipped ones unpacked (PNG left out), and
-        its collapse_nout.csv (f every nout_interval, for f(t))."""
+        """A run-like directory with pt's figure inputs (figure_inputs), gzipped ones unpacked."""
         dst = os.path.join(self.tmp, pt.id)
         if os.path.isdir(dst):
             return dst
-        src = os.path.join(pt.dir, "analysis")
-        for root, _, files in os.walk(src):
-            for name in files:
-                if name.endswith(".png"):
-                    continue
-                f = os.path.join(root, name)
-                o = os.path.join(dst, "analysis", os.path.relpath(f, src))
-                os.makedirs(os.path.dirname(o), exist_ok=True)
-                if name.endswith(".gz"):
-                    with gzip.open(f, "rb") as fi, open(o[:-3], "wb") as fo:
-                        shutil.copyfileobj(fi, fo)
-                else:
-                    shutil.copy2(f, o)
-        nout = os.path.join(pt.dir, "collapse_nout.csv")
-        if os.path.exists(nout):
-            os.makedirs(dst, exist_ok=True)
-            shutil.copy2(nout, os.path.join(dst, "collapse_nout.csv"))
+        for f in figure_inputs(pt):
+            o = os.path.join(dst, os.path.relpath(f, pt.dir))
+            os.makedirs(os.path.dirname(o), exist_ok=True)
+            if f.endswith(".gz"):
+                with gzip.open(f, "rb") as fi, open(o[:-3], "wb") as fo:
+                    shutil.copyfileobj(fi, fo)
+            else:
+                shutil.copy2(f, o)
         return dst
 
     def draw(self, script, pts, png, *extra):
@@ -215,7 +204,6 @@ class Figures:
             print(f"report: {script} failed: {(r.stderr or r.stdout).strip()[-400:]}", file=sys.stderr)
             return None
         self.keys[png] = key
-        self.drawn.append(png)
         return png
 
     def linked(self, rel, script, pts, png, caption, *extra):
@@ -238,11 +226,20 @@ class Figures:
         shutil.rmtree(self.tmp, ignore_errors=True)
 
 
+def figure_inputs(pt):
+    """The files of a point that its figures read, sorted: every analysis file but the PNGs, and
+    its collapse_nout.csv (f every nout_interval, for f(t)) if it has one."""
+    files = []
+    for root, _, names in os.walk(os.path.join(pt.dir, "analysis")):
+        files += [os.path.join(root, n) for n in names if not n.endswith(".png")]
+    nout = os.path.join(pt.dir, "collapse_nout.csv")
+    return sorted(files + ([nout] if os.path.exists(nout) else []))
+
+
 def figure_key(script, pts, extra):
     """SHA-256 (hex) over everything a figure script reads: the sources of scripts/plots/*.py
     (the script and the helpers it imports), the script's name and arguments, and per point its
-    id and the names and bytes of its analysis files (PNGs left out, as stage() leaves them out)
-    and of its collapse_nout.csv."""
+    id and the names and bytes of its figure_inputs."""
     h = hashlib.sha256()
 
     def add(tag, data):
@@ -255,12 +252,7 @@ def figure_key(script, pts, extra):
     add("args", "\0".join(map(str, extra)).encode())
     for pt in pts:
         add("point", pt.id.encode())
-        files = []
-        for root, _, names in os.walk(os.path.join(pt.dir, "analysis")):
-            files += [os.path.join(root, n) for n in names if not n.endswith(".png")]
-        nout = os.path.join(pt.dir, "collapse_nout.csv")
-        files += [nout] if os.path.exists(nout) else []
-        for f in sorted(files):
+        for f in figure_inputs(pt):
             with open(f, "rb") as fh:
                 add("file " + os.path.relpath(f, pt.dir), fh.read())
     return h.hexdigest()
@@ -725,7 +717,8 @@ def settled_reading(rows):
     if sides:
         lo, hi = PAPER_SIDE_TOP
         ok = all(lo - SIDE_TOL <= v <= hi + SIDE_TOL for v in sides)
-        out.append(f"About {lo:g}–{hi:g} side contacts per rod towards the upper end for every ℓ (within {SIDE_TOL:g}): "
+        out.append(f"About {lo:g}–{hi:g} side contacts per rod towards the upper end for every ℓ "
+                   f"(within {SIDE_TOL:g}): "
                    f"{verdict(ok)} ({fmt(min(sides), 2)}–{fmt(max(sides), 2)}).")
     ends = []
     for l, want in sorted(PAPER_END_PER_ROD.items()):
@@ -735,7 +728,8 @@ def settled_reading(rows):
     if ends:
         ok = all(abs(v / want - 1) <= END_TOL for _, want, vals in ends for v in vals)
         out.append(f"End contacts per rod (within {100 * END_TOL:.0f}%): {verdict(ok)} (" +
-                   "; ".join(f"ℓ = {l}: {fmt(min(v), 2)}–{fmt(max(v), 2)} against {want:g}" for l, want, v in ends) +
+                   "; ".join(f"ℓ = {l}: {fmt(min(v), 2)}–{fmt(max(v), 2)} against {want:g}"
+                             for l, want, v in ends) +
                    ").")
     hyd = [r["hydro"] for r in rows if not math.isnan(r["hydro"])]
     wt = [r["weight"] for r in rows if not math.isnan(r["weight"])]
@@ -913,8 +907,9 @@ def fig11_reading(own):
             f"{verdict(all(v >= SOLID_FRAC for _, v in solid) if solid else None)} ({least(solid)}), and "
             f"rods fall mainly from the top (at least {TOP_SHARE:g} of the rods that moved started in the upper "
             f"third): {verdict(all(v >= TOP_SHARE for _, v in top) if top else None)} ({least(top)}). At the "
-            f"lowest μ = {lowest:g} (panel C) avalanches erode the column further after t = {PAPER_T_INTERMEDIATE:g} (more "
-            f"rods moved than at each higher μ; moved: {moved or '–'}): {verdict(eroded)}. In its final state "
+            f"lowest μ = {lowest:g} (panel C) avalanches erode the column further after "
+            f"t = {PAPER_T_INTERMEDIATE:g} (more rods moved than at each higher μ; moved: {moved or '–'}): "
+            f"{verdict(eroded)}. In its final state "
             f"the core of the column remains, stabilised by the deposit of the eroded rods (a core height at "
             f"t = {PAPER_T_LATE:g} of at least {CORE_FRAC:g} of the settled one): {verdict(core)} ({core_at}).")
 
@@ -961,11 +956,11 @@ def sliding_parts(c, key):
 
 def fig12_reading(rows):
     """The paper's three statements on Fig. 12, read on [(mu, f at the end, sliding_parts of the
-    at-cap flag, sliding_parts of the slipping fraction)] of its columns: (1) the stable columns (f < PAPER_THRESHOLD) have a very small
-    fraction of sliding contacts, read below their upper part (the paper names the upper part
-    apart) as under SMALL_SLIDING; (2) the fraction increases with decreasing mu (whole columns,
-    strictly); (3) in the upper part of every column many contacts slide, read as more than below.
-    Where (1) fails, the stable columns it fails on are named with their f and slipping fraction."""
+    at-cap flag, sliding_parts of the slipping fraction)] of its columns: (1) the stable columns
+    (f < PAPER_THRESHOLD) have a very small fraction of sliding contacts, read below their upper
+    part (the paper names the upper part apart) as under SMALL_SLIDING; (2) the fraction increases
+    with decreasing mu (whole columns, strictly); (3) in the upper part of every column many
+    contacts slide, read as more than below. Where (1) fails, the stable columns it fails on are named with their f and slipping fraction."""
     rows = sorted(rows, key=lambda r: -r[0])
     stable = [(mu, p["below"]) for mu, f, p, _ in rows if f < PAPER_THRESHOLD and not math.isnan(p["below"])]
     small = all(v < SMALL_SLIDING for _, v in stable) if stable else None
@@ -987,7 +982,8 @@ def fig12_reading(rows):
     return (f"The paper's reading of Fig. 12, checked on the at-cap flag (the paper's \"maximum reached\"). "
             f"The stable columns have a very small fraction of sliding contacts (below {SMALL_SLIDING:g} under "
             f"their upper part, the top {100 * (1 - TOP_PART):.0f}% of their height, which the paper names apart): "
-            f"{verdict(small)} ({listed(stable)}).{(' ' + why) if why else ''} The fraction increases with decreasing μ: {verdict(rises)} "
+            f"{verdict(small)} ({listed(stable)}).{(' ' + why) if why else ''} The fraction increases with "
+            f"decreasing μ: {verdict(rises)} "
             f"({listed([(mu, p['all']) for mu, _, p, _ in rows])}). In the upper part of all columns many contacts "
             f"slide (more than below it): {verdict(upper)} ({ups}).")
 
@@ -1005,7 +1001,8 @@ def section_fig12(pts, fig, rel):
         fr = pt.frame(PAPER_T_INTERMEDIATE)
         c = pt.csv(fr[0], "sliding_z.csv") if fr else None
         nan3 = {"all": math.nan, "upper": math.nan, "below": math.nan}
-        cap, slip = ((sliding_parts(c, k) if c and k in c else nan3) for k in ("sliding_fraction", "slipping_fraction"))
+        cap, slip = (sliding_parts(c, k) if c and k in c else nan3
+                     for k in ("sliding_fraction", "slipping_fraction"))
         f_end = pt.stages.get("collapse", {}).get("f", math.nan)
         paper = "stable: a very small fraction" if f_end < PAPER_THRESHOLD else "collapsing: a large fraction"
         lines.append(f"| {pt.id} | {pt.mu:g} | {fr[0] if fr else '–'} | " +
